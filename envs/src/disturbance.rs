@@ -1,0 +1,221 @@
+//! Disturbance models for the matched input disturbance d of (1), and sensor noise on the pose.
+
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// One sinusoidal component a * sin(2 pi f t + phase) of a time-varying disturbance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sinusoid {
+    pub amplitude: [f64; 2],
+    pub frequency_hz: f64,
+    pub phase: f64,
+}
+
+/// How the disturbance d = (d1 on v, d2 on w) of (1) evolves. Resolved per episode into a
+/// [`Disturbance`] with [`DisturbanceModel::realise`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DisturbanceModel {
+    /// Constant d, as in the paper (Sec. V: d = (0.1, -0.1)).
+    Constant { d: [f64; 2] },
+    /// Constant offset plus a sum of sinusoids (a time-varying d, future work 2 of the paper).
+    Sinusoids {
+        offset: [f64; 2],
+        terms: Vec<Sinusoid>,
+    },
+    /// A constant d drawn uniformly per episode from [low, high] (componentwise), from the seed.
+    RandomConstant { low: [f64; 2], high: [f64; 2] },
+}
+
+impl Default for DisturbanceModel {
+    fn default() -> Self {
+        DisturbanceModel::Constant {
+            d: PAPER_DISTURBANCE,
+        }
+    }
+}
+
+/// The paper's disturbance, Sec. V: d1 = 0.1 m/s on v, d2 = -0.1 rad/s on w.
+pub const PAPER_DISTURBANCE: [f64; 2] = [0.1, -0.1];
+
+/// A disturbance realisation for one episode: d(t) in physical units (m/s, rad/s).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Disturbance {
+    Constant([f64; 2]),
+    Sinusoids {
+        offset: [f64; 2],
+        terms: Vec<Sinusoid>,
+    },
+}
+
+impl DisturbanceModel {
+    /// Draws this episode's realisation (only `RandomConstant` consumes randomness).
+    pub fn realise<R: Rng>(&self, rng: &mut R) -> Disturbance {
+        match self {
+            DisturbanceModel::Constant { d } => Disturbance::Constant(*d),
+            DisturbanceModel::Sinusoids { offset, terms } => Disturbance::Sinusoids {
+                offset: *offset,
+                terms: terms.clone(),
+            },
+            DisturbanceModel::RandomConstant { low, high } => {
+                let mut d = [0.0; 2];
+                for i in 0..2 {
+                    d[i] = if high[i] > low[i] {
+                        rng.gen_range(low[i]..=high[i])
+                    } else {
+                        low[i]
+                    };
+                }
+                Disturbance::Constant(d)
+            }
+        }
+    }
+
+    /// Checks that every number is finite and ranges are ordered; names the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match self {
+            DisturbanceModel::Constant { d } if !finite(d) => {
+                Err("disturbance d must be finite".into())
+            }
+            DisturbanceModel::Sinusoids { offset, terms } => {
+                if !finite(offset) {
+                    return Err("disturbance offset must be finite".into());
+                }
+                for (i, t) in terms.iter().enumerate() {
+                    if !finite(&t.amplitude) || !t.frequency_hz.is_finite() || !t.phase.is_finite()
+                    {
+                        return Err(format!("disturbance term {i} must be finite"));
+                    }
+                }
+                Ok(())
+            }
+            DisturbanceModel::RandomConstant { low, high } => {
+                if !finite(low) || !finite(high) {
+                    return Err("disturbance range must be finite".into());
+                }
+                if low[0] > high[0] || low[1] > high[1] {
+                    return Err("disturbance range needs low <= high".into());
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl Disturbance {
+    /// d(t) of (1).
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        match self {
+            Disturbance::Constant(d) => *d,
+            Disturbance::Sinusoids { offset, terms } => {
+                let mut d = *offset;
+                for s in terms {
+                    let ph = (2.0 * std::f64::consts::PI * s.frequency_hz * t + s.phase).sin();
+                    d[0] += s.amplitude[0] * ph;
+                    d[1] += s.amplitude[1] * ph;
+                }
+                d
+            }
+        }
+    }
+    /// True when d does not change within a control period (the plant can then be integrated exactly).
+    pub fn is_constant(&self) -> bool {
+        match self {
+            Disturbance::Constant(_) => true,
+            Disturbance::Sinusoids { terms, .. } => terms.iter().all(|s| s.amplitude == [0.0, 0.0]),
+        }
+    }
+}
+
+/// Gaussian noise on the measured pose (standard deviations in m and rad); zero means exact.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseNoise {
+    pub position_std: f64,
+    pub heading_std: f64,
+}
+
+impl PoseNoise {
+    /// True when the measurement is exact.
+    pub fn is_zero(&self) -> bool {
+        self.position_std == 0.0 && self.heading_std == 0.0
+    }
+    /// Adds noise to a true pose.
+    pub fn measure<R: Rng>(&self, pose: &crate::robot::Pose, rng: &mut R) -> crate::robot::Pose {
+        if self.is_zero() {
+            return *pose;
+        }
+        let n = |s: f64, rng: &mut R| {
+            if s > 0.0 {
+                Normal::new(0.0, s).map(|d| d.sample(rng)).unwrap_or(0.0)
+            } else {
+                0.0
+            }
+        };
+        crate::robot::Pose::new(
+            pose.x + n(self.position_std, rng),
+            pose.y + n(self.position_std, rng),
+            pose.theta + n(self.heading_std, rng),
+        )
+    }
+    /// Standard deviations must be finite and non-negative.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.position_std >= 0.0
+            && self.position_std.is_finite()
+            && self.heading_std >= 0.0
+            && self.heading_std.is_finite())
+        {
+            return Err("pose noise standard deviations must be finite and >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn random_constant_is_seeded_and_in_range() {
+        let m = DisturbanceModel::RandomConstant {
+            low: [-0.2, -0.3],
+            high: [0.2, 0.1],
+        };
+        let a = m.realise(&mut ChaCha8Rng::seed_from_u64(7));
+        let b = m.realise(&mut ChaCha8Rng::seed_from_u64(7));
+        let c = m.realise(&mut ChaCha8Rng::seed_from_u64(8));
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        let Disturbance::Constant(d) = a else {
+            panic!()
+        };
+        assert!((-0.2..=0.2).contains(&d[0]) && (-0.3..=0.1).contains(&d[1]));
+    }
+
+    #[test]
+    fn sinusoids_vary_and_constant_does_not() {
+        let s = DisturbanceModel::Sinusoids {
+            offset: [0.1, 0.0],
+            terms: vec![Sinusoid {
+                amplitude: [0.05, 0.02],
+                frequency_hz: 0.5,
+                phase: 0.0,
+            }],
+        }
+        .realise(&mut ChaCha8Rng::seed_from_u64(0));
+        assert!(!s.is_constant());
+        assert!((s.at(0.5)[0] - 0.15).abs() < 1e-12);
+        assert!(Disturbance::Constant([1.0, 2.0]).is_constant());
+        assert!(DisturbanceModel::RandomConstant {
+            low: [1.0, 0.0],
+            high: [0.0, 0.0]
+        }
+        .validate()
+        .is_err());
+    }
+}

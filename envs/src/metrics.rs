@@ -1,0 +1,100 @@
+//! Metrics of a closed-loop run, accumulated step by step so runs need no stored trace.
+
+use crate::angle::wrap;
+use crate::reference::Plan;
+use crate::robot::{virtual_point, Pose};
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// The metrics of one run over [0, tau].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// |z(tau) - z^f|, m.
+    pub final_point_error_m: f64,
+    /// |centre(tau) - goal position|, m.
+    pub final_centre_error_m: f64,
+    /// wrap(theta(tau) - theta^f), degrees, signed.
+    pub final_orientation_error_deg: f64,
+    /// Mean of |z - z^d|^2 over the control instants of [0, tau], m^2.
+    pub tracking_mse_m2: f64,
+    /// Peak |v| (m/s) and |w| (rad/s) of the applied command over [0, tau].
+    pub peak_v: f64,
+    pub peak_w: f64,
+    /// Applied command averaged over the settling second after tau, the reference held at
+    /// the goal (it settles at -d).
+    pub settled_v: f64,
+    pub settled_w: f64,
+    /// Integral of v^2 + w^2 over [0, tau], m^2/s + rad^2/s.
+    pub control_effort: f64,
+}
+
+/// Step-by-step accumulator for [`RunMetrics`].
+#[derive(Debug, Clone, Default)]
+pub struct MetricsAccumulator {
+    sq_sum: f64,
+    samples: usize,
+    peak_v: f64,
+    peak_w: f64,
+    settle_sum: [f64; 2],
+    settle_n: usize,
+    effort: f64,
+}
+
+impl MetricsAccumulator {
+    /// Records the tracking error at a control instant.
+    #[inline]
+    pub fn track(&mut self, z: &Vector2<f64>, zd: &Vector2<f64>) {
+        self.sq_sum += (z - zd).norm_squared();
+        self.samples += 1;
+    }
+    /// Records the command applied over [t, t + dt]; `in_task` marks [0, tau] (peaks, effort),
+    /// `settling` the settling second after it.
+    #[inline]
+    pub fn command(&mut self, v: f64, w: f64, dt: f64, in_task: bool, settling: bool) {
+        if in_task {
+            self.peak_v = self.peak_v.max(v.abs());
+            self.peak_w = self.peak_w.max(w.abs());
+            self.effort += (v * v + w * w) * dt;
+        }
+        if settling {
+            self.settle_sum[0] += v;
+            self.settle_sum[1] += w;
+            self.settle_n += 1;
+        }
+    }
+    /// Final metrics from the true pose at tau.
+    pub fn finish(&self, final_pose: &Pose, plan: &Plan) -> RunMetrics {
+        let z = virtual_point(final_pose, plan.direction, plan.l);
+        let n = self.settle_n.max(1) as f64;
+        RunMetrics {
+            final_point_error_m: (z - plan.goal_point).norm(),
+            final_centre_error_m: (final_pose.position() - plan.goal.position()).norm(),
+            final_orientation_error_deg: wrap(final_pose.theta - plan.goal.theta).to_degrees(),
+            tracking_mse_m2: self.sq_sum / self.samples.max(1) as f64,
+            peak_v: self.peak_v,
+            peak_w: self.peak_w,
+            settled_v: self.settle_sum[0] / n,
+            settled_w: self.settle_sum[1] / n,
+            control_effort: self.effort,
+        }
+    }
+}
+
+impl RunMetrics {
+    /// True when every figure is finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.final_point_error_m,
+            self.final_centre_error_m,
+            self.final_orientation_error_deg,
+            self.tracking_mse_m2,
+            self.peak_v,
+            self.peak_w,
+            self.settled_v,
+            self.settled_w,
+            self.control_effort,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+}

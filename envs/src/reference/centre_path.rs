@@ -1,0 +1,298 @@
+//! The `centre` reference mode (beyond the paper): plan the path of the robot *centre* and feed
+//! its heading forward into the virtual point's reference.
+//!
+//! The paper steers the virtual point along a parabola; under perfect tracking the body then lags
+//! the path tangent by about asin(l * curvature), which sets the final heading error. Here the
+//! centre follows a quintic Hermite curve `c(u)` from the start pose to the goal pose, with the
+//! start and goal headings as end tangents and zero curvature at both ends, and the reference of
+//! the virtual point is `z^d = c(u) + l (cos psi, sin psi)` with `psi` the tangent angle: exactly
+//! the virtual point (2) of a unicycle that follows `c` with `theta + beta = psi`. The heading error
+//! `e = theta + beta - psi` of the zero dynamics then obeys `de/ds = -sin(e)/l + ...`, stable
+//! while the point leads (forward speed along the path), so the body arrives with the goal
+//! heading. `u(t) = 1 - lambda(t)` is the paper's cosine time law.
+//!
+//! Both directions and a grid of end-tangent lengths are tried; candidates that break the speed
+//! limits or cusp are dropped, and the cost prefers short paths with low curvature, weighted
+//! towards the goal.
+
+use super::time_law::CosineLaw;
+use crate::robot::{Direction, Pose};
+use nalgebra::Vector2;
+
+/// Limits the centre planner keeps the reference within (peak centre speed, peak turn rate).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanLimits {
+    pub v_max: f64,
+    pub w_max: f64,
+}
+
+impl Default for PlanLimits {
+    /// Headroom under 1 m/s and 3 rad/s for disturbance rejection and transients.
+    fn default() -> Self {
+        Self {
+            v_max: 0.8,
+            w_max: 2.0,
+        }
+    }
+}
+
+/// A quintic Hermite curve for the centre, in monomial form per coordinate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuinticPath {
+    coef: [Vector2<f64>; 6],
+    pub l: f64,
+    pub law: CosineLaw,
+}
+
+impl QuinticPath {
+    /// Curve from `p0` with tangent `v0` to `p1` with tangent `v1`, zero second derivative at both.
+    pub fn new(
+        p0: Vector2<f64>,
+        v0: Vector2<f64>,
+        p1: Vector2<f64>,
+        v1: Vector2<f64>,
+        l: f64,
+        law: CosineLaw,
+    ) -> Self {
+        let d = p1 - p0;
+        let coef = [
+            p0,
+            v0,
+            Vector2::zeros(),
+            10.0 * d - 6.0 * v0 - 4.0 * v1,
+            -15.0 * d + 8.0 * v0 + 7.0 * v1,
+            6.0 * d - 3.0 * v0 - 3.0 * v1,
+        ];
+        Self { coef, l, law }
+    }
+
+    /// c(u), c'(u), c''(u).
+    pub fn at_u(&self, u: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        let c = &self.coef;
+        let p = c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5]))));
+        let d1 = c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5])));
+        let d2 = 2.0 * c[2] + u * (6.0 * c[3] + u * (12.0 * c[4] + u * 20.0 * c[5]));
+        (p, d1, d2)
+    }
+
+    /// Path parameter u and du/dt at time t (cosine law of (22)/(24)).
+    pub fn u_of_t(&self, t: f64) -> (f64, f64) {
+        let (lam, dlam) = self.law.eval(t);
+        (1.0 - lam, -dlam)
+    }
+
+    /// z^d(t) = c + l (cos psi, sin psi) and its time derivative (virtual point (2) of the
+    /// unicycle that follows c).
+    pub fn eval(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let (u, du) = self.u_of_t(t);
+        let (p, d1, d2) = self.at_u(u);
+        let n2 = d1.norm_squared();
+        let n = n2.sqrt();
+        let tangent = d1 / n;
+        let dpsi_du = (d1.x * d2.y - d1.y * d2.x) / n2;
+        let normal = Vector2::new(-tangent.y, tangent.x);
+        (p + self.l * tangent, du * (d1 + self.l * dpsi_du * normal)) // (2) with theta + beta = psi
+    }
+}
+
+/// Figures of one candidate.
+#[derive(Debug, Clone, Copy)]
+struct Figures {
+    feasible: bool,
+    excess: f64,
+    cost: f64,
+}
+
+/// Samples a candidate on a grid of the path parameter u; du/dt follows from the cosine law
+/// analytically, du/dt = (pi / T) sqrt(u (1 - u)), so limits are checked where they peak.
+fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits) -> Figures {
+    const N: usize = 160;
+    let horizon = path.law.horizon;
+    let (mut length, mut bend, mut excess) = (0.0, 0.0, 0.0);
+    let mut min_speed_u = f64::INFINITY;
+    let mut peak_goal_curv: f64 = 0.0;
+    let h = 1.0 / N as f64;
+    for k in 0..N {
+        let u = (k as f64 + 0.5) * h;
+        let (_, d1, d2) = path.at_u(u);
+        let s = d1.norm();
+        min_speed_u = min_speed_u.min(s);
+        let kappa = (d1.x * d2.y - d1.y * d2.x) / (s * s * s).max(1e-300);
+        let du = std::f64::consts::PI / horizon * (u * (1.0 - u)).sqrt();
+        length += s * h;
+        bend += kappa * kappa * s * h * (0.25 + u * u);
+        if u > 0.8 {
+            peak_goal_curv = peak_goal_curv.max(kappa.abs());
+        }
+        let v = s * du;
+        let w = (kappa * v).abs();
+        excess +=
+            (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
+        excess += (path.l * kappa.abs() - 0.5).max(0.0);
+    }
+    if min_speed_u.is_nan() || min_speed_u <= 2e-2 * scale || !excess.is_finite() {
+        excess = f64::INFINITY; // a cusp: the tangent, and so the heading, is undefined
+    }
+    let cost = length + path.l * scale * bend + 2.0 * scale * path.l * peak_goal_curv;
+    Figures {
+        feasible: excess == 0.0,
+        excess,
+        cost,
+    }
+}
+
+/// A turn on the spot before the path: the point's angle theta + beta runs from `from` to `to`
+/// over [0, duration].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Turn {
+    pub from: f64,
+    pub to: f64,
+    pub duration: f64,
+}
+
+/// Centre-mode plan: the chosen curve and direction (after an optional turn on the spot), or a
+/// turn on the spot alone when the start position is the goal position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CentrePlan {
+    Path {
+        turn: Option<Turn>,
+        path: QuinticPath,
+        direction: Direction,
+    },
+    Rotate {
+        from: f64,
+        to: f64,
+    },
+}
+
+/// Peak turn rate of a turn on the spot before the path, rad/s.
+const TURN_RATE: f64 = 1.0;
+
+/// Plans the centre from `start` to `goal` (pose of the centre, heading included) over `tau`.
+///
+/// Candidates: both directions; initial tangent either the current body axis (no turn) or, after
+/// a turn on the spot, the chord to the goal, the chord +-30 deg, or the mirror of the goal
+/// tangent about the chord (the most circle-like arc); end-tangent lengths on a grid. Feasible
+/// candidates (within `limits`, no cusp) are ranked by cost (length, bending weighted towards the
+/// goal, peak curvature near the goal, time spent turning); otherwise the least infeasible wins.
+pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) -> CentrePlan {
+    let p0 = start.position();
+    let p1 = goal.position();
+    let chord = p1 - p0;
+    let dist = chord.norm();
+    if dist < 1e-6 {
+        return CentrePlan::Rotate {
+            from: start.theta,
+            to: start.theta + crate::angle::wrap(goal.theta - start.theta),
+        };
+    }
+    let chord_angle = chord.y.atan2(chord.x);
+    const GAINS: [f64; 6] = [0.2, 0.35, 0.55, 0.8, 1.1, 1.5];
+    let mut best: Option<(Option<Turn>, QuinticPath, Direction, Figures)> = None;
+    for dir in Direction::ALL {
+        let axis0 = start.theta + dir.beta();
+        let a1 = goal.theta + dir.beta();
+        let mirror = 2.0 * chord_angle - a1;
+        let heads = [
+            axis0,
+            chord_angle,
+            chord_angle + std::f64::consts::FRAC_PI_6,
+            chord_angle - std::f64::consts::FRAC_PI_6,
+            mirror,
+        ];
+        for (hi, &a0) in heads.iter().enumerate() {
+            let turn_angle = crate::angle::wrap(a0 - axis0);
+            let turn = if hi == 0 || turn_angle.abs() < 1e-9 {
+                None
+            } else {
+                let duration =
+                    (std::f64::consts::PI * turn_angle.abs() / (2.0 * TURN_RATE)).min(0.25 * tau);
+                Some(Turn {
+                    from: axis0,
+                    to: axis0 + turn_angle,
+                    duration,
+                })
+            };
+            let t0 = turn.map_or(0.0, |t| t.duration);
+            let law = CosineLaw {
+                t0,
+                horizon: tau - t0,
+            };
+            let e0 = Vector2::new(a0.cos(), a0.sin());
+            let e1 = Vector2::new(a1.cos(), a1.sin());
+            for ga in GAINS {
+                for gb in GAINS {
+                    let path = QuinticPath::new(p0, ga * dist * e0, p1, gb * dist * e1, l, law);
+                    let mut f = assess(&path, dist, limits);
+                    f.cost += turn.map_or(0.0, |t| 0.5 * dist * t.duration / tau * 4.0);
+                    let better = match &best {
+                        None => true,
+                        Some((_, _, _, b)) => match (f.feasible, b.feasible) {
+                            (true, false) => true,
+                            (false, true) => false,
+                            (true, true) => f.cost < b.cost,
+                            (false, false) => {
+                                f.excess < b.excess || (f.excess == b.excess && f.cost < b.cost)
+                            }
+                        },
+                    };
+                    if better {
+                        best = Some((turn, path, dir, f));
+                    }
+                }
+            }
+        }
+    }
+    let (turn, path, direction, _) = best.expect("the grid is not empty");
+    CentrePlan::Path {
+        turn,
+        path,
+        direction,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quintic_meets_end_conditions() {
+        let law = CosineLaw {
+            t0: 0.0,
+            horizon: 30.0,
+        };
+        let (p0, v0, p1, v1) = (
+            Vector2::new(1.0, 2.0),
+            Vector2::new(0.0, 3.0),
+            Vector2::new(-1.0, 0.5),
+            Vector2::new(2.0, -1.0),
+        );
+        let q = QuinticPath::new(p0, v0, p1, v1, 0.1, law);
+        let (a, da, dda) = q.at_u(0.0);
+        let (b, db, ddb) = q.at_u(1.0);
+        assert!((a - p0).norm() < 1e-12 && (da - v0).norm() < 1e-12 && dda.norm() < 1e-12);
+        assert!((b - p1).norm() < 1e-12 && (db - v1).norm() < 1e-12 && ddb.norm() < 1e-12);
+        let h = 1e-6;
+        for k in 1..30 {
+            let t = k as f64;
+            let fd = (q.eval(t + h).0 - q.eval(t - h).0) / (2.0 * h);
+            assert!((fd - q.eval(t).1).norm() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn plan_starts_on_the_robots_own_virtual_point() {
+        let start = Pose::new(3.0, 2.0, std::f64::consts::PI);
+        let goal = Pose::new(0.0, 0.0, 0.0);
+        let CentrePlan::Path {
+            path, direction, ..
+        } = plan(&start, &goal, 30.0, 0.1, &PlanLimits::default())
+        else {
+            panic!()
+        };
+        let z0 = crate::robot::virtual_point(&start, direction, 0.1);
+        assert!((path.eval(0.0).0 - z0).norm() < 1e-12);
+        let zf = crate::robot::virtual_point(&goal, direction, 0.1);
+        assert!((path.eval(30.0).0 - zf).norm() < 1e-12);
+    }
+}
