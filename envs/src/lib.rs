@@ -9,9 +9,11 @@
 pub mod angle;
 pub mod controller;
 pub mod disturbance;
+pub mod episode;
 pub mod metrics;
 pub mod plant;
 pub mod reference;
 pub mod robot;
 pub mod scenario;
 pub mod sim;
+pub mod task;

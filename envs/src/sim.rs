@@ -1,14 +1,12 @@
 //! Closed-loop runs: a scenario, a reference mode and a baseline controller stepped over
 //! [0, tau] at the control period, with metrics and an optional trace.
 
-use crate::controller::{ControlInput, Controller, ControllerKind};
-use crate::metrics::{MetricsAccumulator, RunMetrics};
-use crate::plant::Plant;
-use crate::reference::{plan, Plan, PlanError, PlanLimits, ReferenceMode};
+use crate::controller::{Controller, ControllerKind};
+use crate::episode::Episode;
+use crate::metrics::RunMetrics;
+use crate::reference::{Plan, PlanError, PlanLimits, ReferenceMode};
 use crate::robot::virtual_point;
 use crate::scenario::Scenario;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 /// One row of a run's time series.
@@ -56,10 +54,7 @@ impl Default for RunOptions {
     }
 }
 
-/// Number of control periods in [0, tau].
-pub fn step_count(tau: f64, dt: f64) -> usize {
-    (tau / dt).round().max(1.0) as usize
-}
+pub use crate::episode::step_count;
 
 /// Length of the settling window after tau over which the applied command is averaged, s.
 pub const SETTLE_WINDOW: f64 = 1.0;
@@ -75,73 +70,43 @@ pub fn run(
     mut controller: Controller,
     opts: &RunOptions,
 ) -> Result<RunOutcome, PlanError> {
-    let plan = plan(
-        &scenario.start,
-        &scenario.goal,
-        scenario.tau,
-        scenario.l,
-        opts.mode,
-        &opts.limits,
-    )?;
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let disturbance = scenario.disturbance.realise(&mut rng);
-    let mut plant = Plant::new(scenario.start, disturbance);
+    let mut ep = Episode::new(scenario, opts.mode, &opts.limits, opts.seed)?;
     controller.reset();
-    let dt = scenario.dt;
-    let n = step_count(scenario.tau, dt);
-    let n_total = n + step_count(SETTLE_WINDOW, dt);
-    let mut acc = MetricsAccumulator::default();
+    let n_total = ep.n + step_count(SETTLE_WINDOW, ep.dt);
     let mut trace = opts.record_trace.then(|| Vec::with_capacity(n_total + 1));
-    let mut final_pose = plant.pose;
-    for k in 0..=n_total {
-        let t = k as f64 * dt;
-        let (zd, zd_dot) = plan.eval(t);
-        let z = virtual_point(&plant.pose, plan.direction, plan.l);
-        if k <= n {
-            acc.track(&z, &zd);
-        }
-        if k == n {
-            final_pose = plant.pose;
-        }
-        let (v, w) = if k < n_total {
-            let measured = scenario.noise.measure(&plant.pose, &mut rng);
-            let input = ControlInput {
-                pose: measured,
-                direction: plan.direction,
-                l: plan.l,
-                zd,
-                zd_dot,
-                dt,
-            };
-            controller.control(&input)
-        } else {
-            (f64::NAN, f64::NAN)
-        };
+    while ep.k < n_total {
+        let (v, w) = ep.baseline_command(&mut controller);
         if let Some(tr) = trace.as_mut() {
-            let p = plant.pose;
-            tr.push(TraceRow {
-                t,
-                x: p.x,
-                y: p.y,
-                theta: p.theta,
-                z1: z.x,
-                z2: z.y,
-                zd1: zd.x,
-                zd2: zd.y,
-                v,
-                w,
-            });
+            tr.push(row(&ep, v, w));
         }
-        if k < n_total {
-            acc.command(v, w, dt, k < n, k >= n);
-            plant.step(v, w, dt);
-        }
+        ep.advance(v, w);
     }
-    let metrics = acc.finish(&final_pose, &plan);
+    if let Some(tr) = trace.as_mut() {
+        tr.push(row(&ep, f64::NAN, f64::NAN));
+    }
+    let metrics = ep.metrics().expect("the run reached tau");
     Ok(RunOutcome {
-        plan,
+        plan: ep.plan,
         controller: controller.kind(),
         metrics,
         trace,
     })
+}
+
+fn row(ep: &Episode, v: f64, w: f64) -> TraceRow {
+    let p = ep.plant.pose;
+    let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
+    let (zd, _) = ep.reference();
+    TraceRow {
+        t: ep.t(),
+        x: p.x,
+        y: p.y,
+        theta: p.theta,
+        z1: z.x,
+        z2: z.y,
+        zd1: zd.x,
+        zd2: zd.y,
+        v,
+        w,
+    }
 }

@@ -282,17 +282,25 @@ mod tests {
 
     #[test]
     fn plan_starts_on_the_robots_own_virtual_point() {
-        let start = Pose::new(3.0, 2.0, std::f64::consts::PI);
-        let goal = Pose::new(0.0, 0.0, 0.0);
-        let CentrePlan::Path {
-            path, direction, ..
-        } = plan(&start, &goal, 30.0, 0.1, &PlanLimits::default())
-        else {
-            panic!()
-        };
-        let z0 = crate::robot::virtual_point(&start, direction, 0.1);
-        assert!((path.eval(0.0).0 - z0).norm() < 1e-12);
-        let zf = crate::robot::virtual_point(&goal, direction, 0.1);
-        assert!((path.eval(30.0).0 - zf).norm() < 1e-12);
+        use crate::reference::{plan, ReferenceMode};
+        for (th0, thf) in [(std::f64::consts::PI, 0.0), (0.0, 0.0), (1.0, 4.0)] {
+            let start = Pose::new(3.0, 2.0, th0);
+            let goal = Pose::new(0.0, 0.0, thf);
+            let p = plan(
+                &start,
+                &goal,
+                30.0,
+                0.1,
+                ReferenceMode::Centre,
+                &PlanLimits::default(),
+            )
+            .unwrap();
+            let z0 = crate::robot::virtual_point(&start, p.direction, 0.1);
+            assert!((p.eval(0.0).0 - z0).norm() < 1e-12);
+            assert!(p.eval(0.0).1.norm() < 1e-12, "starts at rest");
+            let zf = crate::robot::virtual_point(&goal, p.direction, 0.1);
+            assert!((p.eval(30.0).0 - zf).norm() < 1e-12);
+            assert!((p.expected_final_centre() - goal.position()).norm() < 1e-12);
+        }
     }
 }

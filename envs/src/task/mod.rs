@@ -1,0 +1,349 @@
+//! The pose-regulation task served to learners: fixed-time pose regulation of the perturbed
+//! robot, with the paper's controllers available as server-side baselines.
+//!
+//! | | |
+//! |---|---|
+//! | Action | `Box(-1, 1, (2,), float32)`: (v / v_max, w / w_max); clipped to [-1, 1]; the disturbance adds after saturation, as in (1) |
+//! | Observation | `Box(float32)`, entries in [`spec::space_spec`]: goal-frame pose, heading error as cos/sin, time to go, applied velocities, optionally the baseline reference |
+//! | Reward | see [`reward`]: dense pose-error and effort shaping, terminal pose-error term |
+//! | Start | seeded: start uniform in goal + [-h, h]^2 with any heading, goal heading uniform in [0, 2pi), disturbance from the configured model; reset options fix any of them |
+//! | Termination | t = tau (time to go is observed), or the centre leaves the arena disc; `truncated` is left to wrappers |
+//!
+//! Same seed and options give a bit-identical episode. The random start/goal draws use their own
+//! stream of the seed; the disturbance and noise use the seed exactly as `wmr-server baseline
+//! --seed` does, so a fixed scenario stepped here with a baseline gives that command's metrics.
+
+pub mod config;
+pub mod options;
+pub mod reward;
+pub mod spec;
+
+pub use config::{RewardWeights, TaskConfig};
+pub use options::{DisturbanceOption, ResetOptions};
+pub use spec::{space_spec, SpaceEntry, SpaceSpec};
+
+use crate::angle::wrap;
+use crate::controller::{
+    ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains,
+};
+use crate::episode::Episode;
+use crate::metrics::RunMetrics;
+use crate::reference::{PlanError, PlanLimits};
+use crate::robot::{virtual_point, Pose};
+use crate::scenario::{self, Scenario};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// What drives one step: the learner's normalised action or a server-side baseline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action {
+    /// (v / v_max, w / w_max), clipped to [-1, 1].
+    Agent([f32; 2]),
+    /// The paper's PI (6) or STC (13) tracking the reference planned at reset.
+    Baseline(ControllerKind),
+}
+
+/// Result of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    pub reward: f32,
+    pub terminated: bool,
+    pub truncated: bool,
+    /// The command applied, normalised like the action.
+    pub applied: [f32; 2],
+}
+
+/// Why a reset or step was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TaskError {
+    #[error("step before reset: call reset first")]
+    NotReset,
+    #[error("step after the episode ended: call reset")]
+    EpisodeOver,
+    #[error("action {index} is not finite ({value})")]
+    NonFiniteAction { index: usize, value: f32 },
+    #[error("observation buffer has length {got}, expected {expected}")]
+    BadBuffer { got: usize, expected: usize },
+    #[error("{0}")]
+    InvalidOption(String),
+    #[error("{0}")]
+    InvalidConfig(String),
+    #[error("planning failed: {0}")]
+    Plan(#[from] PlanError),
+}
+
+/// Metrics of a finished episode, as `wmr-server baseline` computes them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    pub final_point_error_m: f64,
+    pub final_centre_error_m: f64,
+    pub final_orientation_error_deg: f64,
+    pub tracking_mse_m2: f64,
+    pub peak_v: f64,
+    pub peak_w: f64,
+    pub control_effort: f64,
+    /// Control periods stepped.
+    pub steps: usize,
+    pub left_arena: bool,
+    /// Reference mode, direction and trajectory of the baseline plan.
+    pub reference: String,
+    pub direction: String,
+    pub trajectory: String,
+}
+
+impl EpisodeMetrics {
+    fn new(m: &RunMetrics, ep: &Episode, left_arena: bool) -> Self {
+        Self {
+            final_point_error_m: m.final_point_error_m,
+            final_centre_error_m: m.final_centre_error_m,
+            final_orientation_error_deg: m.final_orientation_error_deg,
+            tracking_mse_m2: m.tracking_mse_m2,
+            peak_v: m.peak_v,
+            peak_w: m.peak_w,
+            control_effort: m.control_effort,
+            steps: ep.k,
+            left_arena,
+            reference: ep.plan.mode.name().into(),
+            direction: ep.plan.direction.name().into(),
+            trajectory: ep.plan.trajectory.label().into(),
+        }
+    }
+}
+
+/// One environment of the task.
+#[derive(Debug, Clone)]
+pub struct PoseEnv {
+    cfg: TaskConfig,
+    obs_dim: usize,
+    episode: Option<Episode>,
+    pi: Controller,
+    stc: Controller,
+    applied: [f64; 2],
+    ended: bool,
+    left_arena: bool,
+    metrics: Option<EpisodeMetrics>,
+}
+
+impl PoseEnv {
+    /// A new environment; it must be reset before the first step.
+    pub fn new(cfg: TaskConfig) -> Result<Self, TaskError> {
+        cfg.validate().map_err(TaskError::InvalidConfig)?;
+        let limits = ActuatorLimits {
+            v_max: cfg.v_max,
+            w_max: cfg.w_max,
+        };
+        Ok(Self {
+            obs_dim: space_spec(&cfg).observation.len(),
+            pi: Controller::Pi(PiController::new(PiGains::default(), limits)),
+            stc: Controller::Stc(StcController::new(StcGains::default(), limits)),
+            cfg,
+            episode: None,
+            applied: [0.0; 2],
+            ended: false,
+            left_arena: false,
+            metrics: None,
+        })
+    }
+
+    /// Length of the observation vector.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// The session configuration.
+    pub fn config(&self) -> &TaskConfig {
+        &self.cfg
+    }
+
+    /// The current episode, if reset.
+    pub fn episode(&self) -> Option<&Episode> {
+        self.episode.as_ref()
+    }
+
+    /// The scenario an episode with this seed and these options runs.
+    pub fn scenario_for(&self, seed: u64, opts: &ResetOptions) -> Result<Scenario, TaskError> {
+        let cfg = &self.cfg;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1); // start/goal draws apart from the disturbance/noise stream
+        let mut s = match &opts.scenario {
+            Some(name) => scenario::by_name(name).map_err(TaskError::InvalidOption)?,
+            None => {
+                let gh = cfg.goal_half_width;
+                let gx = if gh > 0.0 {
+                    rng.gen_range(-gh..=gh)
+                } else {
+                    0.0
+                };
+                let gy = if gh > 0.0 {
+                    rng.gen_range(-gh..=gh)
+                } else {
+                    0.0
+                };
+                let goal = Pose::new(gx, gy, rng.gen_range(0.0..2.0 * PI));
+                let h = cfg.start_half_width;
+                let (sx, sy) = if h > 0.0 {
+                    (rng.gen_range(-h..=h), rng.gen_range(-h..=h))
+                } else {
+                    (0.0, 0.0)
+                };
+                let start = Pose::new(gx + sx, gy + sy, rng.gen_range(-PI..PI));
+                Scenario {
+                    name: format!("random-{seed}"),
+                    start,
+                    goal,
+                    tau: cfg.tau,
+                    dt: cfg.control_period,
+                    l: cfg.l,
+                    disturbance: cfg.disturbance.clone(),
+                    noise: cfg.noise,
+                }
+            }
+        };
+        let pose = |p: [f64; 3]| Pose::new(p[0], p[1], p[2].to_radians());
+        if let Some(p) = opts.start {
+            s.start = pose(p);
+        }
+        if let Some(p) = opts.goal {
+            s.goal = pose(p);
+        }
+        if let Some(t) = opts.tau {
+            s.tau = t;
+        }
+        if let Some(dt) = opts.control_period {
+            s.dt = dt;
+        }
+        if let Some(d) = &opts.disturbance {
+            s.disturbance = d.model();
+        }
+        if let Some(n) = opts.noise {
+            s.noise = n;
+        }
+        s.validate()
+            .map_err(|e| TaskError::InvalidOption(format!("reset options: {e}")))?;
+        Ok(s)
+    }
+
+    /// Starts an episode and writes its first observation.
+    pub fn reset(
+        &mut self,
+        seed: u64,
+        opts: &ResetOptions,
+        obs: &mut [f32],
+    ) -> Result<(), TaskError> {
+        self.check_buffer(obs)?;
+        let s = self.scenario_for(seed, opts)?;
+        let mode = opts.reference.unwrap_or(self.cfg.reference);
+        let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
+        self.episode = Some(ep);
+        self.pi.reset();
+        self.stc.reset();
+        self.applied = [0.0; 2];
+        self.ended = false;
+        self.left_arena = false;
+        self.metrics = None;
+        self.write_obs(obs);
+        Ok(())
+    }
+
+    /// Applies one control period and writes the next observation.
+    pub fn step(&mut self, action: Action, obs: &mut [f32]) -> Result<StepOutcome, TaskError> {
+        self.check_buffer(obs)?;
+        if self.episode.is_none() {
+            return Err(TaskError::NotReset);
+        }
+        if self.ended {
+            return Err(TaskError::EpisodeOver);
+        }
+        let (v_max, w_max) = (self.cfg.v_max, self.cfg.w_max);
+        let ep = self.episode.as_mut().expect("checked");
+        let (v, w) = match action {
+            Action::Agent(a) => {
+                for (index, &value) in a.iter().enumerate() {
+                    if !value.is_finite() {
+                        return Err(TaskError::NonFiniteAction { index, value });
+                    }
+                }
+                (
+                    f64::from(a[0]).clamp(-1.0, 1.0) * v_max,
+                    f64::from(a[1]).clamp(-1.0, 1.0) * w_max,
+                )
+            }
+            Action::Baseline(ControllerKind::Pi) => ep.baseline_command(&mut self.pi),
+            Action::Baseline(ControllerKind::Stc) => ep.baseline_command(&mut self.stc),
+        };
+        let a = [v / v_max, w / w_max];
+        ep.advance(v, w);
+        self.applied = a;
+        let pose = ep.plant.pose;
+        let goal = ep.plan.goal;
+        let dist = (pose.position() - goal.position()).norm();
+        let e = wrap(pose.theta - goal.theta);
+        let left = dist > self.cfg.arena_radius;
+        let terminated = ep.done() || left;
+        let mut r = reward::dense(&self.cfg.reward, dist, e, a, ep.dt, ep.plan.tau);
+        if terminated {
+            r += reward::terminal(&self.cfg.reward, dist, e, left);
+            let m = ep.metrics().unwrap_or_else(|| ep.metrics_now());
+            self.metrics = Some(EpisodeMetrics::new(&m, ep, left));
+            self.ended = true;
+            self.left_arena = left;
+        }
+        self.write_obs(obs);
+        Ok(StepOutcome {
+            reward: r as f32,
+            terminated,
+            truncated: false,
+            applied: [a[0] as f32, a[1] as f32],
+        })
+    }
+
+    /// Metrics of the episode that just ended (None while it runs).
+    pub fn episode_metrics(&self) -> Option<&EpisodeMetrics> {
+        self.metrics.as_ref()
+    }
+
+    fn check_buffer(&self, obs: &[f32]) -> Result<(), TaskError> {
+        if obs.len() != self.obs_dim {
+            return Err(TaskError::BadBuffer {
+                got: obs.len(),
+                expected: self.obs_dim,
+            });
+        }
+        Ok(())
+    }
+
+    fn write_obs(&self, obs: &mut [f32]) {
+        let ep = self.episode.as_ref().expect("reset");
+        let m = ep.measured;
+        let g = ep.plan.goal;
+        let (s, c) = g.theta.sin_cos();
+        let to_goal = |dx: f64, dy: f64| (c * dx + s * dy, -s * dx + c * dy);
+        let pb = f64::from(spec::position_bound(&self.cfg));
+        let (xg, yg) = to_goal(m.x - g.x, m.y - g.y);
+        let e = m.theta - g.theta;
+        let ttg = ((ep.plan.tau - ep.t()) / ep.plan.tau).clamp(0.0, 1.0);
+        obs[0] = xg.clamp(-pb, pb) as f32;
+        obs[1] = yg.clamp(-pb, pb) as f32;
+        obs[2] = e.cos() as f32;
+        obs[3] = e.sin() as f32;
+        obs[4] = ttg as f32;
+        obs[5] = self.applied[0].clamp(-1.0, 1.0) as f32;
+        obs[6] = self.applied[1].clamp(-1.0, 1.0) as f32;
+        if self.cfg.include_reference {
+            let (zd, dzd) = ep.reference();
+            let z = virtual_point(&m, ep.plan.direction, ep.plan.l);
+            let (rx, ry) = to_goal(zd.x - z.x, zd.y - z.y);
+            let (vx, vy) = to_goal(dzd.x, dzd.y);
+            let vb = f64::from(spec::REF_SPEED_BOUND);
+            obs[7] = rx.clamp(-pb, pb) as f32;
+            obs[8] = ry.clamp(-pb, pb) as f32;
+            obs[9] = vx.clamp(-vb, vb) as f32;
+            obs[10] = vy.clamp(-vb, vb) as f32;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,143 @@
+//! The observation and action spaces, declared once here and served to clients as data, so
+//! Python never restates a bound.
+
+use super::config::TaskConfig;
+use serde::{Deserialize, Serialize};
+
+/// One entry of a Box space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpaceEntry {
+    pub name: String,
+    pub unit: String,
+    pub low: f32,
+    pub high: f32,
+    pub description: String,
+}
+
+/// Observation and action spaces of a session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpaceSpec {
+    pub observation: Vec<SpaceEntry>,
+    pub action: Vec<SpaceEntry>,
+    /// Episode length in steps, round(tau / control_period) for the session defaults.
+    pub episode_steps: usize,
+    pub control_period: f64,
+    pub tau: f64,
+}
+
+/// Clip bound for speeds of the reference in the observation, m/s.
+pub const REF_SPEED_BOUND: f32 = 10.0;
+
+fn entry(name: &str, unit: &str, low: f32, high: f32, description: &str) -> SpaceEntry {
+    SpaceEntry {
+        name: name.into(),
+        unit: unit.into(),
+        low,
+        high,
+        description: description.into(),
+    }
+}
+
+/// Position bound of the observation: twice the arena radius (values are clipped to it).
+pub fn position_bound(cfg: &TaskConfig) -> f32 {
+    (2.0 * cfg.arena_radius) as f32
+}
+
+/// The spaces for a configuration.
+pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
+    let p = position_bound(cfg);
+    let mut observation = vec![
+        entry(
+            "x_goal",
+            "m",
+            -p,
+            p,
+            "robot centre x in the goal frame (goal at the origin, x along the goal heading)",
+        ),
+        entry("y_goal", "m", -p, p, "robot centre y in the goal frame"),
+        entry(
+            "cos_heading_error",
+            "1",
+            -1.0,
+            1.0,
+            "cos(theta - theta_goal)",
+        ),
+        entry(
+            "sin_heading_error",
+            "1",
+            -1.0,
+            1.0,
+            "sin(theta - theta_goal)",
+        ),
+        entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"),
+        entry(
+            "v_applied",
+            "1",
+            -1.0,
+            1.0,
+            "translational velocity applied over the last step / v_max",
+        ),
+        entry(
+            "w_applied",
+            "1",
+            -1.0,
+            1.0,
+            "rotational velocity applied over the last step / w_max",
+        ),
+    ];
+    if cfg.include_reference {
+        observation.extend([
+            entry(
+                "ref_dx_goal",
+                "m",
+                -p,
+                p,
+                "baseline reference z^d(t) minus the virtual point z, goal frame x",
+            ),
+            entry(
+                "ref_dy_goal",
+                "m",
+                -p,
+                p,
+                "baseline reference z^d(t) minus the virtual point z, goal frame y",
+            ),
+            entry(
+                "ref_vx_goal",
+                "m/s",
+                -REF_SPEED_BOUND,
+                REF_SPEED_BOUND,
+                "dz^d/dt, goal frame x",
+            ),
+            entry(
+                "ref_vy_goal",
+                "m/s",
+                -REF_SPEED_BOUND,
+                REF_SPEED_BOUND,
+                "dz^d/dt, goal frame y",
+            ),
+        ]);
+    }
+    let action = vec![
+        entry(
+            "v",
+            "v_max",
+            -1.0,
+            1.0,
+            "translational velocity command, scaled by v_max (m/s)",
+        ),
+        entry(
+            "w",
+            "w_max",
+            -1.0,
+            1.0,
+            "rotational velocity command, scaled by w_max (rad/s)",
+        ),
+    ];
+    SpaceSpec {
+        observation,
+        action,
+        episode_steps: crate::episode::step_count(cfg.tau, cfg.control_period),
+        control_period: cfg.control_period,
+        tau: cfg.tau,
+    }
+}
