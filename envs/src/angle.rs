@@ -31,10 +31,7 @@ mod tests {
             let a = k as f64 * 0.7;
             let w = wrap(a);
             assert!(w > -PI - 1e-12 && w <= PI + 1e-12, "{a} -> {w}");
-            assert!(
-                ((a - w) / (2.0 * PI)).fract().abs() < 1e-9
-                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9
-            );
+            assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-9 || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9);
         }
         assert_eq!(wrap(PI), PI);
         assert!((wrap(-PI) - PI).abs() < 1e-12);

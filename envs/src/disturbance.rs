@@ -20,19 +20,14 @@ pub enum DisturbanceModel {
     /// Constant d, as in the paper (Sec. V: d = (0.1, -0.1)).
     Constant { d: [f64; 2] },
     /// Constant offset plus a sum of sinusoids (a time-varying d, future work 2 of the paper).
-    Sinusoids {
-        offset: [f64; 2],
-        terms: Vec<Sinusoid>,
-    },
+    Sinusoids { offset: [f64; 2], terms: Vec<Sinusoid> },
     /// A constant d drawn uniformly per episode from [low, high] (componentwise), from the seed.
     RandomConstant { low: [f64; 2], high: [f64; 2] },
 }
 
 impl Default for DisturbanceModel {
     fn default() -> Self {
-        DisturbanceModel::Constant {
-            d: PAPER_DISTURBANCE,
-        }
+        DisturbanceModel::Constant { d: PAPER_DISTURBANCE }
     }
 }
 
@@ -43,10 +38,7 @@ pub const PAPER_DISTURBANCE: [f64; 2] = [0.1, -0.1];
 #[derive(Debug, Clone, PartialEq)]
 pub enum Disturbance {
     Constant([f64; 2]),
-    Sinusoids {
-        offset: [f64; 2],
-        terms: Vec<Sinusoid>,
-    },
+    Sinusoids { offset: [f64; 2], terms: Vec<Sinusoid> },
 }
 
 impl DisturbanceModel {
@@ -54,18 +46,13 @@ impl DisturbanceModel {
     pub fn realise<R: Rng>(&self, rng: &mut R) -> Disturbance {
         match self {
             DisturbanceModel::Constant { d } => Disturbance::Constant(*d),
-            DisturbanceModel::Sinusoids { offset, terms } => Disturbance::Sinusoids {
-                offset: *offset,
-                terms: terms.clone(),
-            },
+            DisturbanceModel::Sinusoids { offset, terms } => {
+                Disturbance::Sinusoids { offset: *offset, terms: terms.clone() }
+            }
             DisturbanceModel::RandomConstant { low, high } => {
                 let mut d = [0.0; 2];
                 for i in 0..2 {
-                    d[i] = if high[i] > low[i] {
-                        rng.gen_range(low[i]..=high[i])
-                    } else {
-                        low[i]
-                    };
+                    d[i] = if high[i] > low[i] { rng.gen_range(low[i]..=high[i]) } else { low[i] };
                 }
                 Disturbance::Constant(d)
             }
@@ -76,16 +63,13 @@ impl DisturbanceModel {
     pub fn validate(&self) -> Result<(), String> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         match self {
-            DisturbanceModel::Constant { d } if !finite(d) => {
-                Err("disturbance d must be finite".into())
-            }
+            DisturbanceModel::Constant { d } if !finite(d) => Err("disturbance d must be finite".into()),
             DisturbanceModel::Sinusoids { offset, terms } => {
                 if !finite(offset) {
                     return Err("disturbance offset must be finite".into());
                 }
                 for (i, t) in terms.iter().enumerate() {
-                    if !finite(&t.amplitude) || !t.frequency_hz.is_finite() || !t.phase.is_finite()
-                    {
+                    if !finite(&t.amplitude) || !t.frequency_hz.is_finite() || !t.phase.is_finite() {
                         return Err(format!("disturbance term {i} must be finite"));
                     }
                 }
@@ -182,18 +166,13 @@ mod tests {
 
     #[test]
     fn random_constant_is_seeded_and_in_range() {
-        let m = DisturbanceModel::RandomConstant {
-            low: [-0.2, -0.3],
-            high: [0.2, 0.1],
-        };
+        let m = DisturbanceModel::RandomConstant { low: [-0.2, -0.3], high: [0.2, 0.1] };
         let a = m.realise(&mut ChaCha8Rng::seed_from_u64(7));
         let b = m.realise(&mut ChaCha8Rng::seed_from_u64(7));
         let c = m.realise(&mut ChaCha8Rng::seed_from_u64(8));
         assert_eq!(a, b);
         assert_ne!(a, c);
-        let Disturbance::Constant(d) = a else {
-            panic!()
-        };
+        let Disturbance::Constant(d) = a else { panic!() };
         assert!((-0.2..=0.2).contains(&d[0]) && (-0.3..=0.1).contains(&d[1]));
     }
 
@@ -201,21 +180,12 @@ mod tests {
     fn sinusoids_vary_and_constant_does_not() {
         let s = DisturbanceModel::Sinusoids {
             offset: [0.1, 0.0],
-            terms: vec![Sinusoid {
-                amplitude: [0.05, 0.02],
-                frequency_hz: 0.5,
-                phase: 0.0,
-            }],
+            terms: vec![Sinusoid { amplitude: [0.05, 0.02], frequency_hz: 0.5, phase: 0.0 }],
         }
         .realise(&mut ChaCha8Rng::seed_from_u64(0));
         assert!(!s.is_constant());
         assert!((s.at(0.5)[0] - 0.15).abs() < 1e-12);
         assert!(Disturbance::Constant([1.0, 2.0]).is_constant());
-        assert!(DisturbanceModel::RandomConstant {
-            low: [1.0, 0.0],
-            high: [0.0, 0.0]
-        }
-        .validate()
-        .is_err());
+        assert!(DisturbanceModel::RandomConstant { low: [1.0, 0.0], high: [0.0, 0.0] }.validate().is_err());
     }
 }

@@ -39,20 +39,8 @@ pub struct Episode {
 impl Episode {
     /// Plans the reference and starts the robot at the scenario's start. `seed` drives the
     /// disturbance draw, then the sensor noise, in that order.
-    pub fn new(
-        scenario: &Scenario,
-        mode: ReferenceMode,
-        limits: &PlanLimits,
-        seed: u64,
-    ) -> Result<Self, PlanError> {
-        let plan = plan(
-            &scenario.start,
-            &scenario.goal,
-            scenario.tau,
-            scenario.l,
-            mode,
-            limits,
-        )?;
+    pub fn new(scenario: &Scenario, mode: ReferenceMode, limits: &PlanLimits, seed: u64) -> Result<Self, PlanError> {
+        let plan = plan(&scenario.start, &scenario.goal, scenario.tau, scenario.l, mode, limits)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let disturbance = scenario.disturbance.realise(&mut rng);
         let plant = Plant::new(scenario.start, disturbance);
@@ -107,16 +95,12 @@ impl Episode {
     /// Past tau (a settling window) the reference stays at the goal and metrics stay frozen,
     /// except the settled command.
     pub fn advance(&mut self, v: f64, w: f64) {
-        self.acc
-            .command(v, w, self.dt, self.k < self.n, self.k >= self.n);
+        self.acc.command(v, w, self.dt, self.k < self.n, self.k >= self.n);
         self.plant.step(v, w, self.dt);
         self.k += 1;
         if self.k <= self.n {
             let (zd, _) = self.reference();
-            self.acc.track(
-                &virtual_point(&self.plant.pose, self.plan.direction, self.plan.l),
-                &zd,
-            );
+            self.acc.track(&virtual_point(&self.plant.pose, self.plan.direction, self.plan.l), &zd);
         }
         if self.k == self.n {
             self.final_pose = Some(self.plant.pose);

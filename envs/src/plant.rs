@@ -18,11 +18,7 @@ pub struct Plant {
 impl Plant {
     /// A robot at `pose` at t = 0.
     pub fn new(pose: Pose, disturbance: Disturbance) -> Self {
-        Self {
-            pose,
-            t: 0.0,
-            disturbance,
-        }
+        Self { pose, t: 0.0, disturbance }
     }
 
     /// Applies the physical command (v, w) for `dt`; the disturbance adds to it as in (1).
@@ -68,11 +64,7 @@ mod tests {
         // time-varying: 50 ms steps agree with 1 ms steps to RK4 accuracy
         let dist = Disturbance::Sinusoids {
             offset: [0.0, 0.0],
-            terms: vec![Sinusoid {
-                amplitude: [0.1, 0.2],
-                frequency_hz: 0.3,
-                phase: 0.1,
-            }],
+            terms: vec![Sinusoid { amplitude: [0.1, 0.2], frequency_hz: 0.3, phase: 0.1 }],
         };
         let mut c = Plant::new(Pose::new(0.0, 0.0, 0.3), dist.clone());
         let mut d = Plant::new(Pose::new(0.0, 0.0, 0.3), dist);

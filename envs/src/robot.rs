@@ -96,11 +96,7 @@ pub fn integrate_arc(pose: &Pose, v_eff: f64, w_eff: f64, dt: f64) -> Pose {
     let dth = w_eff * dt;
     // sin(th+dth) - sin(th) = 2 cos(th + dth/2) sin(dth/2); a series keeps small dth exact.
     let half = 0.5 * dth;
-    let sinc = if half.abs() < 1e-4 {
-        1.0 - half * half / 6.0
-    } else {
-        half.sin() / half
-    };
+    let sinc = if half.abs() < 1e-4 { 1.0 - half * half / 6.0 } else { half.sin() / half };
     let (sm, cm) = (pose.theta + half).sin_cos();
     let dist = v_eff * dt * sinc;
     Pose {
@@ -118,8 +114,7 @@ pub fn integrate_rk4(pose: &Pose, t0: f64, dt: f64, inputs: &dyn Fn(f64) -> (f64
         unicycle_rhs(p[2], v, w) // (1)
     };
     let p0 = [pose.x, pose.y, pose.theta];
-    let add =
-        |p: [f64; 3], k: [f64; 3], h: f64| [p[0] + h * k[0], p[1] + h * k[1], p[2] + h * k[2]];
+    let add = |p: [f64; 3], k: [f64; 3], h: f64| [p[0] + h * k[0], p[1] + h * k[1], p[2] + h * k[2]];
     let k1 = f(p0, t0);
     let k2 = f(add(p0, k1, dt / 2.0), t0 + dt / 2.0);
     let k3 = f(add(p0, k2, dt / 2.0), t0 + dt / 2.0);

@@ -34,9 +34,7 @@ impl Scenario {
             tau: PAPER_TAU,
             dt: PAPER_DT,
             l: PAPER_L,
-            disturbance: DisturbanceModel::Constant {
-                d: PAPER_DISTURBANCE,
-            },
+            disturbance: DisturbanceModel::Constant { d: PAPER_DISTURBANCE },
             noise: PoseNoise::default(),
         }
     }
@@ -69,16 +67,8 @@ fn deg(x: f64, y: f64, th: f64) -> Pose {
 }
 
 /// Names of the paper's eight cases, in the order of Figs. 4 and 7.
-pub const PAPER_NAMES: [&str; 8] = [
-    "fig4-theta0",
-    "fig4-theta150",
-    "fig4-theta220",
-    "fig4-theta315",
-    "fig7-p1",
-    "fig7-p2",
-    "fig7-p3",
-    "fig7-p4",
-];
+pub const PAPER_NAMES: [&str; 8] =
+    ["fig4-theta0", "fig4-theta150", "fig4-theta220", "fig4-theta315", "fig7-p1", "fig7-p2", "fig7-p3", "fig7-p4"];
 
 /// Final orientation errors the paper reports for its eight cases (Sec. V), degrees, by name.
 pub fn paper_reported_error_deg(name: &str) -> Option<f64> {
@@ -90,11 +80,7 @@ pub fn paper_reported_error_deg(name: &str) -> Option<f64> {
 pub fn paper_stated_direction(name: &str) -> Option<crate::robot::Direction> {
     use crate::robot::Direction::*;
     let i = PAPER_NAMES.iter().position(|n| *n == name)?;
-    Some(
-        [
-            Backward, Forward, Forward, Forward, Backward, Backward, Forward, Forward,
-        ][i],
-    )
+    Some([Backward, Forward, Forward, Forward, Backward, Backward, Forward, Forward][i])
 }
 
 /// One of the paper's cases by name: Fig. 4 (start (3 m, 2 m, 180 deg), four goal headings) and
@@ -117,20 +103,12 @@ pub fn paper(name: &str) -> Option<Scenario> {
 
 /// The paper suite: all eight cases.
 pub fn paper_suite() -> Vec<Scenario> {
-    PAPER_NAMES
-        .iter()
-        .map(|n| paper(n).expect("known name"))
-        .collect()
+    PAPER_NAMES.iter().map(|n| paper(n).expect("known name")).collect()
 }
 
 /// Looks a scenario up by name, with an error that lists the known names.
 pub fn by_name(name: &str) -> Result<Scenario, String> {
-    paper(name).ok_or_else(|| {
-        format!(
-            "unknown scenario '{name}' (known: {})",
-            PAPER_NAMES.join(", ")
-        )
-    })
+    paper(name).ok_or_else(|| format!("unknown scenario '{name}' (known: {})", PAPER_NAMES.join(", ")))
 }
 
 /// Seeded random scenarios for the goal at the origin: start position uniform in
@@ -225,8 +203,7 @@ impl ScenarioSpec {
 
 /// Parses a scenario file's text; errors carry serde's line and column or the bad field.
 pub fn parse_file(text: &str) -> Result<Vec<Scenario>, String> {
-    let f: ScenarioFile =
-        serde_json::from_str(text).map_err(|e| format!("invalid scenario file: {e}"))?;
+    let f: ScenarioFile = serde_json::from_str(text).map_err(|e| format!("invalid scenario file: {e}"))?;
     if f.scenarios.is_empty() {
         return Err("invalid scenario file: 'scenarios' is empty".into());
     }
@@ -250,19 +227,14 @@ mod tests {
     fn file_defaults_and_errors() {
         let s = parse_file(r#"{"scenarios": [{"name": "a", "start": [1, 2, 90]}, {"name": "b", "start": [1, 2, 0], "goal": [1, 1, 45], "tau": 10, "disturbance": [0, 0]}]}"#).unwrap();
         assert_eq!(s[0].tau, 30.0);
-        assert_eq!(
-            s[0].disturbance,
-            DisturbanceModel::Constant { d: [0.1, -0.1] }
-        );
+        assert_eq!(s[0].disturbance, DisturbanceModel::Constant { d: [0.1, -0.1] });
         assert_eq!(s[1].goal.y, 1.0);
         assert_eq!(s[1].tau, 10.0);
-        let e = parse_file(r#"{"scenarios": [{"name": "a", "start": [1, 2, 90], "tua": 3}]}"#)
-            .unwrap_err();
+        let e = parse_file(r#"{"scenarios": [{"name": "a", "start": [1, 2, 90], "tua": 3}]}"#).unwrap_err();
         assert!(e.contains("tua"), "{e}");
         let e = parse_file(r#"{"scenarios": [{"name": "a", "start": [1, 2]}]}"#).unwrap_err();
         assert!(e.contains("invalid scenario file"), "{e}");
-        let e = parse_file(r#"{"scenarios": [{"name": "neg", "start": [1, 2, 0], "tau": -1}]}"#)
-            .unwrap_err();
+        let e = parse_file(r#"{"scenarios": [{"name": "neg", "start": [1, 2, 0], "tau": -1}]}"#).unwrap_err();
         assert!(e.contains("neg") && e.contains("tau"), "{e}");
         assert!(parse_file("not json").is_err());
     }

@@ -45,12 +45,7 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        Self {
-            mode: ReferenceMode::Paper,
-            limits: PlanLimits::default(),
-            seed: 0,
-            record_trace: false,
-        }
+        Self { mode: ReferenceMode::Paper, limits: PlanLimits::default(), seed: 0, record_trace: false }
     }
 }
 
@@ -65,11 +60,7 @@ pub const SETTLE_WINDOW: f64 = 1.0;
 /// Final errors are taken at t = tau and the tracking MSE over the control instants of [0, tau];
 /// the run then goes on for [`SETTLE_WINDOW`] with the reference held at the goal, and the
 /// command averaged over that last second is the settled (v, w), which rejects d when it is -d.
-pub fn run(
-    scenario: &Scenario,
-    mut controller: Controller,
-    opts: &RunOptions,
-) -> Result<RunOutcome, PlanError> {
+pub fn run(scenario: &Scenario, mut controller: Controller, opts: &RunOptions) -> Result<RunOutcome, PlanError> {
     let mut ep = Episode::new(scenario, opts.mode, &opts.limits, opts.seed)?;
     controller.reset();
     let n_total = ep.n + step_count(SETTLE_WINDOW, ep.dt);
@@ -85,28 +76,12 @@ pub fn run(
         tr.push(row(&ep, f64::NAN, f64::NAN));
     }
     let metrics = ep.metrics().expect("the run reached tau");
-    Ok(RunOutcome {
-        plan: ep.plan,
-        controller: controller.kind(),
-        metrics,
-        trace,
-    })
+    Ok(RunOutcome { plan: ep.plan, controller: controller.kind(), metrics, trace })
 }
 
 fn row(ep: &Episode, v: f64, w: f64) -> TraceRow {
     let p = ep.plant.pose;
     let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
     let (zd, _) = ep.reference();
-    TraceRow {
-        t: ep.t(),
-        x: p.x,
-        y: p.y,
-        theta: p.theta,
-        z1: z.x,
-        z2: z.y,
-        zd1: zd.x,
-        zd2: zd.y,
-        v,
-        w,
-    }
+    TraceRow { t: ep.t(), x: p.x, y: p.y, theta: p.theta, z1: z.x, z2: z.y, zd1: zd.x, zd2: zd.y, v, w }
 }

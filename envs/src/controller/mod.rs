@@ -21,10 +21,7 @@ pub struct ActuatorLimits {
 
 impl Default for ActuatorLimits {
     fn default() -> Self {
-        Self {
-            v_max: f64::INFINITY,
-            w_max: f64::INFINITY,
-        }
+        Self { v_max: f64::INFINITY, w_max: f64::INFINITY }
     }
 }
 
@@ -32,10 +29,7 @@ impl ActuatorLimits {
     /// Saturates a command componentwise.
     #[inline]
     pub fn clamp(&self, v: f64, w: f64) -> (f64, f64) {
-        (
-            v.clamp(-self.v_max, self.v_max),
-            w.clamp(-self.w_max, self.w_max),
-        )
+        (v.clamp(-self.v_max, self.v_max), w.clamp(-self.w_max, self.w_max))
     }
 }
 
@@ -60,9 +54,7 @@ impl ControllerKind {
         match s {
             "pi" => Ok(Self::Pi),
             "stc" => Ok(Self::Stc),
-            other => Err(format!(
-                "unknown controller '{other}' (expected 'pi' or 'stc')"
-            )),
+            other => Err(format!("unknown controller '{other}' (expected 'pi' or 'stc')")),
         }
     }
 }
@@ -106,14 +98,8 @@ impl Controller {
     /// The paper's gains (Sec. V) for the given kind, no actuator limits.
     pub fn paper(kind: ControllerKind) -> Self {
         match kind {
-            ControllerKind::Pi => Controller::Pi(PiController::new(
-                PiGains::default(),
-                ActuatorLimits::default(),
-            )),
-            ControllerKind::Stc => Controller::Stc(StcController::new(
-                StcGains::default(),
-                ActuatorLimits::default(),
-            )),
+            ControllerKind::Pi => Controller::Pi(PiController::new(PiGains::default(), ActuatorLimits::default())),
+            ControllerKind::Stc => Controller::Stc(StcController::new(StcGains::default(), ActuatorLimits::default())),
         }
     }
     /// Which kind this is.
@@ -142,8 +128,5 @@ impl Controller {
 
 pub(crate) fn a_pair(input: &ControlInput) -> (Matrix2<f64>, Matrix2<f64>) {
     let th = input.pose.theta;
-    (
-        crate::robot::a_matrix(th, input.direction, input.l),
-        crate::robot::a_inverse(th, input.direction, input.l),
-    )
+    (crate::robot::a_matrix(th, input.direction, input.l), crate::robot::a_inverse(th, input.direction, input.l))
 }

@@ -30,11 +30,7 @@ pub struct PiController {
 impl PiController {
     /// A controller with zero integral state.
     pub fn new(gains: PiGains, limits: ActuatorLimits) -> Self {
-        Self {
-            gains,
-            limits,
-            rho: Vector2::zeros(),
-        }
+        Self { gains, limits, rho: Vector2::zeros() }
     }
     /// Clears rho.
     pub fn reset(&mut self) {
@@ -76,14 +72,7 @@ mod tests {
             let mut prev: Option<(f64, Vector2<f64>)> = None;
             let h_start = c.energy(&(virtual_point(&pose, dir, 0.1) - zd), &d_beta);
             for k in 0..60000 {
-                let inp = ControlInput {
-                    pose,
-                    direction: dir,
-                    l: 0.1,
-                    zd,
-                    zd_dot: Vector2::zeros(),
-                    dt,
-                };
+                let inp = ControlInput { pose, direction: dir, l: 0.1, zd, zd_dot: Vector2::zeros(), dt };
                 let e = inp.error();
                 let h = c.energy(&e, &d_beta);
                 if let Some((h0, e0)) = prev {
@@ -105,12 +94,7 @@ mod tests {
             let h_end = c.energy(&(z - zd), &d_beta);
             assert!(z.norm() < 1e-2, "{dir:?} converged to {z}");
             assert!(h_end < 0.6 * h_start, "{dir:?}: H {h_start} -> {h_end}");
-            assert!(
-                (c.rho.x - d_beta.x).abs() < 1e-3,
-                "rho_1 -> d_1: {} vs {}",
-                c.rho,
-                d_beta
-            );
+            assert!((c.rho.x - d_beta.x).abs() < 1e-3, "rho_1 -> d_1: {} vs {}", c.rho, d_beta);
         }
     }
 }

@@ -41,11 +41,7 @@ pub struct StcController {
 impl StcController {
     /// A controller with zero sigma.
     pub fn new(gains: StcGains, limits: ActuatorLimits) -> Self {
-        Self {
-            gains,
-            limits,
-            sigma: Vector2::zeros(),
-        }
+        Self { gains, limits, sigma: Vector2::zeros() }
     }
     /// Clears sigma.
     pub fn reset(&mut self) {
@@ -77,14 +73,8 @@ mod tests {
             let mut pose = Pose::new(0.2, -0.1, 2.0);
             let dt = 0.005;
             for _ in 0..(60.0 / dt) as usize {
-                let inp = ControlInput {
-                    pose,
-                    direction: dir,
-                    l: 0.1,
-                    zd: Vector2::zeros(),
-                    zd_dot: Vector2::zeros(),
-                    dt,
-                };
+                let inp =
+                    ControlInput { pose, direction: dir, l: 0.1, zd: Vector2::zeros(), zd_dot: Vector2::zeros(), dt };
                 let (v, w) = c.control(&inp);
                 pose = integrate_arc(&pose, v + 0.1, w - 0.1, dt);
             }

@@ -95,10 +95,7 @@ fn select(
     law: CosineLaw,
 ) -> Option<Choice> {
     let mut best: [Option<(Choice, f64)>; 2] = [None, None];
-    for (slot, kind) in [ParabolaKind::Eq24, ParabolaKind::Eq22]
-        .into_iter()
-        .enumerate()
-    {
+    for (slot, kind) in [ParabolaKind::Eq24, ParabolaKind::Eq22].into_iter().enumerate() {
         for &(dir, zi) in starts {
             let Some(p) = Parabola::new(kind, zi, goal, theta_f, law) else {
                 continue;
@@ -108,13 +105,7 @@ fn select(
             }
             let score = alignment(initial_direction(&p), heading, dir);
             if best[slot].is_none_or(|(_, s)| score > s) {
-                best[slot] = Some((
-                    Choice {
-                        parabola: p,
-                        direction: dir,
-                    },
-                    score,
-                ));
+                best[slot] = Some((Choice { parabola: p, direction: dir }, score));
             }
         }
     }
@@ -124,18 +115,10 @@ fn select(
             if c24.direction == c22.direction {
                 // same direction: (24) iff |tan th| < |w2/w1| (Algorithm 1: th < phi^i)
                 let w = c24.parabola.w;
-                Some(if (s * w.x).abs() < (c * w.y).abs() {
-                    c24
-                } else {
-                    c22
-                })
+                Some(if (s * w.x).abs() < (c * w.y).abs() { c24 } else { c22 })
             } else if (s.abs() - c.abs()).abs() <= AXIS_EPS {
                 // tie |tan th| = 1: forward (keeps 135 deg as printed, fixes 315 deg per Fig. 4)
-                Some(if c24.direction == Direction::Forward {
-                    c24
-                } else {
-                    c22
-                })
+                Some(if c24.direction == Direction::Forward { c24 } else { c22 })
             } else if s.abs() > c.abs() {
                 Some(c22) // steep goal slope: (22)
             } else {
@@ -149,26 +132,11 @@ fn select(
 
 /// Generalised Algorithm 1 for the virtual point of `start` to reach `goal_point` with heading
 /// `theta_f` at `tau`, with the axis escape for starts on an axis. None only if no escape works.
-pub fn plan(
-    start: &Pose,
-    goal_point: Vector2<f64>,
-    theta_f: f64,
-    tau: f64,
-    l: f64,
-) -> Option<PaperPlan> {
-    let law = CosineLaw {
-        t0: 0.0,
-        horizon: tau,
-    };
-    let starts: Vec<_> = Direction::ALL
-        .iter()
-        .map(|&d| (d, virtual_point(start, d, l)))
-        .collect();
+pub fn plan(start: &Pose, goal_point: Vector2<f64>, theta_f: f64, tau: f64, l: f64) -> Option<PaperPlan> {
+    let law = CosineLaw { t0: 0.0, horizon: tau };
+    let starts: Vec<_> = Direction::ALL.iter().map(|&d| (d, virtual_point(start, d, l))).collect();
     if let Some(choice) = select(&starts, start.theta, goal_point, theta_f, law) {
-        return Some(PaperPlan {
-            escape: None,
-            choice,
-        });
+        return Some(PaperPlan { escape: None, choice });
     }
     let mut best: Option<(PaperPlan, f64)> = None;
     for &(dir, zi) in &starts {
@@ -181,35 +149,15 @@ pub fn plan(
             let via = zi + delta * n;
             let leg2 = (via - goal_point).norm();
             let t1 = (tau * delta / (delta + leg2)).clamp(0.15 * tau, 0.4 * tau);
-            let Some(choice) = select(
-                &[(dir, via)],
-                start.theta,
-                goal_point,
-                theta_f,
-                CosineLaw {
-                    t0: t1,
-                    horizon: tau - t1,
-                },
-            ) else {
+            let Some(choice) =
+                select(&[(dir, via)], start.theta, goal_point, theta_f, CosineLaw { t0: t1, horizon: tau - t1 })
+            else {
                 continue;
             };
             let score = alignment(n, start.theta, dir);
             if best.as_ref().is_none_or(|(_, s)| score > *s) {
-                let escape = Line {
-                    from: zi,
-                    to: via,
-                    law: CosineLaw {
-                        t0: 0.0,
-                        horizon: t1,
-                    },
-                };
-                best = Some((
-                    PaperPlan {
-                        escape: Some(escape),
-                        choice,
-                    },
-                    score,
-                ));
+                let escape = Line { from: zi, to: via, law: CosineLaw { t0: 0.0, horizon: t1 } };
+                best = Some((PaperPlan { escape: Some(escape), choice }, score));
             }
         }
     }
@@ -222,19 +170,8 @@ mod tests {
     use std::f64::consts::PI;
 
     fn choose(x: f64, y: f64, th_deg: f64, thf_deg: f64) -> (ParabolaKind, Direction, bool) {
-        let p = plan(
-            &Pose::new(x, y, th_deg.to_radians()),
-            Vector2::zeros(),
-            thf_deg.to_radians(),
-            30.0,
-            0.1,
-        )
-        .unwrap();
-        (
-            p.choice.parabola.kind,
-            p.choice.direction,
-            p.escape.is_some(),
-        )
+        let p = plan(&Pose::new(x, y, th_deg.to_radians()), Vector2::zeros(), thf_deg.to_radians(), 30.0, 0.1).unwrap();
+        (p.choice.parabola.kind, p.choice.direction, p.escape.is_some())
     }
 
     #[test]

@@ -29,10 +29,7 @@ pub struct PlanLimits {
 impl Default for PlanLimits {
     /// Headroom under 1 m/s and 3 rad/s for disturbance rejection and transients.
     fn default() -> Self {
-        Self {
-            v_max: 0.8,
-            w_max: 2.0,
-        }
+        Self { v_max: 0.8, w_max: 2.0 }
     }
 }
 
@@ -46,14 +43,7 @@ pub struct QuinticPath {
 
 impl QuinticPath {
     /// Curve from `p0` with tangent `v0` to `p1` with tangent `v1`, zero second derivative at both.
-    pub fn new(
-        p0: Vector2<f64>,
-        v0: Vector2<f64>,
-        p1: Vector2<f64>,
-        v1: Vector2<f64>,
-        l: f64,
-        law: CosineLaw,
-    ) -> Self {
+    pub fn new(p0: Vector2<f64>, v0: Vector2<f64>, p1: Vector2<f64>, v1: Vector2<f64>, l: f64, law: CosineLaw) -> Self {
         let d = p1 - p0;
         let coef = [
             p0,
@@ -105,14 +95,17 @@ struct Figures {
 
 /// Samples a candidate on a grid of the path parameter u; du/dt follows from the cosine law
 /// analytically, du/dt = (pi / T) sqrt(u (1 - u)), so limits are checked where they peak.
-fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits) -> Figures {
-    const N: usize = 160;
+///
+/// `bound` is the cost of the best feasible candidate so far: sampling stops as soon as this
+/// one's partial cost (which only grows) exceeds it, since it can no longer win.
+fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits, bound: f64, samples: usize) -> Figures {
+    let n_samples = samples;
     let horizon = path.law.horizon;
     let (mut length, mut bend, mut excess) = (0.0, 0.0, 0.0);
     let mut min_speed_u = f64::INFINITY;
     let mut peak_goal_curv: f64 = 0.0;
-    let h = 1.0 / N as f64;
-    for k in 0..N {
+    let h = 1.0 / n_samples as f64;
+    for k in 0..n_samples {
         let u = (k as f64 + 0.5) * h;
         let (_, d1, d2) = path.at_u(u);
         let s = d1.norm();
@@ -126,19 +119,17 @@ fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits) -> Figures {
         }
         let v = s * du;
         let w = (kappa * v).abs();
-        excess +=
-            (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
+        excess += (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
         excess += (path.l * kappa.abs() - 0.5).max(0.0);
+        if excess == 0.0 && length + path.l * scale * bend > bound {
+            return Figures { feasible: false, excess: f64::INFINITY, cost: f64::INFINITY };
+        }
     }
     if min_speed_u.is_nan() || min_speed_u <= 2e-2 * scale || !excess.is_finite() {
         excess = f64::INFINITY; // a cusp: the tangent, and so the heading, is undefined
     }
     let cost = length + path.l * scale * bend + 2.0 * scale * path.l * peak_goal_curv;
-    Figures {
-        feasible: excess == 0.0,
-        excess,
-        cost,
-    }
+    Figures { feasible: excess == 0.0, excess, cost }
 }
 
 /// A turn on the spot before the path: the point's angle theta + beta runs from `from` to `to`
@@ -154,16 +145,32 @@ pub struct Turn {
 /// turn on the spot alone when the start position is the goal position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CentrePlan {
-    Path {
-        turn: Option<Turn>,
-        path: QuinticPath,
-        direction: Direction,
-    },
-    Rotate {
-        from: f64,
-        to: f64,
-    },
+    Path { turn: Option<Turn>, path: QuinticPath, direction: Direction },
+    Rotate { from: f64, to: f64 },
 }
+
+/// Samples per candidate in the coarse pass, and in the fine pass over the best few.
+const COARSE_SAMPLES: usize = 24;
+const FINE_SAMPLES: usize = 128;
+const FINE_CANDIDATES: usize = 8;
+
+/// Feasible before infeasible; then lower cost (feasible) or lower excess (infeasible).
+fn rank(a: &Figures, b: &Figures) -> std::cmp::Ordering {
+    match (a.feasible, b.feasible) {
+        (true, false) => std::cmp::Ordering::Less,
+        (false, true) => std::cmp::Ordering::Greater,
+        (true, true) => a.cost.total_cmp(&b.cost),
+        (false, false) => a.excess.total_cmp(&b.excess).then(a.cost.total_cmp(&b.cost)),
+    }
+}
+
+/// Cost of turning on the spot first, in the units of path length.
+fn turn_cost(turn: Option<Turn>, dist: f64, tau: f64) -> f64 {
+    turn.map_or(0.0, |t| 2.0 * dist * t.duration / tau)
+}
+
+/// Smallest scale of the end tangents, m.
+const MIN_REACH: f64 = 1.0;
 
 /// Peak turn rate of a turn on the spot before the path, rad/s.
 const TURN_RATE: f64 = 1.0;
@@ -187,8 +194,13 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
         };
     }
     let chord_angle = chord.y.atan2(chord.x);
+    // tangent lengths scale with the distance, but never below MIN_REACH: near the goal a
+    // wider loop keeps the curvature, and so the heading lag, small
+    let reach = dist.max(MIN_REACH);
     const GAINS: [f64; 6] = [0.2, 0.35, 0.55, 0.8, 1.1, 1.5];
-    let mut best: Option<(Option<Turn>, QuinticPath, Direction, Figures)> = None;
+    // coarse pass over every candidate, then a fine pass over the most promising ones
+    let mut coarse: Vec<(Option<Turn>, QuinticPath, Direction, Figures)> =
+        Vec::with_capacity(2 * 5 * GAINS.len() * GAINS.len());
     for dir in Direction::ALL {
         let axis0 = start.theta + dir.beta();
         let a1 = goal.theta + dir.beta();
@@ -205,50 +217,39 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
             let turn = if hi == 0 || turn_angle.abs() < 1e-9 {
                 None
             } else {
-                let duration =
-                    (std::f64::consts::PI * turn_angle.abs() / (2.0 * TURN_RATE)).min(0.25 * tau);
-                Some(Turn {
-                    from: axis0,
-                    to: axis0 + turn_angle,
-                    duration,
-                })
+                let duration = (std::f64::consts::PI * turn_angle.abs() / (2.0 * TURN_RATE)).min(0.25 * tau);
+                Some(Turn { from: axis0, to: axis0 + turn_angle, duration })
             };
             let t0 = turn.map_or(0.0, |t| t.duration);
-            let law = CosineLaw {
-                t0,
-                horizon: tau - t0,
-            };
+            let law = CosineLaw { t0, horizon: tau - t0 };
             let e0 = Vector2::new(a0.cos(), a0.sin());
             let e1 = Vector2::new(a1.cos(), a1.sin());
             for ga in GAINS {
                 for gb in GAINS {
-                    let path = QuinticPath::new(p0, ga * dist * e0, p1, gb * dist * e1, l, law);
-                    let mut f = assess(&path, dist, limits);
-                    f.cost += turn.map_or(0.0, |t| 0.5 * dist * t.duration / tau * 4.0);
-                    let better = match &best {
-                        None => true,
-                        Some((_, _, _, b)) => match (f.feasible, b.feasible) {
-                            (true, false) => true,
-                            (false, true) => false,
-                            (true, true) => f.cost < b.cost,
-                            (false, false) => {
-                                f.excess < b.excess || (f.excess == b.excess && f.cost < b.cost)
-                            }
-                        },
-                    };
-                    if better {
-                        best = Some((turn, path, dir, f));
-                    }
+                    let path = QuinticPath::new(p0, ga * reach * e0, p1, gb * reach * e1, l, law);
+                    let mut f = assess(&path, reach, limits, f64::INFINITY, COARSE_SAMPLES);
+                    f.cost += turn_cost(turn, dist, tau);
+                    coarse.push((turn, path, dir, f));
                 }
             }
         }
     }
-    let (turn, path, direction, _) = best.expect("the grid is not empty");
-    CentrePlan::Path {
-        turn,
-        path,
-        direction,
+    coarse.sort_by(|a, b| rank(&a.3, &b.3));
+    let mut best: Option<(Option<Turn>, QuinticPath, Direction, Figures)> = None;
+    for (turn, path, dir, _) in coarse.into_iter().take(FINE_CANDIDATES) {
+        let tc = turn_cost(turn, dist, tau);
+        let bound = match &best {
+            Some((_, _, _, b)) if b.feasible => b.cost - tc,
+            _ => f64::INFINITY,
+        };
+        let mut f = assess(&path, reach, limits, bound, FINE_SAMPLES);
+        f.cost += tc;
+        if best.as_ref().is_none_or(|b| rank(&f, &b.3) == std::cmp::Ordering::Less) {
+            best = Some((turn, path, dir, f));
+        }
     }
+    let (turn, path, direction, _) = best.expect("the grid is not empty");
+    CentrePlan::Path { turn, path, direction }
 }
 
 #[cfg(test)]
@@ -257,16 +258,9 @@ mod tests {
 
     #[test]
     fn quintic_meets_end_conditions() {
-        let law = CosineLaw {
-            t0: 0.0,
-            horizon: 30.0,
-        };
-        let (p0, v0, p1, v1) = (
-            Vector2::new(1.0, 2.0),
-            Vector2::new(0.0, 3.0),
-            Vector2::new(-1.0, 0.5),
-            Vector2::new(2.0, -1.0),
-        );
+        let law = CosineLaw { t0: 0.0, horizon: 30.0 };
+        let (p0, v0, p1, v1) =
+            (Vector2::new(1.0, 2.0), Vector2::new(0.0, 3.0), Vector2::new(-1.0, 0.5), Vector2::new(2.0, -1.0));
         let q = QuinticPath::new(p0, v0, p1, v1, 0.1, law);
         let (a, da, dda) = q.at_u(0.0);
         let (b, db, ddb) = q.at_u(1.0);
@@ -286,15 +280,7 @@ mod tests {
         for (th0, thf) in [(std::f64::consts::PI, 0.0), (0.0, 0.0), (1.0, 4.0)] {
             let start = Pose::new(3.0, 2.0, th0);
             let goal = Pose::new(0.0, 0.0, thf);
-            let p = plan(
-                &start,
-                &goal,
-                30.0,
-                0.1,
-                ReferenceMode::Centre,
-                &PlanLimits::default(),
-            )
-            .unwrap();
+            let p = plan(&start, &goal, 30.0, 0.1, ReferenceMode::Centre, &PlanLimits::default()).unwrap();
             let z0 = crate::robot::virtual_point(&start, p.direction, 0.1);
             assert!((p.eval(0.0).0 - z0).norm() < 1e-12);
             assert!(p.eval(0.0).1.norm() < 1e-12, "starts at rest");

@@ -44,9 +44,7 @@ impl ReferenceMode {
         match s {
             "paper" => Ok(Self::Paper),
             "centre" | "center" => Ok(Self::Centre),
-            other => Err(format!(
-                "unknown reference mode '{other}' (expected 'paper' or 'centre')"
-            )),
+            other => Err(format!("unknown reference mode '{other}' (expected 'paper' or 'centre')")),
         }
     }
 }
@@ -172,13 +170,9 @@ pub fn plan(
     let theta_f = crate::angle::wrap_2pi(goal.theta);
     match mode {
         ReferenceMode::Paper => {
-            let p = algorithm1::plan(start, goal.position(), theta_f, tau, l)
-                .ok_or(PlanError::NoPlan)?;
+            let p = algorithm1::plan(start, goal.position(), theta_f, tau, l).ok_or(PlanError::NoPlan)?;
             let segs = match p.escape {
-                Some(line) => [
-                    Some(Segment::Line(line)),
-                    Some(Segment::Parabola(p.choice.parabola)),
-                ],
+                Some(line) => [Some(Segment::Line(line)), Some(Segment::Parabola(p.choice.parabola))],
                 None => [Some(Segment::Parabola(p.choice.parabola)), None],
             };
             Ok(Plan {
@@ -194,52 +188,29 @@ pub fn plan(
             })
         }
         ReferenceMode::Centre => {
-            let law = CosineLaw {
-                t0: 0.0,
-                horizon: tau,
+            let law = CosineLaw { t0: 0.0, horizon: tau };
+            let (segments, direction, trajectory) = match centre_path::plan(start, goal, tau, l, limits) {
+                centre_path::CentrePlan::Path { turn, path, direction } => {
+                    let q = Segment::Quintic(path);
+                    let segs = match turn {
+                        Some(tn) => {
+                            let law = CosineLaw { t0: 0.0, horizon: tn.duration };
+                            let r = Rotation { centre: start.position(), phi0: tn.from, phi1: tn.to, l, law };
+                            [Some(Segment::Rotation(r)), Some(q)]
+                        }
+                        None => [Some(q), None],
+                    };
+                    (segs, direction, Trajectory::Quintic)
+                }
+                centre_path::CentrePlan::Rotate { from, to } => (
+                    [
+                        Some(Segment::Rotation(Rotation { centre: start.position(), phi0: from, phi1: to, l, law })),
+                        None,
+                    ],
+                    Direction::Forward,
+                    Trajectory::Rotate,
+                ),
             };
-            let (segments, direction, trajectory) =
-                match centre_path::plan(start, goal, tau, l, limits) {
-                    centre_path::CentrePlan::Path {
-                        turn,
-                        path,
-                        direction,
-                    } => {
-                        let q = Segment::Quintic(path);
-                        let segs = match turn {
-                            Some(tn) => {
-                                let law = CosineLaw {
-                                    t0: 0.0,
-                                    horizon: tn.duration,
-                                };
-                                let r = Rotation {
-                                    centre: start.position(),
-                                    phi0: tn.from,
-                                    phi1: tn.to,
-                                    l,
-                                    law,
-                                };
-                                [Some(Segment::Rotation(r)), Some(q)]
-                            }
-                            None => [Some(q), None],
-                        };
-                        (segs, direction, Trajectory::Quintic)
-                    }
-                    centre_path::CentrePlan::Rotate { from, to } => (
-                        [
-                            Some(Segment::Rotation(Rotation {
-                                centre: start.position(),
-                                phi0: from,
-                                phi1: to,
-                                l,
-                                law,
-                            })),
-                            None,
-                        ],
-                        Direction::Forward,
-                        Trajectory::Rotate,
-                    ),
-                };
             Ok(Plan {
                 mode,
                 direction,

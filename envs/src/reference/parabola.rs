@@ -77,14 +77,7 @@ impl Parabola {
         }
         let slope = num / den; // tan th for (24), cot th for (22)
         let q = (wb - wa * slope) / (wa * wa); // 1/(4p) with p of (22)/(24)
-        Some(Self {
-            kind,
-            goal,
-            w,
-            slope,
-            c: q,
-            law,
-        })
+        Some(Self { kind, goal, w, slope, c: q, law })
     }
 
     /// The direction of motion this parabola forces: its driving coordinate runs monotonically
@@ -136,10 +129,7 @@ mod tests {
     use super::*;
 
     fn law() -> CosineLaw {
-        CosineLaw {
-            t0: 0.0,
-            horizon: 30.0,
-        }
+        CosineLaw { t0: 0.0, horizon: 30.0 }
     }
 
     #[test]
@@ -158,10 +148,7 @@ mod tests {
             assert!((p.eval(99.0).0 - zf).norm() < 1e-12);
             // slope of the velocity just before the goal equals tan(theta^f)
             let (_, dz) = p.eval(30.0 - 1e-3);
-            assert!(
-                (dz.y.atan2(dz.x).tan() - th.tan()).abs() < 1e-3 * (1.0 + th.tan().powi(2)),
-                "{kind:?} {th}"
-            );
+            assert!((dz.y.atan2(dz.x).tan() - th.tan()).abs() < 1e-3 * (1.0 + th.tan().powi(2)), "{kind:?} {th}");
             // velocity is the derivative of position
             let h = 1e-6;
             for k in 1..30 {
@@ -204,27 +191,11 @@ mod tests {
     #[test]
     fn singular_forms_are_refused() {
         let zf = Vector2::zeros();
+        assert!(Parabola::new(ParabolaKind::Eq24, Vector2::new(0.0, 2.0), zf, 0.3, law()).is_none());
         assert!(
-            Parabola::new(ParabolaKind::Eq24, Vector2::new(0.0, 2.0), zf, 0.3, law()).is_none()
+            Parabola::new(ParabolaKind::Eq24, Vector2::new(1.0, 2.0), zf, std::f64::consts::FRAC_PI_2, law()).is_none()
         );
-        assert!(Parabola::new(
-            ParabolaKind::Eq24,
-            Vector2::new(1.0, 2.0),
-            zf,
-            std::f64::consts::FRAC_PI_2,
-            law()
-        )
-        .is_none());
-        assert!(
-            Parabola::new(ParabolaKind::Eq22, Vector2::new(1.0, 0.0), zf, 0.3, law()).is_none()
-        );
-        assert!(Parabola::new(
-            ParabolaKind::Eq22,
-            Vector2::new(1.0, 2.0),
-            zf,
-            std::f64::consts::PI,
-            law()
-        )
-        .is_none());
+        assert!(Parabola::new(ParabolaKind::Eq22, Vector2::new(1.0, 0.0), zf, 0.3, law()).is_none());
+        assert!(Parabola::new(ParabolaKind::Eq22, Vector2::new(1.0, 2.0), zf, std::f64::consts::PI, law()).is_none());
     }
 }

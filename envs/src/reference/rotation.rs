@@ -21,9 +21,7 @@ impl Rotation {
         let phi = self.phi1 + (self.phi0 - self.phi1) * lam;
         let dphi = (self.phi0 - self.phi1) * dlam;
         let (s, c) = phi.sin_cos();
-        (
-            self.centre + self.l * Vector2::new(c, s),
-            self.l * dphi * Vector2::new(-s, c),
-        ) // (2) on a circle
+        (self.centre + self.l * Vector2::new(c, s), self.l * dphi * Vector2::new(-s, c))
+        // (2) on a circle
     }
 }

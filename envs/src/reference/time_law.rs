@@ -31,10 +31,7 @@ mod tests {
 
     #[test]
     fn law_runs_one_to_zero_with_matching_derivative() {
-        let law = CosineLaw {
-            t0: 1.0,
-            horizon: 30.0,
-        };
+        let law = CosineLaw { t0: 1.0, horizon: 30.0 };
         assert_eq!(law.eval(0.0), (1.0, 0.0));
         assert_eq!(law.eval(31.0), (0.0, 0.0));
         for k in 1..300 {

@@ -22,13 +22,7 @@ pub struct RewardWeights {
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        Self {
-            position: 1.0,
-            heading: 1.0,
-            effort: 0.05,
-            terminal: 10.0,
-            exit: 10.0,
-        }
+        Self { position: 1.0, heading: 1.0, effort: 0.05, terminal: 10.0, exit: 10.0 }
     }
 }
 
@@ -75,10 +69,7 @@ impl Default for TaskConfig {
             start_half_width: 5.0,
             goal_half_width: 0.0,
             arena_radius: 15.0,
-            disturbance: DisturbanceModel::RandomConstant {
-                low: [-0.15, -0.15],
-                high: [0.15, 0.15],
-            },
+            disturbance: DisturbanceModel::RandomConstant { low: [-0.15, -0.15], high: [0.15, 0.15] },
             noise: PoseNoise::default(),
             reference: ReferenceMode::Centre,
             include_reference: true,
@@ -113,24 +104,16 @@ impl TaskConfig {
             return Err("config 'control_period' must be <= tau".into());
         }
         let r = &self.reward;
-        if ![r.position, r.heading, r.effort, r.terminal, r.exit]
-            .iter()
-            .all(|v| v.is_finite())
-        {
+        if ![r.position, r.heading, r.effort, r.terminal, r.exit].iter().all(|v| v.is_finite()) {
             return Err("config 'reward' weights must be finite".into());
         }
-        self.disturbance
-            .validate()
-            .map_err(|e| format!("config 'disturbance': {e}"))?;
-        self.noise
-            .validate()
-            .map_err(|e| format!("config 'noise': {e}"))
+        self.disturbance.validate().map_err(|e| format!("config 'disturbance': {e}"))?;
+        self.noise.validate().map_err(|e| format!("config 'noise': {e}"))
     }
 
     /// Parses a JSON config; unknown keys are rejected by name.
     pub fn from_json(text: &str) -> Result<Self, String> {
-        let c: Self =
-            serde_json::from_str(text).map_err(|e| format!("invalid task config: {e}"))?;
+        let c: Self = serde_json::from_str(text).map_err(|e| format!("invalid task config: {e}"))?;
         c.validate()?;
         Ok(c)
     }

@@ -23,9 +23,7 @@ pub use options::{DisturbanceOption, ResetOptions};
 pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 
 use crate::angle::wrap;
-use crate::controller::{
-    ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains,
-};
+use crate::controller::{ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains};
 use crate::episode::Episode;
 use crate::metrics::RunMetrics;
 use crate::reference::{PlanError, PlanLimits};
@@ -130,10 +128,7 @@ impl PoseEnv {
     /// A new environment; it must be reset before the first step.
     pub fn new(cfg: TaskConfig) -> Result<Self, TaskError> {
         cfg.validate().map_err(TaskError::InvalidConfig)?;
-        let limits = ActuatorLimits {
-            v_max: cfg.v_max,
-            w_max: cfg.w_max,
-        };
+        let limits = ActuatorLimits { v_max: cfg.v_max, w_max: cfg.w_max };
         Ok(Self {
             obs_dim: space_spec(&cfg).observation.len(),
             pi: Controller::Pi(PiController::new(PiGains::default(), limits)),
@@ -171,23 +166,11 @@ impl PoseEnv {
             Some(name) => scenario::by_name(name).map_err(TaskError::InvalidOption)?,
             None => {
                 let gh = cfg.goal_half_width;
-                let gx = if gh > 0.0 {
-                    rng.gen_range(-gh..=gh)
-                } else {
-                    0.0
-                };
-                let gy = if gh > 0.0 {
-                    rng.gen_range(-gh..=gh)
-                } else {
-                    0.0
-                };
+                let gx = if gh > 0.0 { rng.gen_range(-gh..=gh) } else { 0.0 };
+                let gy = if gh > 0.0 { rng.gen_range(-gh..=gh) } else { 0.0 };
                 let goal = Pose::new(gx, gy, rng.gen_range(0.0..2.0 * PI));
                 let h = cfg.start_half_width;
-                let (sx, sy) = if h > 0.0 {
-                    (rng.gen_range(-h..=h), rng.gen_range(-h..=h))
-                } else {
-                    (0.0, 0.0)
-                };
+                let (sx, sy) = if h > 0.0 { (rng.gen_range(-h..=h), rng.gen_range(-h..=h)) } else { (0.0, 0.0) };
                 let start = Pose::new(gx + sx, gy + sy, rng.gen_range(-PI..PI));
                 Scenario {
                     name: format!("random-{seed}"),
@@ -220,18 +203,12 @@ impl PoseEnv {
         if let Some(n) = opts.noise {
             s.noise = n;
         }
-        s.validate()
-            .map_err(|e| TaskError::InvalidOption(format!("reset options: {e}")))?;
+        s.validate().map_err(|e| TaskError::InvalidOption(format!("reset options: {e}")))?;
         Ok(s)
     }
 
     /// Starts an episode and writes its first observation.
-    pub fn reset(
-        &mut self,
-        seed: u64,
-        opts: &ResetOptions,
-        obs: &mut [f32],
-    ) -> Result<(), TaskError> {
+    pub fn reset(&mut self, seed: u64, opts: &ResetOptions, obs: &mut [f32]) -> Result<(), TaskError> {
         self.check_buffer(obs)?;
         let s = self.scenario_for(seed, opts)?;
         let mode = opts.reference.unwrap_or(self.cfg.reference);
@@ -265,10 +242,7 @@ impl PoseEnv {
                         return Err(TaskError::NonFiniteAction { index, value });
                     }
                 }
-                (
-                    f64::from(a[0]).clamp(-1.0, 1.0) * v_max,
-                    f64::from(a[1]).clamp(-1.0, 1.0) * w_max,
-                )
+                (f64::from(a[0]).clamp(-1.0, 1.0) * v_max, f64::from(a[1]).clamp(-1.0, 1.0) * w_max)
             }
             Action::Baseline(ControllerKind::Pi) => ep.baseline_command(&mut self.pi),
             Action::Baseline(ControllerKind::Stc) => ep.baseline_command(&mut self.stc),
@@ -291,12 +265,7 @@ impl PoseEnv {
             self.left_arena = left;
         }
         self.write_obs(obs);
-        Ok(StepOutcome {
-            reward: r as f32,
-            terminated,
-            truncated: false,
-            applied: [a[0] as f32, a[1] as f32],
-        })
+        Ok(StepOutcome { reward: r as f32, terminated, truncated: false, applied: [a[0] as f32, a[1] as f32] })
     }
 
     /// Metrics of the episode that just ended (None while it runs).
@@ -306,10 +275,7 @@ impl PoseEnv {
 
     fn check_buffer(&self, obs: &[f32]) -> Result<(), TaskError> {
         if obs.len() != self.obs_dim {
-            return Err(TaskError::BadBuffer {
-                got: obs.len(),
-                expected: self.obs_dim,
-            });
+            return Err(TaskError::BadBuffer { got: obs.len(), expected: self.obs_dim });
         }
         Ok(())
     }

@@ -29,13 +29,7 @@ pub struct SpaceSpec {
 pub const REF_SPEED_BOUND: f32 = 10.0;
 
 fn entry(name: &str, unit: &str, low: f32, high: f32, description: &str) -> SpaceEntry {
-    SpaceEntry {
-        name: name.into(),
-        unit: unit.into(),
-        low,
-        high,
-        description: description.into(),
-    }
+    SpaceEntry { name: name.into(), unit: unit.into(), low, high, description: description.into() }
 }
 
 /// Position bound of the observation: twice the arena radius (values are clipped to it).
@@ -47,91 +41,25 @@ pub fn position_bound(cfg: &TaskConfig) -> f32 {
 pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
     let p = position_bound(cfg);
     let mut observation = vec![
-        entry(
-            "x_goal",
-            "m",
-            -p,
-            p,
-            "robot centre x in the goal frame (goal at the origin, x along the goal heading)",
-        ),
+        entry("x_goal", "m", -p, p, "robot centre x in the goal frame (goal at the origin, x along the goal heading)"),
         entry("y_goal", "m", -p, p, "robot centre y in the goal frame"),
-        entry(
-            "cos_heading_error",
-            "1",
-            -1.0,
-            1.0,
-            "cos(theta - theta_goal)",
-        ),
-        entry(
-            "sin_heading_error",
-            "1",
-            -1.0,
-            1.0,
-            "sin(theta - theta_goal)",
-        ),
+        entry("cos_heading_error", "1", -1.0, 1.0, "cos(theta - theta_goal)"),
+        entry("sin_heading_error", "1", -1.0, 1.0, "sin(theta - theta_goal)"),
         entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"),
-        entry(
-            "v_applied",
-            "1",
-            -1.0,
-            1.0,
-            "translational velocity applied over the last step / v_max",
-        ),
-        entry(
-            "w_applied",
-            "1",
-            -1.0,
-            1.0,
-            "rotational velocity applied over the last step / w_max",
-        ),
+        entry("v_applied", "1", -1.0, 1.0, "translational velocity applied over the last step / v_max"),
+        entry("w_applied", "1", -1.0, 1.0, "rotational velocity applied over the last step / w_max"),
     ];
     if cfg.include_reference {
         observation.extend([
-            entry(
-                "ref_dx_goal",
-                "m",
-                -p,
-                p,
-                "baseline reference z^d(t) minus the virtual point z, goal frame x",
-            ),
-            entry(
-                "ref_dy_goal",
-                "m",
-                -p,
-                p,
-                "baseline reference z^d(t) minus the virtual point z, goal frame y",
-            ),
-            entry(
-                "ref_vx_goal",
-                "m/s",
-                -REF_SPEED_BOUND,
-                REF_SPEED_BOUND,
-                "dz^d/dt, goal frame x",
-            ),
-            entry(
-                "ref_vy_goal",
-                "m/s",
-                -REF_SPEED_BOUND,
-                REF_SPEED_BOUND,
-                "dz^d/dt, goal frame y",
-            ),
+            entry("ref_dx_goal", "m", -p, p, "baseline reference z^d(t) minus the virtual point z, goal frame x"),
+            entry("ref_dy_goal", "m", -p, p, "baseline reference z^d(t) minus the virtual point z, goal frame y"),
+            entry("ref_vx_goal", "m/s", -REF_SPEED_BOUND, REF_SPEED_BOUND, "dz^d/dt, goal frame x"),
+            entry("ref_vy_goal", "m/s", -REF_SPEED_BOUND, REF_SPEED_BOUND, "dz^d/dt, goal frame y"),
         ]);
     }
     let action = vec![
-        entry(
-            "v",
-            "v_max",
-            -1.0,
-            1.0,
-            "translational velocity command, scaled by v_max (m/s)",
-        ),
-        entry(
-            "w",
-            "w_max",
-            -1.0,
-            1.0,
-            "rotational velocity command, scaled by w_max (rad/s)",
-        ),
+        entry("v", "v_max", -1.0, 1.0, "translational velocity command, scaled by v_max (m/s)"),
+        entry("w", "w_max", -1.0, 1.0, "rotational velocity command, scaled by w_max (rad/s)"),
     ];
     SpaceSpec {
         observation,

@@ -29,10 +29,7 @@ fn same_seed_same_episode_other_seed_other_episode() {
     let a = rollout(3, &o, 200);
     let b = rollout(3, &o, 200);
     let c = rollout(4, &o, 200);
-    assert_eq!(
-        a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
-        b.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
-    );
+    assert_eq!(a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), b.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
     assert_ne!(a, c);
 }
 
@@ -44,11 +41,7 @@ fn baseline_through_the_task_equals_the_offline_run() {
             (ControllerKind::Stc, crate::reference::ReferenceMode::Centre),
         ] {
             let (mut e, mut obs) = env(TaskConfig::default());
-            let opts = ResetOptions {
-                scenario: Some(name.into()),
-                reference: Some(mode),
-                ..Default::default()
-            };
+            let opts = ResetOptions { scenario: Some(name.into()), reference: Some(mode), ..Default::default() };
             e.reset(0, &opts, &mut obs).unwrap();
             let mut steps = 0;
             loop {
@@ -61,61 +54,30 @@ fn baseline_through_the_task_equals_the_offline_run() {
             let m = e.episode_metrics().unwrap();
             let s = crate::scenario::by_name(name).unwrap();
             // the task saturates baselines to v_max, w_max; the paper runs stay well inside them
-            let off = run(
-                &s,
-                Controller::paper(kind),
-                &RunOptions {
-                    mode,
-                    ..Default::default()
-                },
-            )
-            .unwrap()
-            .metrics;
+            let off = run(&s, Controller::paper(kind), &RunOptions { mode, ..Default::default() }).unwrap().metrics;
             assert_eq!(m.final_point_error_m, off.final_point_error_m, "{name}");
             assert_eq!(m.final_centre_error_m, off.final_centre_error_m);
-            assert_eq!(
-                m.final_orientation_error_deg,
-                off.final_orientation_error_deg
-            );
+            assert_eq!(m.final_orientation_error_deg, off.final_orientation_error_deg);
             assert_eq!(m.tracking_mse_m2, off.tracking_mse_m2);
-            assert_eq!(
-                (m.peak_v, m.peak_w, m.control_effort),
-                (off.peak_v, off.peak_w, off.control_effort)
-            );
-            assert!(matches!(
-                e.step(Action::Baseline(kind), &mut obs),
-                Err(TaskError::EpisodeOver)
-            ));
+            assert_eq!((m.peak_v, m.peak_w, m.control_effort), (off.peak_v, off.peak_w, off.control_effort));
+            assert!(matches!(e.step(Action::Baseline(kind), &mut obs), Err(TaskError::EpisodeOver)));
         }
     }
 }
 
 #[test]
 fn observations_stay_in_the_declared_space() {
-    let cfg = TaskConfig {
-        arena_radius: 6.0,
-        ..Default::default()
-    };
+    let cfg = TaskConfig { arena_radius: 6.0, ..Default::default() };
     let spec = space_spec(&cfg);
     let (mut e, mut obs) = env(cfg);
     let mut exits = 0;
     for seed in 0..30 {
         e.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
         for k in 0..700 {
-            let a = if seed % 2 == 0 {
-                [1.0, ((k + seed as usize) as f32 * 0.05).sin()]
-            } else {
-                [-0.3, 2.0]
-            };
+            let a = if seed % 2 == 0 { [1.0, ((k + seed as usize) as f32 * 0.05).sin()] } else { [-0.3, 2.0] };
             let r = e.step(Action::Agent(a), &mut obs).unwrap();
             for (x, s) in obs.iter().zip(&spec.observation) {
-                assert!(
-                    *x >= s.low && *x <= s.high,
-                    "{} = {x} outside [{}, {}]",
-                    s.name,
-                    s.low,
-                    s.high
-                );
+                assert!(*x >= s.low && *x <= s.high, "{} = {x} outside [{}, {}]", s.name, s.low, s.high);
             }
             assert!(r.reward.is_finite());
             if r.terminated {
@@ -130,62 +92,24 @@ fn observations_stay_in_the_declared_space() {
 #[test]
 fn bad_input_is_refused_by_name() {
     let (mut e, mut obs) = env(TaskConfig::default());
-    assert_eq!(
-        e.step(Action::Agent([0.0, 0.0]), &mut obs),
-        Err(TaskError::NotReset)
-    );
+    assert_eq!(e.step(Action::Agent([0.0, 0.0]), &mut obs), Err(TaskError::NotReset));
     e.reset(0, &ResetOptions::default(), &mut obs).unwrap();
-    let err = e
-        .step(Action::Agent([f32::NAN, 0.0]), &mut obs)
-        .unwrap_err();
+    let err = e.step(Action::Agent([f32::NAN, 0.0]), &mut obs).unwrap_err();
     assert!(err.to_string().contains("not finite"), "{err}");
-    assert!(e
-        .step(Action::Agent([0.0, f32::INFINITY]), &mut obs)
-        .is_err());
-    assert!(
-        e.step(Action::Agent([0.0, 0.0]), &mut obs).is_ok(),
-        "a refused step leaves the env usable"
-    );
-    let err = e
-        .reset(
-            0,
-            &ResetOptions {
-                scenario: Some("nope".into()),
-                ..Default::default()
-            },
-            &mut obs,
-        )
-        .unwrap_err();
+    assert!(e.step(Action::Agent([0.0, f32::INFINITY]), &mut obs).is_err());
+    assert!(e.step(Action::Agent([0.0, 0.0]), &mut obs).is_ok(), "a refused step leaves the env usable");
+    let err = e.reset(0, &ResetOptions { scenario: Some("nope".into()), ..Default::default() }, &mut obs).unwrap_err();
     assert!(err.to_string().contains("nope"));
     let err = ResetOptions::from_json(r#"{"senario": "fig7-p1"}"#).unwrap_err();
     assert!(err.contains("senario"), "{err}");
-    assert!(TaskConfig::from_json(r#"{"tau": -1}"#)
-        .unwrap_err()
-        .contains("tau"));
-    assert!(e
-        .reset(
-            0,
-            &ResetOptions {
-                tau: Some(f64::NAN),
-                ..Default::default()
-            },
-            &mut obs
-        )
-        .is_err());
+    assert!(TaskConfig::from_json(r#"{"tau": -1}"#).unwrap_err().contains("tau"));
+    assert!(e.reset(0, &ResetOptions { tau: Some(f64::NAN), ..Default::default() }, &mut obs).is_err());
     let mut short = vec![0.0; 3];
-    assert!(matches!(
-        e.step(Action::Agent([0.0, 0.0]), &mut short),
-        Err(TaskError::BadBuffer { .. })
-    ));
-    let o = ResetOptions::from_json(
-        r#"{"scenario": "fig7-p1", "disturbance": [0.0, 0.05], "goal": [1, 1, 45]}"#,
-    )
-    .unwrap();
+    assert!(matches!(e.step(Action::Agent([0.0, 0.0]), &mut short), Err(TaskError::BadBuffer { .. })));
+    let o =
+        ResetOptions::from_json(r#"{"scenario": "fig7-p1", "disturbance": [0.0, 0.05], "goal": [1, 1, 45]}"#).unwrap();
     let s = e.scenario_for(0, &o).unwrap();
-    assert_eq!(
-        s.disturbance,
-        crate::disturbance::DisturbanceModel::Constant { d: [0.0, 0.05] }
-    );
+    assert_eq!(s.disturbance, crate::disturbance::DisturbanceModel::Constant { d: [0.0, 0.05] });
     assert_eq!(s.goal.x, 1.0);
 }
 

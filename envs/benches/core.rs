@@ -1,0 +1,78 @@
+//! Benchmark (not a test): cost of one closed-loop step and wall time of the paper suite.
+//! Run with `cargo bench -p wmr-envs`.
+
+use std::time::Instant;
+use wmr_envs::controller::{Controller, ControllerKind};
+use wmr_envs::episode::Episode;
+use wmr_envs::reference::{PlanLimits, ReferenceMode};
+use wmr_envs::scenario::{paper, paper_suite};
+use wmr_envs::sim::{run, RunOptions};
+use wmr_envs::task::{Action, PoseEnv, ResetOptions, TaskConfig};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let s = paper("fig4-theta0").unwrap();
+    for (kind, mode) in [(ControllerKind::Pi, ReferenceMode::Paper), (ControllerKind::Stc, ReferenceMode::Centre)] {
+        let mut per_step = Vec::new();
+        for _ in 0..7 {
+            let mut ep = Episode::new(&s, mode, &PlanLimits::default(), 0).unwrap();
+            let mut c = Controller::paper(kind);
+            let t = Instant::now();
+            while !ep.done() {
+                let (v, w) = ep.baseline_command(&mut c);
+                ep.advance(v, w);
+            }
+            per_step.push(t.elapsed().as_secs_f64() * 1e9 / ep.n as f64);
+        }
+        println!(
+            "closed-loop step ({}, {} reference): {:.0} ns/step (median of 7 episodes)",
+            kind.name(),
+            mode.name(),
+            median(per_step)
+        );
+    }
+    let mut env = PoseEnv::new(TaskConfig::default()).unwrap();
+    let mut obs = vec![0.0; env.obs_dim()];
+    let mut per_step = Vec::new();
+    for seed in 0..7 {
+        env.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
+        let t = Instant::now();
+        let mut n = 0;
+        loop {
+            n += 1;
+            if env.step(Action::Agent([0.3, -0.2]), &mut obs).unwrap().terminated {
+                break;
+            }
+        }
+        per_step.push(t.elapsed().as_secs_f64() * 1e9 / n as f64);
+    }
+    println!(
+        "task env step (agent action, observation written): {:.0} ns/step (median of 7 episodes)",
+        median(per_step)
+    );
+    let mut resets = Vec::new();
+    for seed in 0..50 {
+        let t = Instant::now();
+        env.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
+        resets.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    println!("task env reset (centre-mode planning): {:.0} us (median of 50)", median(resets));
+    let mut suite_ms = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        for s in paper_suite() {
+            for kind in [ControllerKind::Pi, ControllerKind::Stc] {
+                std::hint::black_box(run(&s, Controller::paper(kind), &RunOptions::default()).unwrap());
+            }
+        }
+        suite_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "paper suite, 8 cases x PI and STC, one thread: {:.1} ms wall (median of 5; target well under 100 ms)",
+        median(suite_ms)
+    );
+}

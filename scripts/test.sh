@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Runs every test of wmr-gym from a fresh clone: formatting and lints, then the Rust unit,
+# acceptance and end-to-end tests. Prints each test runner's summary lines.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== cargo test"
+cargo test --workspace --locked 2>&1 | tee target/cargo-test.log | grep -E '^(test result|running|error|failures:|    [a-z_:]+$)|panicked' || true
+if grep -qE '^test result: FAILED|^error' target/cargo-test.log || ! grep -q '^test result: ok' target/cargo-test.log; then
+  echo "cargo test failed:"
+  tail -n 60 target/cargo-test.log
+  exit 1
+fi
+passed=$(grep -oE '^test result: ok\. [0-9]+ passed' target/cargo-test.log | awk '{s+=$4} END {print s}')
+echo "cargo: ${passed} passed, 0 failed"
