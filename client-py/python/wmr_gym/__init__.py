@@ -1,0 +1,50 @@
+"""wmr-gym: Gymnasium environments for fixed-time pose regulation of a perturbed wheeled
+mobile robot, simulated by a Rust server over iceoryx2 shared memory.
+
+Quick start::
+
+    import gymnasium as gym
+    import wmr_gym  # registers the ids
+
+    env = gym.make("WMR/PoseRegulation-v0")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+    venv = gym.make_vec("WMR/PoseRegulation-v0", num_envs=8)   # one round trip per batch
+    from wmr_gym.sb3 import SB3VecEnv                          # Stable-Baselines3 VecEnv
+    from wmr_gym.baselines import PI, STC                      # the paper's controllers
+
+A server is started on first use (and stopped when the last env closes) unless one already
+answers on the name; see :mod:`wmr_gym._launcher`.
+"""
+
+from __future__ import annotations
+
+from . import _core
+from .env import PoseRegulationEnv
+from .errors import RequestError, ServerDied, ServerError, ServerUnavailable, WmrError
+from .modes import BaselineAction, Mode
+from .registration import ENV_ID, GOAL_ENV_ID, PAPER_CASES, paper_id, register_all
+from .vector import PoseRegulationVectorEnv
+
+__version__: str = _core.__version__
+PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION
+
+register_all()
+
+__all__ = [
+    "PoseRegulationEnv",
+    "PoseRegulationVectorEnv",
+    "BaselineAction",
+    "Mode",
+    "WmrError",
+    "RequestError",
+    "ServerDied",
+    "ServerError",
+    "ServerUnavailable",
+    "ENV_ID",
+    "GOAL_ENV_ID",
+    "PAPER_CASES",
+    "paper_id",
+    "PROTOCOL_VERSION",
+]

@@ -1,0 +1,201 @@
+"""The single-environment Gymnasium API of the pose-regulation task."""
+
+from __future__ import annotations
+
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from . import modes, spaces
+from ._session import Session
+from .errors import RequestError
+
+_U63 = 2**63
+
+
+class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """Fixed-time pose regulation of a perturbed differential-drive robot.
+
+    ## Description
+    A unicycle robot (Becerra, Colunga and Romero, *Robust trajectory tracking controllers for
+    pose-regulation of wheeled mobile robots*, eq. 1) must bring the position of its centre and
+    its heading to a goal pose exactly at t = tau, while an unknown matched disturbance
+    d = (d1 on v, d2 on w) acts on its velocity inputs. The dynamics are simulated in Rust by a
+    wmr-gym server (started automatically, shared memory transport); positions are in metres,
+    angles in radians, time in seconds. The goal frame has its origin at the goal position and
+    its x axis along the goal heading.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``, both entries scaled to the session's velocity limits and
+    clipped; the disturbance adds after saturation, as in (1).
+
+    | Num | Action | Unit |
+    |-----|--------|------|
+    | 0 | translational velocity v / v_max | 1 |
+    | 1 | rotational velocity w / w_max | 1 |
+
+    Passing the action of :class:`wmr_gym.baselines.PI` or :class:`~wmr_gym.baselines.STC`
+    makes the server apply that controller instead (see :mod:`wmr_gym.modes`).
+
+    ## Observation Space
+    ``Box(float32)`` with bounds served by the server (``env.spec_table`` lists them):
+
+    | Num | Observation | Unit |
+    |-----|-------------|------|
+    | 0 | x of the robot centre in the goal frame | m |
+    | 1 | y of the robot centre in the goal frame | m |
+    | 2 | cos of the heading error theta - theta_goal | 1 |
+    | 3 | sin of the heading error | 1 |
+    | 4 | time to go (tau - t) / tau | 1 |
+    | 5 | v applied over the last step / v_max | 1 |
+    | 6 | w applied over the last step / w_max | 1 |
+    | 7, 8 | baseline reference z^d(t) - z, goal frame (with ``include_reference``) | m |
+    | 9, 10 | dz^d/dt, goal frame (with ``include_reference``) | m/s |
+
+    ## Rewards
+    Per step ``-(dt/tau) * (w_pos * p + w_head * (1 - cos e) + w_eff * |a|^2)`` with p the
+    centre's distance to the goal, e the heading error and a the normalised action applied; on
+    the final step additionally ``-w_term * (w_pos * p + w_head * (1 - cos e))`` and
+    ``-w_exit`` when the arena was left. Weights are in the ``reward`` config.
+
+    ## Starting State
+    Seeded: the start uniform in goal + [-h, h]^2 with any heading, the goal heading uniform in
+    [0, 2 pi), the disturbance drawn from the configured model. ``reset(options=...)`` fixes any
+    of them: ``scenario`` (a paper case: fig4-theta0, fig4-theta150, fig4-theta220,
+    fig4-theta315, fig7-p1 .. fig7-p4), ``start`` and ``goal`` ([x m, y m, theta deg]),
+    ``disturbance`` ([d1, d2] or a model object), ``noise``, ``tau``, ``control_period``,
+    ``reference`` ("paper" or "centre"). Unknown keys raise :class:`~wmr_gym.errors.RequestError`.
+
+    ## Episode End
+    Terminated at t = tau (time to go is observed) or when the centre leaves the arena disc.
+    Never truncated by the env itself; wrap it in ``TimeLimit`` for that. On the final step
+    ``info["metrics"]`` holds the run's metrics exactly as ``wmr-server baseline`` computes them.
+
+    ## Arguments
+    ``gym.make("WMR/PoseRegulation-v0", render_mode=None, server_name=None, spawn_server=True,
+    backend="server", timeout_s=1.0, reset_options=None, **config)`` where `config` is the
+    session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
+    ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
+    ``reference``, ``include_reference``, ``reward``) and `reset_options` are merged under the
+    options of every reset.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        server_name: str | None = None,
+        spawn_server: bool = True,
+        backend: str = "server",
+        timeout_s: float = 1.0,
+        reset_options: dict[str, Any] | None = None,
+        **config: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self._session = Session(
+            1,
+            config,
+            server_name=server_name,
+            spawn_server=spawn_server,
+            timeout_s=timeout_s,
+            backend=backend,
+        )
+        self.task_spec: dict[str, Any] = self._session.spec
+        self.observation_space = spaces.observation_space(self.task_spec)
+        self.action_space = spaces.action_space(self.task_spec)
+        self._default_options = dict(reset_options or {})
+        self._renderer: Any = None
+        self._done = True
+        self._reset_info: dict[str, Any] = {}
+
+    @property
+    def spec_table(self) -> list[dict[str, Any]]:
+        """The served observation entries: name, unit, low, high, description."""
+        return list(self.task_spec["observation"])
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Starts an episode; the server seed is drawn from ``self.np_random``."""
+        super().reset(seed=seed)
+        merged = {**self._default_options, **(options or {})}
+        server_seed = int(self.np_random.integers(0, _U63))
+        obs, infos = self._session.reset(
+            np.zeros(1, dtype=np.uint32),
+            np.array([server_seed], dtype=np.uint64),
+            [merged or None],
+        )
+        self._done = False
+        self._reset_info = infos[0]
+        if self._renderer is not None:
+            self._renderer.reset(self._reset_info, self._session.state()[0])
+        if self.render_mode == "human":
+            self.render()
+        return obs[0], dict(infos[0])
+
+    def step(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Applies `action` (or the baseline it stands for) over one control period."""
+        if self._done:
+            raise RequestError("step after the episode ended (or before reset): call reset()")
+        if isinstance(action, modes.BaselineAction):
+            batch, mode_arr = modes.split(action, 1)
+        else:
+            a = np.asarray(action)
+            if a.shape != (2,):
+                raise RequestError(f"action shape must be (2,), got {a.shape}")
+            batch, mode_arr = a[None, :], np.zeros(1, dtype=np.uint8)
+        obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+        terminated, truncated = bool(term[0]), bool(trunc[0])
+        info: dict[str, Any] = {"applied_action": applied[0]}
+        if terminated or truncated:
+            self._done = True
+            info["metrics"] = self._session.metrics(0)
+        if self._renderer is not None:
+            self._renderer.add(self._session.state()[0])
+        if self.render_mode == "human":
+            self.render()
+        return obs[0], float(rew[0]), terminated, truncated, info
+
+    def state(self) -> dict[str, float]:
+        """True state in float64 (``t``, ``x``, ``y``, ``theta``, virtual point ``z_*`` and
+        reference ``zd_*``, world frame), for checks and plots; one extra round trip."""
+        from . import _core
+
+        row = self._session.state()[0]
+        return {c: float(v) for c, v in zip(_core.STATE_COLUMNS, row)}
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """``rgb_array``: an image of the robot, its path, the reference and the goal;
+        ``human``: the same in a window. Without a render mode: None with a warning."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
+            if self._reset_info:
+                self._renderer.reset(self._reset_info, self._session.state()[0])
+        return self._renderer.draw()
+
+    def close(self) -> None:
+        """Closes the session (and the server it started when it is the last user); idempotent."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self._session.close()
+        super().close()

@@ -1,0 +1,51 @@
+"""Who drives an environment's step: the agent's action, or a baseline controller run by the server.
+
+A baseline (:mod:`wmr_gym.baselines`) does not compute actions in Python: its ``predict``
+returns a :class:`BaselineAction`, a NaN-filled action array that carries the
+:class:`Mode` to use. Every wmr-gym env recognises it and asks the server to apply PI or STC
+(with their internal state, on the reference planned at reset) instead of the action; the
+command actually applied comes back in ``info["applied_action"]``. Any other env sees NaN
+actions and rejects them, so a baseline can never silently act as a zero action.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+
+
+class Mode(enum.IntEnum):
+    """Step mode of one env; values are the server's wire codes."""
+
+    AGENT = _core.MODE_AGENT
+    PI = _core.MODE_PI
+    STC = _core.MODE_STC
+
+
+class BaselineAction(np.ndarray):
+    """A float32 action array of NaNs tagged with the baseline :class:`Mode` that replaces it."""
+
+    mode: Mode
+
+    def __new__(cls, shape: tuple[int, ...], mode: Mode) -> "BaselineAction":
+        """Creates a NaN array of `shape` marked with `mode`."""
+        obj = np.full(shape, np.nan, dtype=np.float32).view(cls)
+        obj.mode = Mode(mode)
+        return obj
+
+    def __array_finalize__(self, obj: Any) -> None:
+        """Keeps the mode on views and slices (numpy calls this on every derived array)."""
+        self.mode = getattr(obj, "mode", Mode.AGENT)
+
+
+def split(actions: Any, k: int) -> tuple[Any, NDArray[np.uint8]]:
+    """Returns the action batch and a (k,) uint8 mode array for it."""
+    mode = actions.mode if isinstance(actions, BaselineAction) else Mode.AGENT
+    if mode != Mode.AGENT:
+        return np.zeros((k, 2), dtype=np.float32), np.full(k, int(mode), dtype=np.uint8)
+    return actions, np.zeros(k, dtype=np.uint8)

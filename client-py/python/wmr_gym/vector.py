@@ -1,0 +1,126 @@
+"""A native Gymnasium vector env: N environments stepped by the server in one round trip."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from . import modes, spaces
+from ._session import Session
+
+_U63 = 2**63
+
+
+class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+    """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
+
+    Each ``step`` is one request for the whole batch. Autoreset is ``SAME_STEP`` (declared in
+    ``metadata["autoreset_mode"]``): an env whose episode ended is reset within the same call
+    (one more round trip, only then); its last observation is in ``infos["final_obs"]`` and its
+    final info (with ``metrics``) in ``infos["final_info"]``, masked by ``infos["_final_obs"]``.
+    Episode seeds after the first reset come from each env's own generator, seeded from the
+    reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
+    `num_envs`.
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        server_name: str | None = None,
+        spawn_server: bool = True,
+        backend: str = "server",
+        timeout_s: float = 1.0,
+        reset_options: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        **config: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError("the vector env does not render; use the single env for that")
+        self._session = Session(
+            num_envs,
+            config,
+            server_name=server_name,
+            spawn_server=spawn_server,
+            timeout_s=timeout_s,
+            backend=backend,
+        )
+        self.num_envs = self._session.num_envs
+        self.task_spec: dict[str, Any] = self._session.spec
+        self.single_observation_space = spaces.observation_space(self.task_spec)
+        self.single_action_space = spaces.action_space(self.task_spec)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._default_options = dict(reset_options or {})
+        self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        self._all = np.arange(self.num_envs, dtype=np.uint32)
+
+    def _seeds(self, idx: NDArray[np.uint32]) -> NDArray[np.uint64]:
+        return np.array([self._rngs[i].integers(0, _U63) for i in idx], dtype=np.uint64)
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Resets every env; an int seed s seeds env i with s + i, a list seeds each env."""
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+            for i, s in enumerate(seeds):
+                if s is not None:
+                    self._rngs[i] = np.random.default_rng(s)
+        merged = {**self._default_options, **(options or {})} or None
+        obs, infos = self._session.reset(
+            self._all, self._seeds(self._all), [merged] * self.num_envs
+        )
+        return obs, self._batch_infos(infos, self._all)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
+        """Steps all envs in one round trip, then resets those whose episode ended."""
+        batch, mode_arr = modes.split(actions, self.num_envs)
+        obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+        infos: dict[str, Any] = {"applied_action": applied, "_applied_action": np.ones(self.num_envs, bool)}
+        done = np.flatnonzero(term | trunc).astype(np.uint32)
+        if done.size:
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            final_info = np.full(self.num_envs, None, dtype=object)
+            for i in done:
+                final_obs[i] = obs[i].copy()
+                final_info[i] = {"metrics": self._session.metrics(int(i)), "applied_action": applied[i]}
+            merged = {**self._default_options} or None
+            new_obs, _ = self._session.reset(done, self._seeds(done), [merged] * done.size)
+            obs[done] = new_obs
+            mask = np.zeros(self.num_envs, dtype=bool)
+            mask[done] = True
+            infos.update(
+                final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask.copy()
+            )
+        return obs, rew.astype(np.float64), term, trunc, infos
+
+    def _batch_infos(self, infos: list[dict[str, Any]], idx: NDArray[np.uint32]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for j, i in enumerate(idx):
+            out = self._add_info(out, infos[j], int(i))
+        return out
+
+    def metrics(self, index: int) -> dict[str, Any] | None:
+        """Metrics of env `index`'s last finished episode."""
+        return self._session.metrics(index)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Closes the session (and the server it started when it is the last user)."""
+        self._session.close()

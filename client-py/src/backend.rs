@@ -1,0 +1,61 @@
+//! What a `Session` talks to: the server over iceoryx2 (`remote`), or the same task stepped in
+//! this process (`local`, for debugging and for measuring what the IPC costs). Both fill the
+//! caller's buffers, so the Python layer is identical for either.
+
+/// Why a call failed, mapped onto the Python exceptions of `errors.rs`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Error {
+    /// The request was rejected; the session stays usable.
+    Request(String),
+    /// No server answers.
+    Unavailable(String),
+    /// The server stopped answering.
+    Died(String),
+}
+
+/// Output buffers of a batched step, each K (or K x D, K x 2) long.
+pub struct StepOut<'a> {
+    pub obs: &'a mut [f32],
+    pub reward: &'a mut [f32],
+    pub terminated: &'a mut [bool],
+    pub truncated: &'a mut [bool],
+    pub applied: &'a mut [f32],
+}
+
+/// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s).
+pub const STATE_COLUMNS: [&str; 8] = ["t", "x", "y", "theta", "z_x", "z_y", "zd_x", "zd_y"];
+
+/// Called between bounded waiting slices; an error (e.g. KeyboardInterrupt) aborts the wait.
+pub type Interrupt<'a> = &'a mut dyn FnMut() -> Result<(), String>;
+
+/// A batch of K environments.
+pub trait Backend: Send {
+    fn num_envs(&self) -> usize;
+    fn obs_dim(&self) -> usize;
+    /// The space spec (observation and action entries with names, units, bounds) as JSON.
+    fn spec_json(&self) -> String;
+    /// Resets envs `indices` with `seeds` and options JSON; writes their obs (M x D) and returns
+    /// one info JSON object per env.
+    fn reset(
+        &mut self,
+        indices: &[u32],
+        seeds: &[u64],
+        options: &[Option<String>],
+        obs: &mut [f32],
+        interrupt: Interrupt<'_>,
+    ) -> Result<Vec<String>, Error>;
+    /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.
+    fn step(
+        &mut self,
+        actions: &[f32],
+        modes: &[u8],
+        out: StepOut<'_>,
+        interrupt: Interrupt<'_>,
+    ) -> Result<(), Error>;
+    /// Metrics JSON of env `index`'s finished episode.
+    fn metrics(&mut self, index: usize, interrupt: Interrupt<'_>) -> Result<Option<String>, Error>;
+    /// True state, K x `STATE_COLUMNS.len()`, f64.
+    fn state(&mut self, out: &mut [f64], interrupt: Interrupt<'_>) -> Result<(), Error>;
+    /// Releases the slots; idempotent.
+    fn close(&mut self);
+}

@@ -1,0 +1,43 @@
+//! `wmr_gym._core`: the private native module of the `wmr_gym` Python package.
+//!
+//! It binds the server crate's client (`Session`, over iceoryx2, with the server's own wire
+//! types) and its entry point (`run_server`, so the package can start a server with the same
+//! interpreter), plus an in-process backend (`Session.local`). The public Python API is in
+//! `wmr_gym`; this module is an implementation detail described by `_core.pyi`.
+
+mod backend;
+mod errors;
+mod local;
+mod remote;
+mod session;
+
+use pyo3::prelude::*;
+
+/// The per-user default server name, so two users never collide.
+#[pyfunction]
+fn default_server_name() -> String {
+    remote::default_name()
+}
+
+/// Runs `wmr-server` with `argv` (argv[0] is the program name) in this process and returns its
+/// exit code. The GIL is released while it runs.
+#[pyfunction]
+fn run_server(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
+    py.detach(|| remote::run_server(argv))
+        .map_err(pyo3::exceptions::PyRuntimeError::new_err)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<session::Session>()?;
+    m.add_function(wrap_pyfunction!(default_server_name, m)?)?;
+    m.add_function(wrap_pyfunction!(run_server, m)?)?;
+    m.add("PROTOCOL_VERSION", remote::PROTOCOL_VERSION)?;
+    m.add("MODE_AGENT", 0u8)?;
+    m.add("MODE_PI", 1u8)?;
+    m.add("MODE_STC", 2u8)?;
+    m.add("STATE_COLUMNS", backend::STATE_COLUMNS.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
