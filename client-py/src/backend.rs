@@ -11,6 +11,8 @@ pub enum Error {
     Unavailable(String),
     /// The server stopped answering.
     Died(String),
+    /// A Python signal handler raised while waiting (the error is kept by the backend).
+    Interrupted,
 }
 
 /// Output buffers of a batched step, each K (or K x D, K x 2) long.
@@ -24,9 +26,6 @@ pub struct StepOut<'a> {
 
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s).
 pub const STATE_COLUMNS: [&str; 8] = ["t", "x", "y", "theta", "z_x", "z_y", "zd_x", "zd_y"];
-
-/// Called between bounded waiting slices; an error (e.g. KeyboardInterrupt) aborts the wait.
-pub type Interrupt<'a> = &'a mut dyn FnMut() -> Result<(), String>;
 
 /// A batch of K environments.
 pub trait Backend: Send {
@@ -42,7 +41,6 @@ pub trait Backend: Send {
         seeds: &[u64],
         options: &[Option<String>],
         obs: &mut [f32],
-        interrupt: Interrupt<'_>,
     ) -> Result<Vec<String>, Error>;
     /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.
     fn step(
@@ -50,12 +48,15 @@ pub trait Backend: Send {
         actions: &[f32],
         modes: &[u8],
         out: StepOut<'_>,
-        interrupt: Interrupt<'_>,
     ) -> Result<(), Error>;
     /// Metrics JSON of env `index`'s finished episode.
-    fn metrics(&mut self, index: usize, interrupt: Interrupt<'_>) -> Result<Option<String>, Error>;
+    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.
-    fn state(&mut self, out: &mut [f64], interrupt: Interrupt<'_>) -> Result<(), Error>;
+    fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.
     fn close(&mut self);
+    /// The Python exception raised by a signal handler during the last wait, if any.
+    fn take_signal(&mut self) -> Option<pyo3::PyErr> {
+        None
+    }
 }

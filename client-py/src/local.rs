@@ -1,6 +1,6 @@
 //! The in-process backend: the task of `wmr_envs::task` stepped directly, no IPC.
 
-use crate::backend::{Backend, Error, Interrupt, StepOut, STATE_COLUMNS};
+use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
 use wmr_envs::controller::ControllerKind;
 use wmr_envs::robot::virtual_point;
 use wmr_envs::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig};
@@ -72,7 +72,6 @@ impl Backend for Local {
         seeds: &[u64],
         options: &[Option<String>],
         obs: &mut [f32],
-        _: Interrupt<'_>,
     ) -> Result<Vec<String>, Error> {
         let d = self.obs_dim;
         let mut infos = Vec::with_capacity(indices.len());
@@ -91,7 +90,6 @@ impl Backend for Local {
         actions: &[f32],
         modes: &[u8],
         out: StepOut<'_>,
-        _: Interrupt<'_>,
     ) -> Result<(), Error> {
         let d = self.obs_dim;
         for (i, env) in self.envs.iter_mut().enumerate() {
@@ -107,12 +105,12 @@ impl Backend for Local {
         }
         Ok(())
     }
-    fn metrics(&mut self, index: usize, _: Interrupt<'_>) -> Result<Option<String>, Error> {
+    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error> {
         Ok(self.envs[index]
             .episode_metrics()
             .map(|m| serde_json::to_string(m).expect("metrics serialise")))
     }
-    fn state(&mut self, out: &mut [f64], _: Interrupt<'_>) -> Result<(), Error> {
+    fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let c = STATE_COLUMNS.len();
         for (i, env) in self.envs.iter().enumerate() {
             let row = &mut out[i * c..(i + 1) * c];

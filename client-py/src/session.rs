@@ -14,36 +14,41 @@ fn to_py(e: Error) -> PyErr {
         Error::Request(m) => err(Kind::Request, m),
         Error::Unavailable(m) => err(Kind::Unavailable, m),
         Error::Died(m) => err(Kind::Died, m),
+        Error::Interrupted => pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"),
     }
 }
 
-/// Runs `f` on the backend with the GIL released; `interrupt` re-takes it briefly to check
-/// signals, so Ctrl-C aborts a wait with KeyboardInterrupt.
+/// Runs `f` on the backend with the GIL released. A waiting backend re-takes the GIL between
+/// bounded slices to run Python's signal handlers, so Ctrl-C aborts a wait with
+/// KeyboardInterrupt; a server that died closes the session.
 fn without_gil<T: Send>(
     py: Python<'_>,
     slot: &Mutex<Option<Box<dyn Backend>>>,
-    f: impl FnOnce(&mut dyn Backend, crate::backend::Interrupt<'_>) -> Result<T, Error> + Send,
+    f: impl FnOnce(&mut dyn Backend) -> Result<T, Error> + Send,
 ) -> PyResult<T> {
-    let mut signal: Option<PyErr> = None;
-    let sig = &mut signal;
     let r = py.detach(move || {
         let mut guard = slot.lock().unwrap_or_else(|p| p.into_inner());
         let Some(b) = guard.as_mut() else {
-            return Err(Error::Request("the session is closed".into()));
+            return Err((Error::Request("the session is closed".into()), None));
         };
-        let mut interrupt = || {
-            Python::attach(|py| py.check_signals()).map_err(|e| {
-                let m = e.to_string();
-                *sig = Some(e);
-                m
-            })
-        };
-        f(b.as_mut(), &mut interrupt)
+        let r = f(b.as_mut());
+        match r {
+            Ok(v) => Ok(v),
+            Err(Error::Interrupted) => Err((Error::Interrupted, b.take_signal())),
+            Err(e @ Error::Died(_)) => {
+                if let Some(mut b) = guard.take() {
+                    b.close();
+                }
+                Err((e, None))
+            }
+            Err(e) => Err((e, None)),
+        }
     });
-    if let Some(e) = signal {
-        return Err(e);
+    match r {
+        Ok(v) => Ok(v),
+        Err((_, Some(sig))) => Err(sig),
+        Err((e, None)) => Err(to_py(e)),
     }
-    r.map_err(to_py)
 }
 
 /// One session of K environments served together.
@@ -124,7 +129,7 @@ impl Session {
         }
         let d = self.obs_dim;
         let mut obs = vec![0f32; m * d];
-        let infos = without_gil(py, &self.backend, |b, intr| b.reset(&idx, &sd, &options, &mut obs, intr))?;
+        let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, &mut obs))?;
         let obs = Array2::from_shape_vec((m, d), obs).expect("shape").into_pyarray(py);
         Ok((obs, infos))
     }
@@ -157,7 +162,7 @@ impl Session {
         let d = self.obs_dim;
         let (mut obs, mut rew) = (vec![0f32; k * d], vec![0f32; k]);
         let (mut term, mut trunc, mut app) = (vec![false; k], vec![false; k], vec![0f32; k * 2]);
-        without_gil(py, &self.backend, |b, intr| {
+        without_gil(py, &self.backend, |b| {
             let out = StepOut {
                 obs: &mut obs,
                 reward: &mut rew,
@@ -165,7 +170,7 @@ impl Session {
                 truncated: &mut trunc,
                 applied: &mut app,
             };
-            b.step(&a, &md, out, intr)
+            b.step(&a, &md, out)
         })?;
         Ok((
             Array2::from_shape_vec((k, d), obs).expect("shape").into_pyarray(py),
@@ -181,14 +186,14 @@ impl Session {
         if index >= self.num_envs {
             return Err(request(format!("env index {index} out of range (num_envs {})", self.num_envs)));
         }
-        without_gil(py, &self.backend, |b, intr| b.metrics(index, intr))
+        without_gil(py, &self.backend, |b| b.metrics(index))
     }
 
     /// True state of every env, float64 (K, len(STATE_COLUMNS)), world frame, SI units.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let c = STATE_COLUMNS.len();
         let mut out = vec![0f64; self.num_envs * c];
-        without_gil(py, &self.backend, |b, intr| b.state(&mut out, intr))?;
+        without_gil(py, &self.backend, |b| b.state(&mut out))?;
         Ok(Array2::from_shape_vec((self.num_envs, c), out).expect("shape").into_pyarray(py))
     }
 

@@ -1,0 +1,52 @@
+"""Type stub of the private native module ``wmr_gym._core`` (checked against the binary by
+``tests/test_stub.py``)."""
+
+from typing import Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+__version__: str
+PROTOCOL_VERSION: int
+MODE_AGENT: int
+MODE_PI: int
+MODE_STC: int
+STATE_COLUMNS: list[str]
+
+class WmrError(Exception): ...
+class RequestError(WmrError, ValueError): ...
+class ServerUnavailable(WmrError, ConnectionError): ...
+class ServerDied(WmrError, ConnectionError): ...
+
+def default_server_name() -> str: ...
+def run_server(argv: list[str]) -> int: ...
+
+class Session:
+    num_envs: int
+    obs_dim: int
+    spec_json: str
+    backend_name: str
+    closed: bool
+    def __init__(
+        self, name: str, num_envs: int, config_json: str = "{}", timeout_s: float = 1.0
+    ) -> None: ...
+    @staticmethod
+    def local(num_envs: int, config_json: str = "{}") -> Session: ...
+    def reset(
+        self,
+        indices: NDArray[np.uint32],
+        seeds: NDArray[np.uint64],
+        options: list[Optional[str]],
+    ) -> tuple[NDArray[np.float32], list[str]]: ...
+    def step(
+        self, actions: NDArray[np.float32], modes: NDArray[np.uint8]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float32],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        NDArray[np.float32],
+    ]: ...
+    def metrics(self, index: int) -> Optional[str]: ...
+    def state(self) -> NDArray[np.float64]: ...
+    def close(self) -> None: ...

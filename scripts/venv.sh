@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Creates (or reuses) .venv at the repo root with everything the Python client and its tests
+# need, and builds + installs the client package (wmr_gym, with its native module) into it.
+# Idempotent: a second run only rebuilds the package when its sources changed.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="$root/.venv"
+py="${PYTHON:-python3}"
+
+if [ ! -x "$venv/bin/python" ]; then
+  "$py" -m venv "$venv"
+fi
+pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+
+deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" matplotlib pytest "maturin>=1.9.4,<2")
+stamp="$venv/.wmr-deps"
+want="$(printf '%s\n' "${deps[@]}")"
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+  "${pip[@]}" install "${deps[@]}"
+  printf '%s' "$want" > "$stamp"
+fi
+
+# Rebuild the package only when a source file is newer than the last install.
+built="$venv/.wmr-built"
+srcs=("$root/client-py" "$root/server" "$root/envs" "$root/Cargo.toml" "$root/Cargo.lock")
+if [ ! -f "$built" ] || [ -n "$(find "${srcs[@]}" -newer "$built" -type f \
+      -not -path '*/__pycache__/*' -not -name '*.so' -print -quit)" ]; then
+  (cd "$root/client-py" && VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" \
+    "$venv/bin/maturin" develop --release --quiet)
+  touch "$built"
+fi
+"$venv/bin/python" -c "import wmr_gym; print('wmr_gym', wmr_gym.__version__, 'protocol', wmr_gym.PROTOCOL_VERSION, 'in', '$venv')"
