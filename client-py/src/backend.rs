@@ -43,12 +43,7 @@ pub trait Backend: Send {
         obs: &mut [f32],
     ) -> Result<Vec<String>, Error>;
     /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.
-    fn step(
-        &mut self,
-        actions: &[f32],
-        modes: &[u8],
-        out: StepOut<'_>,
-    ) -> Result<(), Error>;
+    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
     /// Metrics JSON of env `index`'s finished episode.
     fn metrics(&mut self, index: usize) -> Result<Option<String>, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.

@@ -23,18 +23,11 @@ pub enum Kind {
     Died,
 }
 
-fn make(
-    py: Python<'_>,
-    name: &str,
-    bases: &[Bound<'_, PyAny>],
-    doc: &str,
-) -> PyResult<Py<PyType>> {
+fn make(py: Python<'_>, name: &str, bases: &[Bound<'_, PyAny>], doc: &str) -> PyResult<Py<PyType>> {
     let ns = PyDict::new(py);
     ns.set_item("__module__", "wmr_gym._core")?;
     ns.set_item("__doc__", doc)?;
-    let t = py
-        .get_type::<PyType>()
-        .call1((name, PyTuple::new(py, bases)?, ns))?;
+    let t = py.get_type::<PyType>().call1((name, PyTuple::new(py, bases)?, ns))?;
     Ok(t.cast_into::<PyType>()?.unbind())
 }
 
@@ -50,12 +43,20 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
             "A request was rejected (bad action, shape, dtype, option or config); the message names the problem and the session stays usable.")
     })?;
     let una = SERVER_UNAVAILABLE.get_or_try_init(py, || {
-        make(py, "ServerUnavailable", &[b.clone(), py.get_type::<PyConnectionError>().into_any()],
-            "No wmr-gym server answers on the name (none running, or another protocol version).")
+        make(
+            py,
+            "ServerUnavailable",
+            &[b.clone(), py.get_type::<PyConnectionError>().into_any()],
+            "No wmr-gym server answers on the name (none running, or another protocol version).",
+        )
     })?;
     let died = SERVER_DIED.get_or_try_init(py, || {
-        make(py, "ServerDied", &[b.clone(), py.get_type::<PyConnectionError>().into_any()],
-            "The server stopped answering within the session's timeout; the session is closed.")
+        make(
+            py,
+            "ServerDied",
+            &[b.clone(), py.get_type::<PyConnectionError>().into_any()],
+            "The server stopped answering within the session's timeout; the session is closed.",
+        )
     })?;
     m.add("WmrError", base.bind(py))?;
     m.add("RequestError", req.bind(py))?;

@@ -23,8 +23,7 @@ fn default_server_name() -> String {
 /// exit code. The GIL is released while it runs.
 #[pyfunction]
 fn run_server(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
-    py.detach(|| remote::run_server(argv))
-        .map_err(pyo3::exceptions::PyRuntimeError::new_err)
+    py.detach(|| remote::run_server(argv)).map_err(pyo3::exceptions::PyRuntimeError::new_err)
 }
 
 #[pymodule]

@@ -76,27 +76,19 @@ impl Backend for Local {
         let d = self.obs_dim;
         let mut infos = Vec::with_capacity(indices.len());
         for (j, &i) in indices.iter().enumerate() {
-            let opts = ResetOptions::from_json(options[j].as_deref().unwrap_or(""))
-                .map_err(Error::Request)?;
+            let opts = ResetOptions::from_json(options[j].as_deref().unwrap_or("")).map_err(Error::Request)?;
             let env = &mut self.envs[i as usize];
-            env.reset(seeds[j], &opts, &mut obs[j * d..(j + 1) * d])
-                .map_err(|e| Error::Request(e.to_string()))?;
+            env.reset(seeds[j], &opts, &mut obs[j * d..(j + 1) * d]).map_err(|e| Error::Request(e.to_string()))?;
             infos.push(reset_info(env));
         }
         Ok(infos)
     }
-    fn step(
-        &mut self,
-        actions: &[f32],
-        modes: &[u8],
-        out: StepOut<'_>,
-    ) -> Result<(), Error> {
+    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         let d = self.obs_dim;
         for (i, env) in self.envs.iter_mut().enumerate() {
             let act = mode_action(modes[i], [actions[2 * i], actions[2 * i + 1]], i)?;
-            let o = env
-                .step(act, &mut out.obs[i * d..(i + 1) * d])
-                .map_err(|e| Error::Request(format!("env {i}: {e}")))?;
+            let o =
+                env.step(act, &mut out.obs[i * d..(i + 1) * d]).map_err(|e| Error::Request(format!("env {i}: {e}")))?;
             out.reward[i] = o.reward;
             out.terminated[i] = o.terminated;
             out.truncated[i] = o.truncated;
@@ -106,9 +98,7 @@ impl Backend for Local {
         Ok(())
     }
     fn metrics(&mut self, index: usize) -> Result<Option<String>, Error> {
-        Ok(self.envs[index]
-            .episode_metrics()
-            .map(|m| serde_json::to_string(m).expect("metrics serialise")))
+        Ok(self.envs[index].episode_metrics().map(|m| serde_json::to_string(m).expect("metrics serialise")))
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let c = STATE_COLUMNS.len();

@@ -7,15 +7,8 @@
 use crate::backend::{Backend, Error};
 
 /// Opens a session of `num_envs` envs on server `name`.
-pub fn open(
-    name: &str,
-    _num_envs: usize,
-    _config_json: &str,
-    _timeout_s: f64,
-) -> Result<Box<dyn Backend>, Error> {
-    Err(Error::Unavailable(format!(
-        "no wmr-gym server answers on '{name}' (this build has no server transport yet)"
-    )))
+pub fn open(name: &str, _num_envs: usize, _config_json: &str, _timeout_s: f64) -> Result<Box<dyn Backend>, Error> {
+    Err(Error::Unavailable(format!("no wmr-gym server answers on '{name}' (this build has no server transport yet)")))
 }
 
 /// The per-user default server name.
