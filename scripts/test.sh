@@ -17,3 +17,7 @@ if grep -qE '^test result: FAILED|^error' target/cargo-test.log || ! grep -q '^t
 fi
 passed=$(grep -oE '^test result: ok\. [0-9]+ passed' target/cargo-test.log | awk '{s+=$4} END {print s}')
 echo "cargo: ${passed} passed, 0 failed"
+
+echo "== python client (venv in .venv, reused when present)"
+bash scripts/venv.sh
+.venv/bin/python -m pytest client-py/tests -W error -q -p no:cacheprovider
