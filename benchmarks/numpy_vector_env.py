@@ -1,0 +1,174 @@
+"""NumPy-batched Gymnasium ``VectorEnv`` of :mod:`reference_env`: the fastest thing a user
+would write in Python for N robots.
+
+Why: issue 6 compares wmr-gym's batched step with what a NumPy user would do. Every quantity
+is an array of shape (N,) and one ``step`` is a fixed number of NumPy calls whatever N is.
+The formulas are written again here (not shared with the scalar env), so that the agreement
+test of ``test_reference_env.py`` checks two independent implementations.
+
+Autoreset follows Gymnasium's default ``NEXT_STEP`` mode: the step after an env terminated
+resets it, ignores its action and returns its first observation with reward 0. Reset options
+take arrays with one row per env: ``{"start": (N, 3), "goal": (N, 3), "disturbance": (N, 2)}``
+(radians, metres), broadcast from a single row.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector.utils import batch_space
+
+import reference_env as ref
+
+try:  # Gymnasium >= 1.1 names the mode; 1.0 has only this behaviour
+    from gymnasium.vector import AutoresetMode
+
+    _AUTORESET = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+except ImportError:  # pragma: no cover - old Gymnasium
+    _AUTORESET = {}
+
+
+class NumpyVectorEnv(gym.vector.VectorEnv):
+    """N copies of the reference task stepped by array operations."""
+
+    metadata = {"render_modes": [], **_AUTORESET}
+
+    def __init__(self, num_envs: int, **kwargs: Any) -> None:
+        self.num_envs = int(num_envs)
+        low, high = ref.observation_bounds()
+        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        n = self.num_envs
+        self.pose = np.zeros((n, 3))
+        self.goal = np.zeros((n, 3))
+        self.d = np.zeros((n, 2))
+        self.sign = np.ones(n)
+        self.coef = np.zeros((n, 2, 6))  # [env, axis, power]
+        self.k = np.zeros(n, dtype=np.int64)
+        self.applied = np.zeros((n, 2))
+        self.needs_reset = np.zeros(n, dtype=bool)
+        self._low, self._high = low.astype(np.float64), high.astype(np.float64)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._reset_envs(np.ones(self.num_envs, dtype=bool), options or {})
+        return self._obs(), {}
+
+    def _reset_envs(self, mask: np.ndarray, opts: dict[str, Any]) -> None:
+        """Draws new episodes for the envs in `mask` (options override the draws)."""
+        m = int(mask.sum())
+        if m == 0:
+            return
+        rng = self.np_random
+        gth = rng.uniform(0.0, 2.0 * np.pi, m)
+        sxy = rng.uniform(-ref.START_HALF_WIDTH, ref.START_HALF_WIDTH, (m, 2))
+        th0 = rng.uniform(-np.pi, np.pi, m)
+        d = rng.uniform(-ref.DISTURBANCE_BOUND, ref.DISTURBANCE_BOUND, (m, 2))
+        goal = np.column_stack([np.zeros(m), np.zeros(m), gth])
+        if "goal" in opts:
+            goal = np.broadcast_to(np.asarray(opts["goal"], dtype=np.float64), (self.num_envs, 3))[mask]
+        start = np.column_stack([goal[:, 0] + sxy[:, 0], goal[:, 1] + sxy[:, 1], th0])
+        if "start" in opts:
+            start = np.broadcast_to(np.asarray(opts["start"], dtype=np.float64), (self.num_envs, 3))[mask]
+        if "disturbance" in opts:
+            d = np.broadcast_to(np.asarray(opts["disturbance"], dtype=np.float64), (self.num_envs, 2))[mask]
+        self.pose[mask] = start
+        self.goal[mask] = goal
+        self.d[mask] = d
+        self.sign[mask], self.coef[mask] = _plan(start, goal)
+        self.k[mask] = 0
+        self.applied[mask] = 0.0
+        self.needs_reset[mask] = False
+
+    def step(self, actions):
+        resetting = self.needs_reset.copy()
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
+        v = a[:, 0] * ref.V_MAX + self.d[:, 0]
+        w = a[:, 1] * ref.W_MAX + self.d[:, 1]
+        x, y, th = _integrate_arc(self.pose[:, 0], self.pose[:, 1], self.pose[:, 2], v, w, ref.DT)
+        moving = ~resetting
+        self.pose[moving, 0], self.pose[moving, 1], self.pose[moving, 2] = x[moving], y[moving], th[moving]
+        self.applied[moving] = a[moving]
+        self.k[moving] += 1
+        dxy = self.pose[:, :2] - self.goal[:, :2]
+        dist = np.hypot(dxy[:, 0], dxy[:, 1])
+        pose_cost = ref.W_POSITION * dist + ref.W_HEADING * (1.0 - np.cos(self.pose[:, 2] - self.goal[:, 2]))
+        left = dist > ref.ARENA_RADIUS
+        terminated = (left | (self.k >= ref.EPISODE_STEPS)) & moving
+        reward = -(ref.DT / ref.TAU) * (pose_cost + ref.W_EFFORT * (a * a).sum(axis=1))
+        reward -= terminated * (ref.W_TERMINAL * pose_cost + ref.W_EXIT * left)
+        reward[resetting] = 0.0
+        self._reset_envs(resetting, {})
+        self.needs_reset = terminated
+        return self._obs(), reward, terminated, np.zeros(self.num_envs, dtype=bool), {}
+
+    def _obs(self) -> np.ndarray:
+        x, y, th = self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]
+        gth = self.goal[:, 2]
+        s, c = np.sin(gth), np.cos(gth)
+        dx, dy = x - self.goal[:, 0], y - self.goal[:, 1]
+        e = th - gth
+        t = self.k * ref.DT
+        zx = x + self.sign * ref.L * np.cos(th)
+        zy = y + self.sign * ref.L * np.sin(th)
+        rx, ry, vx, vy = _reference(self.coef, t)
+        rx, ry = rx - zx, ry - zy
+        obs = np.column_stack([
+            c * dx + s * dy, -s * dx + c * dy, np.cos(e), np.sin(e), (ref.TAU - t) / ref.TAU,
+            self.applied[:, 0], self.applied[:, 1],
+            c * rx + s * ry, -s * rx + c * ry, c * vx + s * vy, -s * vx + c * vy,
+        ])
+        return np.clip(obs, self._low, self._high).astype(np.float32)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+
+def _integrate_arc(x, y, th, v, w, dt):
+    """Exact arc of (1) over dt, elementwise (small-angle series where |w dt / 2| < 1e-4)."""
+    half = 0.5 * w * dt
+    small = np.abs(half) < 1e-4
+    safe = np.where(small, 1.0, half)
+    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(safe) / safe)
+    dist = v * dt * sinc
+    mid = th + half
+    return x + dist * np.cos(mid), y + dist * np.sin(mid), th + 2.0 * half
+
+
+def _plan(start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Direction signs (M,) and quintic coefficients (M, 2, 6) of the centre paths."""
+    d = goal[:, :2] - start[:, :2]
+    dist = np.hypot(d[:, 0], d[:, 1])
+    sign = np.where(np.cos(np.arctan2(d[:, 1], d[:, 0]) - start[:, 2]) >= 0.0, 1.0, -1.0)
+    beta = np.where(sign > 0, 0.0, np.pi)
+    reach = (ref.TANGENT_GAIN * np.maximum(dist, 1.0))[:, None]
+    a0, a1 = start[:, 2] + beta, goal[:, 2] + beta
+    v0 = reach * np.column_stack([np.cos(a0), np.sin(a0)])
+    v1 = reach * np.column_stack([np.cos(a1), np.sin(a1)])
+    coef = np.stack(
+        [start[:, :2], v0, np.zeros_like(v0), 10 * d - 6 * v0 - 4 * v1, -15 * d + 8 * v0 + 7 * v1, 6 * d - 3 * v0 - 3 * v1],
+        axis=-1,
+    )
+    return sign, coef
+
+
+def _reference(coef: np.ndarray, t: np.ndarray):
+    """z^d(t) and dz^d/dt for every env: cosine law u(t), then c, c', c'' by Horner."""
+    a = np.pi * np.clip(t, 0.0, ref.TAU) / ref.TAU
+    u = 0.5 * (1.0 - np.cos(a))
+    du = np.where((t > 0.0) & (t < ref.TAU), 0.5 * np.pi / ref.TAU * np.sin(a), 0.0)
+    uu = u[:, None]
+    c = coef
+    p = c[..., 0] + uu * (c[..., 1] + uu * (c[..., 2] + uu * (c[..., 3] + uu * (c[..., 4] + uu * c[..., 5]))))
+    d1 = c[..., 1] + uu * (2 * c[..., 2] + uu * (3 * c[..., 3] + uu * (4 * c[..., 4] + uu * 5 * c[..., 5])))
+    d2 = 2 * c[..., 2] + uu * (6 * c[..., 3] + uu * (12 * c[..., 4] + uu * 20 * c[..., 5]))
+    n2 = np.maximum((d1 * d1).sum(axis=1), ref.MIN_TANGENT_SQ)
+    n = np.sqrt(n2)
+    tx, ty = d1[:, 0] / n, d1[:, 1] / n
+    k = ref.L * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / n2
+    return p[:, 0] + ref.L * tx, p[:, 1] + ref.L * ty, du * (d1[:, 0] - k * ty), du * (d1[:, 1] + k * tx)
