@@ -1,0 +1,204 @@
+"""wmr-gym against the usual alternatives, side by side in one run (issue 6).
+
+    python benchmarks/perf.py [--quick] [--out DIR]
+
+Measures env-steps/s and per-call latency p50/p99 of the pure-Python reference env (raw and via
+gym.make), its NumPy VectorEnv, gymnasium AsyncVectorEnv and SB3 SubprocVecEnv over it, envpool
+Pendulum-v1, and wmr-gym's raw session, gym.make env, make_vec and SB3 VecEnv; reads the floors
+from ``wmr-server bench``; measures server CPU idle and with a sleeping client; and times SB3 PPO
+training on each. Anything missing (wmr_gym not importable yet, envpool, the server binary) gives
+"not available" rows. Prints the table with ratios and the target checks, writes
+``perf.json`` and ``perf.png`` to DIR (default ``benchmarks/results``). About 5 minutes
+(``--quick``: under 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import floors  # noqa: E402
+import native  # noqa: E402
+import report  # noqa: E402
+import server_cpu  # noqa: E402
+import subjects as subj  # noqa: E402
+import timing  # noqa: E402
+import training  # noqa: E402
+
+NS = [1, 8, 64, 256, 1024, 4096]
+ENVPOOL_NS = [1, 64, 1024]
+PAR_N = 8
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    model = "?"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+        mem = next(l for l in open("/proc/meminfo") if l.startswith("MemTotal")).split()[1]
+        mem_gib = int(mem) / 2**20
+    except (OSError, StopIteration):
+        mem_gib = None
+    versions = {}
+    for mod in ("numpy", "gymnasium", "stable_baselines3", "torch", "envpool", "wmr_gym"):
+        try:
+            versions[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001
+            versions[mod] = None
+    return {
+        "date": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "mem_gib": mem_gib,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
+        "versions": versions,
+    }
+
+
+def plan(quick: bool) -> list[tuple[subj.Subject, str | None]]:
+    """Every subject in run order, each with why it cannot run (None: it can). Multi-process
+    gymnasium envs fork before torch is imported; SB3 rows come last."""
+    why_wmr = native.availability()
+    why_pool = subj.envpool_available()
+    rows = [(s, None) for s in subj.reference_subjects(NS, PAR_N)]
+    rows += [(s, why_pool) for s in subj.envpool_subjects(ENVPOOL_NS)]
+    wmr = native.subjects(NS)
+    rows += [(s, why_wmr) for s in wmr if s.group != "wmr_sb3"]
+    rows += [(s, None) for s in subj.sb3_subjects(PAR_N)]
+    rows += [(s, why_wmr) for s in wmr if s.group == "wmr_sb3"]
+    return rows
+
+
+def run_subjects(plan_rows, budget: timing.Budget) -> dict[str, dict]:
+    from tqdm import tqdm
+
+    out: dict[str, dict] = {}
+    bar = tqdm(plan_rows, desc="step throughput", unit="row", file=sys.stderr)
+    for s, why in bar:
+        bar.set_postfix_str(f"{s.label} N={s.n}"[:50])
+        row = {"label": s.label, "group": s.group, "n": s.n}
+        if why is not None:
+            row["reason"] = why
+        else:
+            close = None
+            try:
+                step, close = s.factory()
+                row.update(timing.measure(step, s.n, budget).as_dict())
+            except Exception as e:  # noqa: BLE001 - one failing runner must not sink the run
+                row["reason"] = f"{type(e).__name__}: {e}"
+            finally:
+                if close is not None:
+                    try:
+                        close()
+                    except Exception:  # noqa: BLE001
+                        pass
+        out[s.key] = row
+    return out
+
+
+def add_floors(rows: dict[str, dict], fl: dict) -> None:
+    labels = {"round_trip": "floor: bare iceoryx2 round trip", "in_process": "floor: in-process step"}
+    for kind, label in labels.items():
+        f = (fl.get("floors") or {}).get(kind)
+        row = {"label": label, "group": "floor", "n": 1}
+        if f:
+            row.update({"steps_per_s": f["steps_per_s"], "p50_us": f["p50_us"], "p99_us": None})
+        else:
+            row["reason"] = fl.get("reason", "not in the bench output")
+        rows[f"floor_{kind}"] = row
+
+
+def run_training(quick: bool) -> dict[str, dict]:
+    why_wmr = native.availability()
+    rollouts = 1 if quick else 4
+    out = {}
+    for key, (label, make) in training.configurations(PAR_N).items():
+        print(f"  training: {label} ({rollouts} rollouts of {training.N_STEPS * PAR_N} steps) ...", file=sys.stderr)
+        if key == "ppo_wmr" and why_wmr is not None:
+            out[key] = {"label": label, "reason": why_wmr}
+            continue
+        try:
+            out[key] = {"label": label, **training.train(make, rollouts)}
+        except Exception as e:  # noqa: BLE001
+            out[key] = {"label": label, "reason": f"{type(e).__name__}: {e}"}
+    return out
+
+
+def training_text(tr: dict[str, dict]) -> str:
+    ours = (tr.get("ppo_wmr") or {}).get("steps_per_s")
+    lines = [f"{'PPO, N = 8':<34} {'steps/s':>9} {'env share':>10} {'wmr-gym x':>10}"]
+    for r in tr.values():
+        if "steps_per_s" not in r:
+            lines.append(f"{r['label']:<34} not available: {r['reason'][:70]}")
+            continue
+        x = f"{ours / r['steps_per_s']:.2f}" if ours else "-"
+        lines.append(f"{r['label']:<34} {r['steps_per_s']:>9,.0f} {100 * r['env_share']:>9.1f}% {x:>10}")
+    return "\n".join(lines)
+
+
+def cpu_text(cpu: dict) -> str:
+    if not cpu.get("available"):
+        return f"server CPU: not available ({cpu.get('reason')})"
+    return (
+        f"server CPU (% of one core over {cpu['window_s']:.0f} s): idle {cpu['idle_pct']:.2f}%, "
+        f"client sleeping {1e3 * cpu['client_sleep_s']:.0f} ms between steps {cpu['sleeping_client_pct']:.2f}%, "
+        f"client stepping flat out {cpu['busy_client_pct']:.1f}%"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="short windows and one PPO rollout (~2 min)")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
+    args = ap.parse_args(argv)
+    warnings.filterwarnings("ignore")
+    t0 = time.monotonic()
+    budget = timing.Budget.quick() if args.quick else timing.Budget()
+    meta = machine()
+    rows = run_subjects(plan(args.quick), budget)
+    print("  floors: wmr-server bench ...", file=sys.stderr)
+    fl = floors.run(quick=args.quick)
+    add_floors(rows, fl)
+    print("  server CPU ...", file=sys.stderr)
+    cpu = server_cpu.measure(seconds=1.0 if args.quick else 3.0)
+    tr = run_training(args.quick)
+    report.add_ratios(rows)
+    ts = report.targets(rows, cpu)
+    args.out.mkdir(parents=True, exist_ok=True)
+    png, js = args.out / "perf.png", args.out / "perf.json"
+    report.plot(rows, png)
+    elapsed = time.monotonic() - t0
+    report.write_json(
+        {"machine": meta, "quick": args.quick, "budget": vars(budget), "elapsed_s": elapsed, "rows": rows,
+         "floors": fl, "server_cpu": cpu, "training": tr, "targets": ts},
+        js,
+    )
+    print(f"\nwmr-gym performance, {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
+          f"Python {meta['python']}{' (quick)' if args.quick else ''}")
+    print("ratio = this row's env-steps/s / the 'vs' row's (reference rows vs wmr-gym: < 1 means wmr-gym is faster)\n")
+    print(report.table(rows))
+    print()
+    print(training_text(tr))
+    print()
+    print(cpu_text(cpu))
+    print("\nissue-6 targets:")
+    print(report.targets_text(ts))
+    print(f"\nwrote {png} and {js} in {elapsed:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Turns measured figures into the printed table, the issue-6 target checks, the PNG and the JSON.
+
+Why separate: the numbers are taken once (``perf.py``); how they are compared lives here. Each
+row's ratio is its env-steps/s over that of the row named in "vs": for a reference row, its
+wmr-gym counterpart (below 1: wmr-gym is faster by 1/ratio); for a wmr-gym row, the reference it
+replaces (above 1: wmr-gym is faster). Where the wmr-gym counterpart is missing, a reference row
+is compared with the NumPy / pure-Python reference instead.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def _counterparts(key: str, group: str, n: int) -> list[str]:
+    """Rows to compare `key` with, first available wins."""
+    table = {
+        "pure": [f"wmr_raw_1"],
+        "pure_make": ["wmr_make", "pure_raw"],
+        "numpy": [f"wmr_vec_{n}", "pure_raw"],
+        "async": [f"wmr_vec_{n}", f"numpy_{n}"],
+        "subproc": [f"wmr_sb3_{n}", f"numpy_{n}"],
+        "dummy": [f"wmr_sb3_{n}", f"numpy_{n}"],
+        "envpool": [f"wmr_vec_{n}", f"numpy_{n}"],
+        "wmr_raw": ["pure_raw" if n == 1 else f"numpy_{n}"],
+        "wmr_make": ["pure_make"],
+        "wmr_vec": [f"numpy_{n}"],
+        "wmr_sb3": [f"numpy_{n}"],
+        "wmr_local": ["pure_raw" if n == 1 else f"numpy_{n}"],
+        "floor": ["wmr_raw_1"],
+    }
+    return table.get(group, [])
+
+
+def add_ratios(rows: dict[str, dict]) -> None:
+    """Sets each row's "vs" and "ratio" (steps/s over the vs row's steps/s) in place."""
+    for key, row in rows.items():
+        row["vs"], row["ratio"] = None, None
+        if row.get("steps_per_s") is None:
+            continue
+        for other in _counterparts(key, row["group"], row["n"]):
+            o = rows.get(other)
+            if o and o.get("steps_per_s"):
+                row["vs"], row["ratio"] = other, row["steps_per_s"] / o["steps_per_s"]
+                break
+
+
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def table(rows: dict[str, dict]) -> str:
+    """The fixed-width table of every row."""
+    head = f"{'row':<40} {'N':>5} {'steps/s':>13} {'p50 us':>10} {'p99 us':>10} {'ratio':>8}  vs"
+    lines = [head, "-" * len(head)]
+    for key, r in rows.items():
+        if r.get("steps_per_s") is None:
+            lines.append(f"{r['label']:<40} {r['n']:>5} {'not available: ' + r.get('reason', '?')[:70]}")
+            continue
+        lines.append(
+            f"{r['label']:<40} {r['n']:>5} {_fmt(r['steps_per_s'], ',.0f'):>13} {_fmt(r.get('p50_us'), '.1f'):>10} "
+            f"{_fmt(r.get('p99_us'), '.1f'):>10} {_fmt(r['ratio'], '.2f'):>8}  {r['vs'] or ''}"
+        )
+    return "\n".join(lines)
+
+
+def _rate(rows, key):
+    r = rows.get(key) or {}
+    return r.get("steps_per_s")
+
+
+def targets(rows: dict[str, dict], cpu: dict) -> list[dict]:
+    """The targets of issue 6, each with its measured value, goal and verdict (None: unmeasured)."""
+
+    def ratio(a, b, goal, name):
+        x, y = _rate(rows, a), _rate(rows, b)
+        v = None if not (x and y) else x / y
+        return {"target": name, "value": v, "goal": f">= {goal}", "met": None if v is None else v >= goal}
+
+    out = [
+        ratio("wmr_make", "pure_make", 2.0, "one-env gym.make steps/s vs pure-Python gym.make"),
+        ratio("wmr_make", "pure_raw", 2.0, "one-env gym.make steps/s vs pure-Python raw (stricter)"),
+        ratio("wmr_vec_1024", "numpy_1024", 3.0, "N=1024 make_vec steps/s vs NumPy VectorEnv"),
+        ratio("wmr_vec_1024", "envpool_1024", 20.0, "N=1024 make_vec steps/s vs envpool Pendulum-v1"),
+    ]
+    raw1, rt = rows.get("wmr_raw_1") or {}, rows.get("floor_round_trip") or {}
+    v = raw1["p50_us"] / rt["p50_us"] if raw1.get("p50_us") and rt.get("p50_us") else None
+    out.append({"target": "raw one-env step p50 / bare round-trip p50", "value": v, "goal": "<= 1.5",
+                "met": None if v is None else v <= 1.5})
+    for k, goal, name in (("idle_pct", 1.0, "server CPU % idle"), ("sleeping_client_pct", 5.0, "server CPU % with a sleeping client")):
+        v = cpu.get(k) if cpu.get("available") else None
+        out.append({"target": name, "value": v, "goal": f"<= {goal} (near 0)", "met": None if v is None else v <= goal})
+    return out
+
+
+def targets_text(ts: list[dict]) -> str:
+    lines = []
+    for t in ts:
+        verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "NOT met")
+        lines.append(f"  {t['target']:<58} {_fmt(t['value'], '.2f'):>8}  goal {t['goal']:<16} {verdict}")
+    return "\n".join(lines)
+
+
+def plot(rows: dict[str, dict], path: Path) -> None:
+    """PNG of env-steps/s vs N, log-log: lines for batched runners, markers for the others."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[str, list[tuple[int, float]]] = {}
+    labels: dict[str, str] = {}
+    for r in rows.values():
+        if r.get("steps_per_s"):
+            groups.setdefault(r["group"], []).append((r["n"], r["steps_per_s"]))
+            labels[r["group"]] = r["label"]
+    fig, ax = plt.subplots(figsize=(10.5, 5.5))
+    for g, pts in groups.items():
+        pts.sort()
+        xs, ys = zip(*pts)
+        style = dict(linewidth=2.2) if g.startswith("wmr") else dict(linewidth=1.2, linestyle="--")
+        ax.plot(xs, ys, marker="o", label=labels[g], **style)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("N (envs per step call)")
+    ax.set_ylabel("env-steps/s (median window)")
+    ax.set_title("WMR pose regulation: env-steps/s vs N")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_json(data: dict, path: Path) -> None:
+    path.write_text(json.dumps(data, indent=2, default=str) + "\n")
