@@ -46,9 +46,11 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         n = self.num_envs
         self.pose = np.zeros((n, 3))
         self.goal = np.zeros((n, 3))
+        self.goal_sin, self.goal_cos = np.zeros(n), np.ones(n)
         self.d = np.zeros((n, 2))
         self.sign = np.ones(n)
-        self.coef = np.zeros((n, 2, 6))  # [env, axis, power]
+        # [env, row, power]: rows c_x, c_y, c'_x, c'_y, c''_x, c''_y of the path polynomial
+        self.poly = np.zeros((n, 6, 6))
         self.k = np.zeros(n, dtype=np.int64)
         self.applied = np.zeros((n, 2))
         self.needs_reset = np.zeros(n, dtype=bool)
@@ -79,8 +81,9 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
             d = np.broadcast_to(np.asarray(opts["disturbance"], dtype=np.float64), (self.num_envs, 2))[mask]
         self.pose[mask] = start
         self.goal[mask] = goal
+        self.goal_sin[mask], self.goal_cos[mask] = np.sin(goal[:, 2]), np.cos(goal[:, 2])
         self.d[mask] = d
-        self.sign[mask], self.coef[mask] = _plan(start, goal)
+        self.sign[mask], self.poly[mask] = _plan(start, goal)
         self.k[mask] = 0
         self.applied[mask] = 0.0
         self.needs_reset[mask] = False
@@ -90,40 +93,44 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
         v = a[:, 0] * ref.V_MAX + self.d[:, 0]
         w = a[:, 1] * ref.W_MAX + self.d[:, 1]
-        x, y, th = _integrate_arc(self.pose[:, 0], self.pose[:, 1], self.pose[:, 2], v, w, ref.DT)
-        moving = ~resetting
-        self.pose[moving, 0], self.pose[moving, 1], self.pose[moving, 2] = x[moving], y[moving], th[moving]
-        self.applied[moving] = a[moving]
-        self.k[moving] += 1
-        dxy = self.pose[:, :2] - self.goal[:, :2]
-        dist = np.hypot(dxy[:, 0], dxy[:, 1])
-        pose_cost = ref.W_POSITION * dist + ref.W_HEADING * (1.0 - np.cos(self.pose[:, 2] - self.goal[:, 2]))
+        # Every env advances; those being reset are overwritten by _reset_envs, and their
+        # reward and termination are masked out.
+        self.pose = np.column_stack(_integrate_arc(self.pose[:, 0], self.pose[:, 1], self.pose[:, 2], v, w, ref.DT))
+        self.applied = a
+        self.k += 1
+        self._reset_envs(resetting, {})
+        obs, dist, cos_e = self._observe()
+        pose_cost = ref.W_POSITION * dist + ref.W_HEADING * (1.0 - cos_e)
         left = dist > ref.ARENA_RADIUS
-        terminated = (left | (self.k >= ref.EPISODE_STEPS)) & moving
+        terminated = (left | (self.k >= ref.EPISODE_STEPS)) & ~resetting
         reward = -(ref.DT / ref.TAU) * (pose_cost + ref.W_EFFORT * (a * a).sum(axis=1))
         reward -= terminated * (ref.W_TERMINAL * pose_cost + ref.W_EXIT * left)
         reward[resetting] = 0.0
-        self._reset_envs(resetting, {})
         self.needs_reset = terminated
-        return self._obs(), reward, terminated, np.zeros(self.num_envs, dtype=bool), {}
+        return obs, reward, terminated, np.zeros(self.num_envs, dtype=bool), {}
 
     def _obs(self) -> np.ndarray:
+        return self._observe()[0]
+
+    def _observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The float32 observations, and (float64) each centre's distance to its goal and the
+        cosine of its heading error, which the reward reuses."""
         x, y, th = self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]
-        gth = self.goal[:, 2]
-        s, c = np.sin(gth), np.cos(gth)
+        s, c = self.goal_sin, self.goal_cos
         dx, dy = x - self.goal[:, 0], y - self.goal[:, 1]
-        e = th - gth
+        e = th - self.goal[:, 2]
+        cos_e = np.cos(e)
         t = self.k * ref.DT
         zx = x + self.sign * ref.L * np.cos(th)
         zy = y + self.sign * ref.L * np.sin(th)
-        rx, ry, vx, vy = _reference(self.coef, t)
+        rx, ry, vx, vy = _reference(self.poly, t)
         rx, ry = rx - zx, ry - zy
         obs = np.column_stack([
-            c * dx + s * dy, -s * dx + c * dy, np.cos(e), np.sin(e), (ref.TAU - t) / ref.TAU,
+            c * dx + s * dy, -s * dx + c * dy, cos_e, np.sin(e), (ref.TAU - t) / ref.TAU,
             self.applied[:, 0], self.applied[:, 1],
             c * rx + s * ry, -s * rx + c * ry, c * vx + s * vy, -s * vx + c * vy,
         ])
-        return np.clip(obs, self._low, self._high).astype(np.float32)
+        return np.clip(obs, self._low, self._high).astype(np.float32), np.hypot(dx, dy), cos_e
 
     def close_extras(self, **kwargs: Any) -> None:
         pass
@@ -153,22 +160,24 @@ def _plan(start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     coef = np.stack(
         [start[:, :2], v0, np.zeros_like(v0), 10 * d - 6 * v0 - 4 * v1, -15 * d + 8 * v0 + 7 * v1, 6 * d - 3 * v0 - 3 * v1],
         axis=-1,
-    )
-    return sign, coef
+    )  # (M, 2, 6): monomial coefficients of c(u) per axis
+    poly = np.zeros((len(start), 6, 6))
+    poly[:, 0:2] = coef
+    poly[:, 2:4, :5] = coef[:, :, 1:] * np.arange(1, 6)  # c'(u)
+    poly[:, 4:6, :4] = coef[:, :, 2:] * (np.arange(2, 6) * np.arange(1, 5))  # c''(u)
+    return sign, poly
 
 
-def _reference(coef: np.ndarray, t: np.ndarray):
-    """z^d(t) and dz^d/dt for every env: cosine law u(t), then c, c', c'' by Horner."""
+def _reference(poly: np.ndarray, t: np.ndarray):
+    """z^d(t) and dz^d/dt for every env: cosine law u(t), then c, c', c'' in one batched
+    product of the (N, 6, 6) polynomial rows with the powers of u."""
     a = np.pi * np.clip(t, 0.0, ref.TAU) / ref.TAU
     u = 0.5 * (1.0 - np.cos(a))
     du = np.where((t > 0.0) & (t < ref.TAU), 0.5 * np.pi / ref.TAU * np.sin(a), 0.0)
-    uu = u[:, None]
-    c = coef
-    p = c[..., 0] + uu * (c[..., 1] + uu * (c[..., 2] + uu * (c[..., 3] + uu * (c[..., 4] + uu * c[..., 5]))))
-    d1 = c[..., 1] + uu * (2 * c[..., 2] + uu * (3 * c[..., 3] + uu * (4 * c[..., 4] + uu * 5 * c[..., 5])))
-    d2 = 2 * c[..., 2] + uu * (6 * c[..., 3] + uu * (12 * c[..., 4] + uu * 20 * c[..., 5]))
-    n2 = np.maximum((d1 * d1).sum(axis=1), ref.MIN_TANGENT_SQ)
+    powers = u[:, None] ** np.arange(6)
+    px, py, d1x, d1y, d2x, d2y = np.einsum("nrk,nk->rn", poly, powers)
+    n2 = np.maximum(d1x * d1x + d1y * d1y, ref.MIN_TANGENT_SQ)
     n = np.sqrt(n2)
-    tx, ty = d1[:, 0] / n, d1[:, 1] / n
-    k = ref.L * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / n2
-    return p[:, 0] + ref.L * tx, p[:, 1] + ref.L * ty, du * (d1[:, 0] - k * ty), du * (d1[:, 1] + k * tx)
+    tx, ty = d1x / n, d1y / n
+    k = ref.L * (d1x * d2y - d1y * d2x) / n2
+    return px + ref.L * tx, py + ref.L * ty, du * (d1x - k * ty), du * (d1y + k * tx)

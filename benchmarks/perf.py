@@ -10,6 +10,9 @@ training on each. Anything missing (wmr_gym not importable yet, envpool, the ser
 "not available" rows. Prints the table with ratios and the target checks, writes
 ``perf.json`` and ``perf.png`` to DIR (default ``benchmarks/results``). About 5 minutes
 (``--quick``: under 2).
+
+Run it on an otherwise idle machine: on 2 cores any other load (a build, a test run) lowers and
+scatters every figure; the header prints the load average at start and end.
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ def machine() -> dict:
         "platform": platform.platform(),
         "python": platform.python_version(),
         "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
+        "load_average_at_start": os.getloadavg(),
         "versions": versions,
     }
 
@@ -82,14 +86,27 @@ def plan(quick: bool) -> list[tuple[subj.Subject, str | None]]:
     return rows
 
 
-def run_subjects(plan_rows, budget: timing.Budget) -> dict[str, dict]:
+#: Rows that need the wmr-gym server; once one of them cannot reach it, the rest are skipped
+#: (each would wait for a server start again).
+SERVED_GROUPS = {"wmr_raw", "wmr_make", "wmr_vec", "wmr_sb3"}
+
+
+def _server_failure(e: BaseException) -> bool:
+    return "Server" in type(e).__name__ or isinstance(e, TimeoutError)
+
+
+def run_subjects(plan_rows, budget: timing.Budget) -> tuple[dict[str, dict], str | None]:
+    """Measures every runnable row; returns the rows and why the server was unreachable (or None)."""
     from tqdm import tqdm
 
     out: dict[str, dict] = {}
+    served_down: str | None = None
     bar = tqdm(plan_rows, desc="step throughput", unit="row", file=sys.stderr)
     for s, why in bar:
         bar.set_postfix_str(f"{s.label} N={s.n}"[:50])
         row = {"label": s.label, "group": s.group, "n": s.n}
+        if why is None and served_down is not None and s.group in SERVED_GROUPS:
+            why = served_down
         if why is not None:
             row["reason"] = why
         else:
@@ -99,6 +116,8 @@ def run_subjects(plan_rows, budget: timing.Budget) -> dict[str, dict]:
                 row.update(timing.measure(step, s.n, budget).as_dict())
             except Exception as e:  # noqa: BLE001 - one failing runner must not sink the run
                 row["reason"] = f"{type(e).__name__}: {e}"
+                if s.group in SERVED_GROUPS and _server_failure(e):
+                    served_down = row["reason"]
             finally:
                 if close is not None:
                     try:
@@ -106,7 +125,7 @@ def run_subjects(plan_rows, budget: timing.Budget) -> dict[str, dict]:
                     except Exception:  # noqa: BLE001
                         pass
         out[s.key] = row
-    return out
+    return out, served_down
 
 
 def add_floors(rows: dict[str, dict], fl: dict) -> None:
@@ -121,8 +140,8 @@ def add_floors(rows: dict[str, dict], fl: dict) -> None:
         rows[f"floor_{kind}"] = row
 
 
-def run_training(quick: bool) -> dict[str, dict]:
-    why_wmr = native.availability()
+def run_training(quick: bool, served_down: str | None) -> dict[str, dict]:
+    why_wmr = native.availability() or served_down
     rollouts = 1 if quick else 4
     out = {}
     for key, (label, make) in training.configurations(PAR_N).items():
@@ -142,7 +161,7 @@ def training_text(tr: dict[str, dict]) -> str:
     lines = [f"{'PPO, N = 8':<34} {'steps/s':>9} {'env share':>10} {'wmr-gym x':>10}"]
     for r in tr.values():
         if "steps_per_s" not in r:
-            lines.append(f"{r['label']:<34} not available: {r['reason'][:70]}")
+            lines.append(f"{r['label']:<34} not available: {report.short(r['reason'])}")
             continue
         x = f"{ours / r['steps_per_s']:.2f}" if ours else "-"
         lines.append(f"{r['label']:<34} {r['steps_per_s']:>9,.0f} {100 * r['env_share']:>9.1f}% {x:>10}")
@@ -151,7 +170,7 @@ def training_text(tr: dict[str, dict]) -> str:
 
 def cpu_text(cpu: dict) -> str:
     if not cpu.get("available"):
-        return f"server CPU: not available ({cpu.get('reason')})"
+        return f"server CPU: not available ({report.short(cpu.get('reason'), 90)})"
     return (
         f"server CPU (% of one core over {cpu['window_s']:.0f} s): idle {cpu['idle_pct']:.2f}%, "
         f"client sleeping {1e3 * cpu['client_sleep_s']:.0f} ms between steps {cpu['sleeping_client_pct']:.2f}%, "
@@ -168,13 +187,16 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     budget = timing.Budget.quick() if args.quick else timing.Budget()
     meta = machine()
-    rows = run_subjects(plan(args.quick), budget)
+    rows, served_down = run_subjects(plan(args.quick), budget)
     print("  floors: wmr-server bench ...", file=sys.stderr)
     fl = floors.run(quick=args.quick)
     add_floors(rows, fl)
     print("  server CPU ...", file=sys.stderr)
-    cpu = server_cpu.measure(seconds=1.0 if args.quick else 3.0)
-    tr = run_training(args.quick)
+    if served_down is None:
+        cpu = server_cpu.measure(seconds=1.0 if args.quick else 3.0)
+    else:
+        cpu = {"available": False, "reason": served_down}
+    tr = run_training(args.quick, served_down)
     report.add_ratios(rows)
     ts = report.targets(rows, cpu)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -188,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"\nwmr-gym performance, {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
           f"Python {meta['python']}{' (quick)' if args.quick else ''}")
+    load0, load1 = meta["load_average_at_start"][0], os.getloadavg()[0]
+    print(f"load average (1 min) at start {load0:.2f}, at end {load1:.2f}"
+          + ("  -- the machine was busy: figures are low and noisy, rerun when idle" if load0 > 1.0 else ""))
     print("ratio = this row's env-steps/s / the 'vs' row's (reference rows vs wmr-gym: < 1 means wmr-gym is faster)\n")
     print(report.table(rows))
     print()

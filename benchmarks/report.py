@@ -46,6 +46,12 @@ def add_ratios(rows: dict[str, dict]) -> None:
                 break
 
 
+def short(reason: str | None, width: int = 70) -> str:
+    """First line of a reason, cut to `width` characters (the JSON keeps it whole)."""
+    line = (reason or "?").strip().splitlines()[0] if (reason or "").strip() else "?"
+    return line if len(line) <= width else line[: width - 3] + "..."
+
+
 def _fmt(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
@@ -56,7 +62,7 @@ def table(rows: dict[str, dict]) -> str:
     lines = [head, "-" * len(head)]
     for key, r in rows.items():
         if r.get("steps_per_s") is None:
-            lines.append(f"{r['label']:<40} {r['n']:>5} {'not available: ' + r.get('reason', '?')[:70]}")
+            lines.append(f"{r['label']:<40} {r['n']:>5} {'not available: ' + short(r.get('reason'))}")
             continue
         lines.append(
             f"{r['label']:<40} {r['n']:>5} {_fmt(r['steps_per_s'], ',.0f'):>13} {_fmt(r.get('p50_us'), '.1f'):>10} "
