@@ -1,6 +1,7 @@
 """Tests that the benchmark's references are trustworthy: the pure-Python env is a valid
-Gymnasium env that follows the task's physics, and the NumPy batch computes exactly what N
-copies of it compute. No timing here: the benchmark is ``perf.py``.
+Gymnasium env that follows the task's physics (and, where ``wmr_gym`` imports, matches the
+served task step for step), and the NumPy batch computes exactly what N copies of it compute.
+No timing here: the benchmark is ``perf.py``.
 
 Run: ``python -m pytest benchmarks/test_reference_env.py``.
 """
@@ -122,3 +123,39 @@ def test_numpy_batch_agrees_with_n_pure_python_envs():
     assert all(d is not None for d in done_at)
     assert max(done_at[:3]) < ref.EPISODE_STEPS - 1, "envs 0-2 should have left the arena"
     assert done_at[4] == ref.EPISODE_STEPS - 1, "a random-action env should run to tau"
+
+
+def test_agrees_with_the_served_task_in_process():
+    """Same start, goal, disturbance and actions as wmr-gym's in-process backend: the pose part of
+    the observation (entries 0-6), the reward and the termination match. The reference entries
+    7-10 differ by design (a simpler planner, see reference_env.py). Skipped without wmr_gym."""
+    wmr = pytest.importorskip("wmr_gym")
+    core = wmr._core
+    if not hasattr(core.Session, "local"):
+        pytest.skip("this wmr_gym build has no in-process backend")
+    import json
+
+    rng = np.random.default_rng(11)
+    for case in range(4):
+        start_deg = [float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)), float(rng.uniform(-180, 180))]
+        goal_deg = [0.0, 0.0, float(rng.uniform(0, 360))]
+        d = [float(v) for v in rng.uniform(-0.15, 0.15, 2)]
+        session = core.Session.local(1, "{}")
+        opts = json.dumps({"start": start_deg, "goal": goal_deg, "disturbance": d})
+        served, _ = session.reset(np.zeros(1, np.uint32), np.zeros(1, np.uint64), [opts])
+        rad = lambda p: (p[0], p[1], math.radians(p[2]))  # noqa: E731
+        env = ref.ReferenceEnv()
+        obs, _ = env.reset(seed=0, options={"start": rad(start_deg), "goal": rad(goal_deg), "disturbance": d})
+        np.testing.assert_allclose(served[0, :7], obs[:7], rtol=1e-6, atol=1e-6)
+        acts = rng.uniform(-1.2, 1.2, (ref.EPISODE_STEPS, 2)).astype(np.float32)
+        if case == 0:
+            acts[:] = (1.0, -d[1] / ref.W_MAX)  # straight out of the arena
+        for j, a in enumerate(acts):
+            served, reward, term, trunc, _ = session.step(a[None], np.zeros(1, np.uint8))
+            obs, r, t, _, _ = env.step(a)
+            np.testing.assert_allclose(served[0, :7], obs[:7], rtol=1e-5, atol=1e-5, err_msg=f"case {case} step {j}")
+            assert reward[0] == pytest.approx(r, rel=1e-5, abs=1e-6) and bool(term[0]) == t, f"case {case} step {j}"
+            if t:
+                break
+        assert t, f"case {case} did not end"
+        session.close()
