@@ -8,6 +8,9 @@ and fill in by itself once ``import wmr_gym`` works. Entry points measured, as a
 * ``gym.make("WMR/PoseRegulation-v0")``, ``gym.make_vec(..., num_envs=N)`` and
   ``wmr_gym.sb3.SB3VecEnv(num_envs=N)``;
 * when the native module has it, the in-process backend ``Session.local`` (no IPC at all).
+
+``perf.py --backend local`` runs all four entry points on the in-process backend instead of the
+server (``backend="local"`` of the client): what the Python layers cost without the transport.
 """
 
 from __future__ import annotations
@@ -20,6 +23,15 @@ import numpy as np
 from subjects import Subject, batch_loop, single_env_loop
 
 ENV_ID = "WMR/PoseRegulation-v0"
+
+#: "server" (the default: what users run) or "local" (in-process, see the module docstring).
+BACKEND = "server"
+
+
+def _kw() -> dict:
+    """Constructor keywords selecting the backend; none for the default, so that path does not
+    depend on the keyword existing."""
+    return {} if BACKEND == "server" else {"backend": BACKEND}
 
 
 def availability() -> str | None:
@@ -37,6 +49,9 @@ def open_raw(n: int):
     import wmr_gym
     from wmr_gym import _core
 
+    if BACKEND == "local":
+        session = _core.Session.local(n, "{}")
+        return session, session.close
     launcher = getattr(wmr_gym, "_launcher", None)
     if launcher is not None and hasattr(launcher, "open_session"):
         session, lease = launcher.open_session(None, n, "{}")
@@ -93,7 +108,7 @@ def gym_make():
 
     import wmr_gym  # noqa: F401 - registers the id
 
-    return single_env_loop(gym.make(ENV_ID))
+    return single_env_loop(gym.make(ENV_ID, **_kw()))
 
 
 def make_vec(n: int):
@@ -102,7 +117,7 @@ def make_vec(n: int):
 
         import wmr_gym  # noqa: F401
 
-        venv = gym.make_vec(ENV_ID, num_envs=n)
+        venv = gym.make_vec(ENV_ID, num_envs=n, **_kw())
         venv.reset(seed=0)
         return batch_loop(venv.step, n, venv.close)
 
@@ -113,7 +128,7 @@ def sb3(n: int):
     def make():
         from wmr_gym.sb3 import SB3VecEnv
 
-        venv = SB3VecEnv(num_envs=n)
+        venv = SB3VecEnv(num_envs=n, **_kw())
         venv.reset()
 
         def step_batch(a):
@@ -135,11 +150,12 @@ def has_local() -> bool:
 
 def subjects(ns: list[int]) -> list[Subject]:
     """Row (5): every wmr-gym entry point at the same N list (gym.make at N = 1)."""
-    rows = [Subject(f"wmr_raw_{n}", "wmr_raw", "wmr-gym raw native session", n, raw(n)) for n in ns]
-    rows.append(Subject("wmr_make", "wmr_make", "wmr-gym gym.make", 1, gym_make))
-    rows += [Subject(f"wmr_vec_{n}", "wmr_vec", "wmr-gym make_vec", n, make_vec(n)) for n in ns]
-    rows += [Subject(f"wmr_sb3_{n}", "wmr_sb3", "wmr-gym SB3 VecEnv", n, sb3(n)) for n in ns]
-    if has_local():
+    tag = "" if BACKEND == "server" else f" [{BACKEND}]"
+    rows = [Subject(f"wmr_raw_{n}", "wmr_raw", "wmr-gym raw native session" + tag, n, raw(n)) for n in ns]
+    rows.append(Subject("wmr_make", "wmr_make", "wmr-gym gym.make" + tag, 1, gym_make))
+    rows += [Subject(f"wmr_vec_{n}", "wmr_vec", "wmr-gym make_vec" + tag, n, make_vec(n)) for n in ns]
+    rows += [Subject(f"wmr_sb3_{n}", "wmr_sb3", "wmr-gym SB3 VecEnv" + tag, n, sb3(n)) for n in ns]
+    if has_local() and BACKEND == "server":
         rows += [Subject(f"wmr_local_{n}", "wmr_local", "wmr-gym in-process session (no IPC)", n, local(n)) for n in (1, 1024)]
     return rows
 

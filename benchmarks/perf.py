@@ -182,7 +182,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="short windows and one PPO rollout (~2 min)")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
+    ap.add_argument("--backend", choices=["server", "local"], default="server",
+                    help="wmr-gym rows on the server (default) or in-process (transport cost)")
     args = ap.parse_args(argv)
+    native.BACKEND = args.backend
     warnings.filterwarnings("ignore")
     t0 = time.monotonic()
     budget = timing.Budget.quick() if args.quick else timing.Budget()
@@ -192,7 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     fl = floors.run(quick=args.quick)
     add_floors(rows, fl)
     print("  server CPU ...", file=sys.stderr)
-    if served_down is None:
+    if args.backend == "local":
+        cpu = {"available": False, "reason": "--backend local: no server"}
+    elif served_down is None:
         cpu = server_cpu.measure(seconds=1.0 if args.quick else 3.0)
     else:
         cpu = {"available": False, "reason": served_down}
@@ -204,12 +209,12 @@ def main(argv: list[str] | None = None) -> int:
     report.plot(rows, png)
     elapsed = time.monotonic() - t0
     report.write_json(
-        {"machine": meta, "quick": args.quick, "budget": vars(budget), "elapsed_s": elapsed, "rows": rows,
+        {"machine": meta, "quick": args.quick, "backend": args.backend, "budget": vars(budget), "elapsed_s": elapsed, "rows": rows,
          "floors": fl, "server_cpu": cpu, "training": tr, "targets": ts},
         js,
     )
     print(f"\nwmr-gym performance, {meta['date']}, {meta['cpu']}, {meta['cores']} cores, "
-          f"Python {meta['python']}{' (quick)' if args.quick else ''}")
+          f"Python {meta['python']}{' (quick)' if args.quick else ''}, wmr-gym backend: {args.backend}")
     load0, load1 = meta["load_average_at_start"][0], os.getloadavg()[0]
     print(f"load average (1 min) at start {load0:.2f}, at end {load1:.2f}"
           + ("  -- the machine was busy: figures are low and noisy, rerun when idle" if load0 > 1.0 else ""))

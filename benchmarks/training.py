@@ -97,9 +97,10 @@ def configurations(n: int) -> dict[str, tuple[str, Callable[[], object]]]:
         return SubprocVecEnv([ref.ReferenceEnv] * n)
 
     def ours():
+        import native
         from wmr_gym.sb3 import SB3VecEnv
 
-        return SB3VecEnv(num_envs=n)
+        return SB3VecEnv(num_envs=n, **native._kw())
 
     return {
         "ppo_wmr": ("PPO on wmr-gym SB3 VecEnv", ours),
