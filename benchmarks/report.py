@@ -122,11 +122,12 @@ def plot(rows: dict[str, dict], path: Path) -> None:
             groups.setdefault(r["group"], []).append((r["n"], r["steps_per_s"]))
             labels[r["group"]] = r["label"]
     fig, ax = plt.subplots(figsize=(10.5, 5.5))
-    for g, pts in groups.items():
+    colors = plt.cm.tab20.colors
+    for i, (g, pts) in enumerate(groups.items()):
         pts.sort()
         xs, ys = zip(*pts)
-        style = dict(linewidth=2.2) if g.startswith("wmr") else dict(linewidth=1.2, linestyle="--")
-        ax.plot(xs, ys, marker="o", label=labels[g], **style)
+        style = dict(linewidth=2.2, marker="o") if g.startswith("wmr") else dict(linewidth=1.2, linestyle="--", marker="s")
+        ax.plot(xs, ys, label=labels[g], color=colors[(2 * i) % 20 + (i // 10) % 2], **style)
     ax.set_xscale("log", base=2)
     ax.set_yscale("log")
     ax.set_xlabel("N (envs per step call)")
