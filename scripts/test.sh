@@ -20,4 +20,4 @@ echo "cargo: ${passed} passed, 0 failed"
 
 echo "== python client (venv in .venv, reused when present)"
 bash scripts/venv.sh
-.venv/bin/python -m pytest client-py/tests -W error -q -p no:cacheprovider
+.venv/bin/python -m pytest client-py/tests benchmarks -W error -q -p no:cacheprovider
