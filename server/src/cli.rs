@@ -17,6 +17,11 @@ pub struct Cli {
 pub enum Command {
     /// Run scenarios offline with the baseline controllers and print their metrics.
     Baseline(BaselineArgs),
+    /// Serve environments to clients over iceoryx2 shared memory until SIGINT/SIGTERM.
+    Serve(crate::commands::serve::ServeArgs),
+    /// Measure round-trip latency and batched throughput against the bare iceoryx2 transport
+    /// and the in-process step.
+    Bench(crate::commands::bench::BenchArgs),
 }
 
 /// Which baseline controllers to run.

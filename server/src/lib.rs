@@ -1,5 +1,20 @@
 //! `wmr-server`: the command line (`cli`, one module per command in `commands`) over the pure
-//! model of `wmr-envs`.
+//! model of `wmr-envs`, and the iceoryx2 server and client of wmr-gym:
+//!
+//! * [`wire`]: the protocol, defined once (headers, step layout, cold-path messages).
+//! * [`ipc`]: iceoryx2 services and the adaptive wait strategy shared by both sides.
+//! * [`session`]: env hosting without I/O (validation, stepping, reset, metrics).
+//! * [`host`]: `wmr-server serve`'s event loop.
+//! * [`client`]: the Rust client used by the end-to-end tests and the Python module.
 
 pub mod cli;
 pub mod commands;
+pub mod client;
+pub mod host;
+pub mod ipc;
+pub mod session;
+pub mod wire;
+
+pub mod task_standin;
+/// The hosted task (re-exported so clients name the same types as the server).
+pub use task_standin as task;

@@ -1,0 +1,596 @@
+//! The Rust client of `wmr-server serve`, used by the end-to-end tests and by the Python module.
+//!
+//! It never blocks forever: after sending a request it spins briefly (adaptive budget, see
+//! [`crate::ipc::spin`]), then waits on its wake-up event in bounded slices
+//! ([`ConnectOptions::slice`], 20 ms by default). Between slices it calls the optional
+//! [`WaitHook`] (Python checks Ctrl-C there) and, every [`ConnectOptions::liveness_every`],
+//! checks that the server's iceoryx2 node is still alive, so a dead server is reported within
+//! ~`liveness_every` + one slice (< 1 s with the defaults) as [`ClientError::ServerGone`].
+//!
+//! Ports use `ipc_threadsafe::Service`, so a [`Client`] is `Send` and the Python module can
+//! release the GIL while it waits.
+
+use crate::ipc::spin::AdaptiveSpin;
+use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
+use crate::task::{EpisodeMetrics, SpaceSpec};
+use crate::wire::{
+    f32_payload, HelloReply, HelloRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader,
+    RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut,
+    StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use std::time::{Duration, Instant};
+
+/// Service type of the client's ports (thread-safe, so the client is `Send`).
+pub type ClientService = iceoryx2::service::ipc_threadsafe::Service;
+
+/// Called between wait slices; an `Err` aborts the wait with [`ClientError::Interrupted`].
+pub type WaitHook = Box<dyn FnMut() -> Result<(), String> + Send>;
+
+/// Errors of the client.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    /// The server answered with an error status.
+    #[error("{message}")]
+    Server {
+        /// The status code.
+        status: Status,
+        /// The server's message naming the problem.
+        message: String,
+    },
+    /// No server serves the name.
+    #[error("no wmr-server is serving '{name}' (waited {waited:?}); start one with `wmr-server serve --name {name}`")]
+    NoServer {
+        /// The server name.
+        name: String,
+        /// How long connect waited.
+        waited: Duration,
+    },
+    /// The server died or shut down while the client was connected.
+    #[error("the wmr-server serving '{0}' is gone (it died or shut down)")]
+    ServerGone(String),
+    /// No answer within the request timeout.
+    #[error("no answer from the wmr-server serving '{name}' within {after:?}")]
+    Timeout {
+        /// The server name.
+        name: String,
+        /// The timeout.
+        after: Duration,
+    },
+    /// The wait hook asked to stop (e.g. Ctrl-C in Python).
+    #[error("interrupted: {0}")]
+    Interrupted(String),
+    /// iceoryx2 failed.
+    #[error("iceoryx2: {0}")]
+    Transport(String),
+    /// The answer did not have the expected shape.
+    #[error("protocol: {0}")]
+    Protocol(String),
+}
+
+impl ClientError {
+    /// The server's status, if this is an error response.
+    pub fn status(&self) -> Option<Status> {
+        match self {
+            ClientError::Server { status, .. } => Some(*status),
+            _ => None,
+        }
+    }
+}
+
+/// Result of client calls.
+pub type ClientResult<T> = Result<T, ClientError>;
+
+fn transport<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ClientError + '_ {
+    move |e| ClientError::Transport(format!("{what}: {e:?}"))
+}
+
+/// Settings of a connection.
+#[derive(Debug, Clone)]
+pub struct ConnectOptions {
+    /// How long [`Client::connect`] waits for a server to appear.
+    pub connect_timeout: Duration,
+    /// Longest wait for one answer; `None` waits as long as the server lives.
+    pub request_timeout: Option<Duration>,
+    /// Length of one blocking wait slice.
+    pub slice: Duration,
+    /// Interval of the server liveness check while waiting.
+    pub liveness_every: Duration,
+    /// Upper bound of the adaptive spin before blocking; 0 disables spinning.
+    pub spin: Duration,
+    /// Protocol version put in request headers; only tests change it (to check the server's
+    /// refusal).
+    pub protocol: u32,
+    /// Layout fingerprint put in request headers; only tests change it.
+    pub fingerprint: u64,
+}
+
+impl Default for ConnectOptions {
+    fn default() -> Self {
+        Self {
+            connect_timeout: Duration::from_secs(5),
+            request_timeout: None,
+            slice: Duration::from_millis(20),
+            liveness_every: Duration::from_millis(200),
+            spin: Duration::from_micros(200),
+            protocol: PROTOCOL_VERSION,
+            fingerprint: LAYOUT_FINGERPRINT,
+        }
+    }
+}
+
+/// An open session: K envs on the server, addressed by `id`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SessionInfo {
+    /// Session id.
+    pub id: u64,
+    /// Number of envs.
+    pub n_envs: usize,
+    /// Observation length per env.
+    pub obs_dim: usize,
+}
+
+/// Caller buffers a step's results are copied into.
+#[derive(Debug)]
+pub struct StepBuffers<'a> {
+    /// `n_envs * obs_dim` observations.
+    pub obs: &'a mut [f32],
+    /// `n_envs` rewards.
+    pub reward: &'a mut [f32],
+    /// `2 * n_envs` applied normalised actions.
+    pub applied: &'a mut [f32],
+    /// `n_envs` terminated flags (0/1).
+    pub terminated: &'a mut [u8],
+    /// `n_envs` truncated flags (0/1).
+    pub truncated: &'a mut [u8],
+}
+
+/// A connection to one server.
+pub struct Client {
+    name: String,
+    node: Node<ClientService>,
+    _rpc: RpcService<ClientService>,
+    port: RpcClient<ClientService>,
+    wake: Notifier<ClientService>,
+    done: Listener<ClientService>,
+    server_node: u128,
+    opts: ConnectOptions,
+    seq: u64,
+    spin: AdaptiveSpin,
+    hook: Option<WaitHook>,
+    hello: HelloReply,
+}
+
+impl std::fmt::Debug for Client {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Client")
+            .field("name", &self.name)
+            .field("hello", &self.hello)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Client {
+    /// Connects to the server `name` with default options, waiting up to `timeout` for it.
+    pub fn connect(name: &str, timeout: Duration) -> ClientResult<Self> {
+        Self::connect_with(
+            name,
+            ConnectOptions {
+                connect_timeout: timeout,
+                ..ConnectOptions::default()
+            },
+        )
+    }
+
+    /// Connects with explicit options and checks the protocol version (hello).
+    pub fn connect_with(name: &str, opts: ConnectOptions) -> ClientResult<Self> {
+        let names = ServiceNames::new(name).map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let node = ipc::create_node::<ClientService>("wmr-client")
+            .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
+        let start = Instant::now();
+        let (rpc, server_node) = loop {
+            match ipc::open_rpc(&node, &names) {
+                Ok(rpc) => {
+                    let mut server = None;
+                    rpc.dynamic_config().list_servers(|s| {
+                        server = Some(s.node_id.value());
+                        CallbackProgression::Stop
+                    });
+                    if let Some(s) = server {
+                        break (rpc, s);
+                    }
+                }
+                Err(RequestResponseOpenError::DoesNotExist)
+                | Err(RequestResponseOpenError::IsMarkedForDestruction)
+                | Err(RequestResponseOpenError::InsufficientPermissions)
+                | Err(RequestResponseOpenError::ServiceInCorruptedState)
+                | Err(RequestResponseOpenError::HangsInCreation) => {}
+                Err(RequestResponseOpenError::IncompatibleRequestOrResponseType)
+                | Err(RequestResponseOpenError::VersionMismatch)
+                | Err(RequestResponseOpenError::IncompatibleAttributes)
+                | Err(RequestResponseOpenError::IncompatibleMessagingPattern) => {
+                    return Err(ClientError::Server {
+                        status: Status::VersionMismatch,
+                        message: format!(
+                            "the server '{name}' uses wire types incompatible with this client (protocol {PROTOCOL_VERSION}); rebuild the client against the server"
+                        ),
+                    })
+                }
+                Err(e) => return Err(ClientError::Transport(format!("open {}: {e:?}", names.rpc))),
+            }
+            if start.elapsed() >= opts.connect_timeout {
+                return Err(ClientError::NoServer {
+                    name: name.to_string(),
+                    waited: opts.connect_timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let port = rpc
+            .client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| ClientError::Server {
+                status: Status::Capacity,
+                message: format!(
+                    "cannot connect to '{name}': {e:?} (all client slots taken? see --max-clients)"
+                ),
+            })?;
+        let wake = ipc::open_event(&node, &names.wake)
+            .and_then(|ev| {
+                ev.notifier_builder()
+                    .create()
+                    .map_err(|e| anyhow::anyhow!("wake-up notifier: {e:?}"))
+            })
+            .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
+        let done = ipc::open_event(&node, &names.done)
+            .and_then(|ev| {
+                ev.listener_builder()
+                    .create()
+                    .map_err(|e| anyhow::anyhow!("answer listener: {e:?}"))
+            })
+            .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
+        let spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
+        let mut client = Self {
+            name: name.to_string(),
+            node,
+            _rpc: rpc,
+            port,
+            wake,
+            done,
+            server_node,
+            opts,
+            seq: 0,
+            spin,
+            hook: None,
+            hello: HelloReply {
+                server_version: String::new(),
+                protocol: 0,
+                max_envs: 0,
+                free_envs: 0,
+                pid: 0,
+            },
+        };
+        let req = serde_json::to_vec(&HelloRequest {
+            listener_id: client.done.id().value().to_string(),
+        })
+        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        client.hello = client.json_call(RequestKind::Hello, 0, 0, &req)?;
+        Ok(client)
+    }
+
+    /// The server's hello reply (version, capacity, pid).
+    pub fn server_info(&self) -> &HelloReply {
+        &self.hello
+    }
+
+    /// The server name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Installs (or removes) the hook called between wait slices.
+    pub fn set_wait_hook(&mut self, hook: Option<WaitHook>) {
+        self.hook = hook;
+    }
+
+    /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
+    pub fn open(&mut self, n_envs: usize, config: serde_json::Value) -> ClientResult<SessionInfo> {
+        let req = serde_json::to_vec(&OpenRequest { n_envs, config })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let r: OpenReply = self.json_call(RequestKind::Open, 0, 0, &req)?;
+        Ok(SessionInfo {
+            id: r.session,
+            n_envs: r.n_envs,
+            obs_dim: r.obs_dim,
+        })
+    }
+
+    /// The observation and action spaces of a session.
+    pub fn spec(&mut self, s: &SessionInfo) -> ClientResult<SpaceSpec> {
+        self.json_call(RequestKind::Spec, s.id, 0, &[])
+    }
+
+    /// Resets envs (`envs = None`: all, in order) with one seed each and either no options or
+    /// one `ResetOptions` JSON object per env; copies their observations into `obs`
+    /// (`len(envs) * obs_dim`).
+    pub fn reset(
+        &mut self,
+        s: &SessionInfo,
+        envs: Option<&[u32]>,
+        seeds: &[u64],
+        options: &[serde_json::Value],
+        obs: &mut [f32],
+    ) -> ClientResult<()> {
+        let req = serde_json::to_vec(&ResetRequest {
+            envs: envs.map(<[u32]>::to_vec),
+            seeds: seeds.to_vec(),
+            options: options.to_vec(),
+        })
+        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        self.call(
+            RequestKind::Reset,
+            s.id,
+            0,
+            req.len(),
+            |p| p.copy_from_slice(&req),
+            |_, payload| {
+                let got = f32_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
+                if got.len() != obs.len() {
+                    return Err(ClientError::Protocol(format!(
+                        "reset returned {} observation values, the buffer holds {}",
+                        got.len(),
+                        obs.len()
+                    )));
+                }
+                obs.copy_from_slice(got);
+                Ok(())
+            },
+        )
+    }
+
+    /// Steps every env of the session: `fill` writes actions and baseline modes in place into
+    /// the request's shared memory, `read` gets borrowed views of the response's shared memory.
+    /// Zero-copy both ways.
+    pub fn step_with<R>(
+        &mut self,
+        s: &SessionInfo,
+        fill: impl FnOnce(StepRequestMut<'_>),
+        read: impl FnOnce(StepResponseView<'_>) -> R,
+    ) -> ClientResult<R> {
+        let layout = StepLayout {
+            n: s.n_envs,
+            obs_dim: s.obs_dim,
+        };
+        self.call(
+            RequestKind::Step,
+            s.id,
+            s.n_envs as u32,
+            layout.request_len(),
+            |p| {
+                if let Ok(v) = layout.request_mut(p) {
+                    fill(v)
+                }
+            },
+            |_, payload| {
+                let v = layout
+                    .response(payload)
+                    .map_err(|e| ClientError::Protocol(e.0))?;
+                Ok(read(v))
+            },
+        )
+    }
+
+    /// Steps every env with `actions` (`2 * n_envs`, normalised) and `modes` (one
+    /// [`crate::wire::BaselineMode`] byte per env), copying the results into `out`.
+    pub fn step(
+        &mut self,
+        s: &SessionInfo,
+        actions: &[f32],
+        modes: &[u8],
+        out: StepBuffers<'_>,
+    ) -> ClientResult<()> {
+        let n = s.n_envs;
+        if actions.len() != 2 * n || modes.len() != n {
+            return Err(ClientError::Protocol(format!(
+                "step of {n} envs needs {} actions and {n} modes, got {} and {}",
+                2 * n,
+                actions.len(),
+                modes.len()
+            )));
+        }
+        if out.obs.len() != n * s.obs_dim
+            || out.reward.len() != n
+            || out.applied.len() != 2 * n
+            || out.terminated.len() != n
+            || out.truncated.len() != n
+        {
+            return Err(ClientError::Protocol(format!(
+                "step output buffers do not match {n} envs of obs_dim {}",
+                s.obs_dim
+            )));
+        }
+        self.step_with(
+            s,
+            |req| {
+                req.actions.copy_from_slice(actions);
+                req.modes.copy_from_slice(modes);
+            },
+            |r| {
+                out.obs.copy_from_slice(r.obs);
+                out.reward.copy_from_slice(r.reward);
+                out.applied.copy_from_slice(r.applied);
+                out.terminated.copy_from_slice(r.terminated);
+                out.truncated.copy_from_slice(r.truncated);
+            },
+        )
+    }
+
+    /// Metrics of the envs' finished episodes (`None` for an env whose episode has not ended).
+    pub fn metrics(
+        &mut self,
+        s: &SessionInfo,
+        envs: Option<&[u32]>,
+    ) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
+        let req = serde_json::to_vec(&MetricsRequest {
+            envs: envs.map(<[u32]>::to_vec),
+        })
+        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        self.json_call(RequestKind::Metrics, s.id, 0, &req)
+    }
+
+    /// Closes a session and frees its env slots.
+    pub fn close(&mut self, s: SessionInfo) -> ClientResult<()> {
+        self.call(RequestKind::Close, s.id, 0, 0, |_| {}, |_, _| Ok(()))
+    }
+
+    /// Sends an arbitrary request and returns the raw answer (header and payload) without
+    /// interpreting its status: for tests and diagnostics of the server's input checks.
+    pub fn raw_call(
+        &mut self,
+        kind: u32,
+        session: u64,
+        n_envs: u32,
+        payload: &[u8],
+    ) -> ClientResult<(ResponseHeader, Vec<u8>)> {
+        self.exchange(
+            kind,
+            session,
+            n_envs,
+            payload.len(),
+            |p| p.copy_from_slice(payload),
+            |h, p| Ok((*h, p.to_vec())),
+        )
+    }
+
+    fn json_call<T: serde::de::DeserializeOwned>(
+        &mut self,
+        kind: RequestKind,
+        session: u64,
+        n_envs: u32,
+        req: &[u8],
+    ) -> ClientResult<T> {
+        self.call(
+            kind,
+            session,
+            n_envs,
+            req.len(),
+            |p| p.copy_from_slice(req),
+            |_, p| {
+                serde_json::from_slice(p)
+                    .map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
+            },
+        )
+    }
+
+    /// One request/response; maps error statuses to [`ClientError::Server`].
+    fn call<R>(
+        &mut self,
+        kind: RequestKind,
+        session: u64,
+        n_envs: u32,
+        len: usize,
+        fill: impl FnOnce(&mut [u8]),
+        read: impl FnOnce(&ResponseHeader, &[u8]) -> ClientResult<R>,
+    ) -> ClientResult<R> {
+        self.exchange(kind as u32, session, n_envs, len, fill, |h, p| {
+            let status = Status::from_u32(h.status);
+            if status != Status::Ok {
+                return Err(ClientError::Server {
+                    status,
+                    message: String::from_utf8_lossy(p).into_owned(),
+                });
+            }
+            read(h, p)
+        })
+    }
+
+    fn exchange<R>(
+        &mut self,
+        kind: u32,
+        session: u64,
+        n_envs: u32,
+        len: usize,
+        fill: impl FnOnce(&mut [u8]),
+        read: impl FnOnce(&ResponseHeader, &[u8]) -> ClientResult<R>,
+    ) -> ClientResult<R> {
+        self.seq += 1;
+        let seq = self.seq;
+        let mut req = self
+            .port
+            .loan_slice(len)
+            .map_err(transport("loan a request"))?;
+        *req.user_header_mut() = RequestHeader {
+            protocol: self.opts.protocol,
+            kind,
+            fingerprint: self.opts.fingerprint,
+            session,
+            seq,
+            n_envs,
+            reserved: 0,
+        };
+        fill(req.payload_mut());
+        let pending = req.send().map_err(transport("send a request"))?;
+        self.wake.notify().map_err(transport("wake the server"))?;
+
+        let receive = || pending.receive();
+        let first = self.spin.spin(|| receive().ok().flatten());
+        let resp = match first {
+            Some(r) => r,
+            None => {
+                let start = Instant::now();
+                let mut last_liveness = Instant::now();
+                loop {
+                    // Consume stale wake-ups first, then look: an answer that arrives after
+                    // the look re-arms the event, so the wait below cannot miss it.
+                    let _ = self.done.try_wait(|_| {});
+                    if let Some(r) = pending.receive().map_err(transport("receive"))? {
+                        self.spin.blocked_for(start.elapsed());
+                        break r;
+                    }
+                    self.done
+                        .timed_wait(|_| {}, self.opts.slice)
+                        .map_err(transport("wait for the answer"))?;
+                    if let Some(r) = pending.receive().map_err(transport("receive"))? {
+                        self.spin.blocked_for(start.elapsed());
+                        break r;
+                    }
+                    if let Some(h) = self.hook.as_mut() {
+                        h().map_err(ClientError::Interrupted)?;
+                    }
+                    if !pending.is_connected() {
+                        return Err(ClientError::ServerGone(self.name.clone()));
+                    }
+                    if last_liveness.elapsed() >= self.opts.liveness_every {
+                        last_liveness = Instant::now();
+                        if ipc::node_liveness::<ClientService>(self.node.config(), self.server_node)
+                            == Liveness::Gone
+                        {
+                            return Err(ClientError::ServerGone(self.name.clone()));
+                        }
+                    }
+                    if let Some(t) = self.opts.request_timeout {
+                        if start.elapsed() >= t {
+                            return Err(ClientError::Timeout {
+                                name: self.name.clone(),
+                                after: t,
+                            });
+                        }
+                    }
+                }
+            }
+        };
+        let h = *resp.user_header();
+        if h.seq != seq {
+            return Err(ClientError::Protocol(format!(
+                "answer to request {} received for request {seq}",
+                h.seq
+            )));
+        }
+        read(&h, resp.payload())
+    }
+}

@@ -1,0 +1,56 @@
+//! `wmr-server serve`: host environments for clients until SIGINT/SIGTERM.
+
+use clap::Args;
+use std::io::Write;
+use std::time::Duration;
+use crate::host::{self, ServeOptions};
+use crate::wire::PROTOCOL_VERSION;
+
+/// Arguments of `serve`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Prints exactly one line `ready <name> <protocol version>` on stdout once \
+it accepts requests. SIGINT or SIGTERM shut it down and release its shared memory. A second \
+server on a name already served is refused; stale resources of a killed server are cleaned up \
+at start."
+)]
+pub struct ServeArgs {
+    /// Server name clients connect to [default: wmr-gym-u<uid>, scoped to the user].
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Env slots over all sessions; opening a session beyond them is refused.
+    #[arg(long, default_value_t = 4096)]
+    pub max_envs: usize,
+    /// Clients connected at once.
+    #[arg(long, default_value_t = 128)]
+    pub max_clients: usize,
+    /// Longest adaptive spin (microseconds) for the next request before blocking; 0 = always
+    /// block (lowest CPU, ~60-90 us more latency per step).
+    #[arg(long, default_value_t = 200)]
+    pub spin_us: u64,
+    /// Interval (milliseconds) of the check that reclaims the slots of vanished clients.
+    #[arg(long, default_value_t = 250)]
+    pub liveness_ms: u64,
+}
+
+/// Runs `serve`.
+pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
+    let name = a
+        .name
+        .clone()
+        .unwrap_or_else(crate::ipc::default_server_name);
+    let opts = ServeOptions {
+        max_envs: a.max_envs,
+        max_clients: a.max_clients,
+        spin: Duration::from_micros(a.spin_us),
+        liveness: Duration::from_millis(a.liveness_ms.max(1)),
+        ..ServeOptions::new(&name)
+    };
+    let how = host::serve(&opts, || {
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "ready {name} {PROTOCOL_VERSION}");
+        let _ = out.flush();
+    })?;
+    eprintln!("wmr-server: '{name}' shut down on a signal ({how:?})");
+    Ok(())
+}

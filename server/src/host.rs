@@ -1,0 +1,451 @@
+//! `wmr-server serve`: the event loop that hosts [`crate::session::Sessions`] over iceoryx2.
+//!
+//! One thread, one `WaitSet` (which also makes SIGINT/SIGTERM end the loop so every port,
+//! service and the node are dropped and the shared memory is released).
+//!
+//! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
+//! then serve *rounds*: a round first receives every pending request (each client has at most
+//! one in flight, since it waits for each answer), then answers them in that order. A client
+//! that sends its next request while the round is being answered lands in the next round, so
+//! each client is served at most once per round: round-robin fairness whatever the request
+//! rates. After a round the loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next
+//! request before going back to block.
+//!
+//! Vanished clients: every `liveness` interval the server runs iceoryx2's dead-node cleanup
+//! (which removes the ports of killed processes from the services) and closes every session
+//! whose owning client port is no longer connected, freeing its env slots. A client that exits
+//! normally without closing its sessions is reclaimed the same way.
+
+use crate::ipc::spin::AdaptiveSpin;
+use crate::ipc::{self, Limits, RpcServer, ServiceNames};
+use crate::session::{Failure, Sessions};
+use crate::wire::{
+    HelloReply, HelloRequest, RequestHeader, RequestKind, ResponseHeader, Status,
+    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+};
+use anyhow::{anyhow, bail};
+use iceoryx2::active_request::ActiveRequest;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::{ListenerKey, Notifier};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::request_response::RequestResponseCreateError;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+/// The service type of the server's ports (single-threaded event loop).
+pub type ServerService = iceoryx2::service::ipc::Service;
+
+type Request = ActiveRequest<ServerService, [u8], RequestHeader, [u8], ResponseHeader>;
+
+/// Settings of `wmr-server serve`.
+#[derive(Debug, Clone)]
+pub struct ServeOptions {
+    /// Server name (see [`crate::ipc::validate_name`]).
+    pub name: String,
+    /// Env slots over all sessions.
+    pub max_envs: usize,
+    /// Clients connected at once.
+    pub max_clients: usize,
+    /// Upper bound of the adaptive spin after a round; 0 disables spinning.
+    pub spin: Duration,
+    /// Interval of the dead-client check.
+    pub liveness: Duration,
+}
+
+impl ServeOptions {
+    /// Defaults for `name`: 4096 envs, 128 clients, 200 us spin, 250 ms liveness interval.
+    pub fn new(name: &str) -> Self {
+        Self {
+            name: name.to_string(),
+            max_envs: 4096,
+            max_clients: 128,
+            spin: Duration::from_micros(200),
+            liveness: Duration::from_millis(250),
+        }
+    }
+}
+
+/// Why [`serve`] returned: SIGINT or SIGTERM (iceoryx2 does not always tell which: a signal
+/// that interrupts the blocking wait is reported as an interrupt).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shutdown {
+    /// A termination signal (SIGINT or SIGTERM) was received.
+    Signal,
+}
+
+struct Host {
+    server: RpcServer<ServerService>,
+    done: Notifier<ServerService>,
+    rpc: ipc::RpcService<ServerService>,
+    sessions: Sessions,
+    /// Wake-up listener of each client, by `UniqueClientId::value()`.
+    listeners: HashMap<u128, ListenerKey>,
+    round: Vec<Request>,
+    scratch: Vec<u8>,
+}
+
+/// Runs the server until SIGINT/SIGTERM; calls `ready` once it accepts requests.
+///
+/// Fails with a message naming the server name when another server already serves it.
+pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdown> {
+    if opts.max_envs == 0 || opts.max_clients == 0 {
+        bail!("--max-envs and --max-clients must be at least 1");
+    }
+    let names = ServiceNames::new(&opts.name)?;
+    let limits = Limits {
+        max_clients: opts.max_clients,
+    };
+    let node = ipc::create_node::<ServerService>("wmr-server")?;
+    let rpc = create_rpc_or_explain(&node, &names, limits, &opts.name)?;
+    let wake = ipc::event_service(&node, &names.wake, limits)?;
+    let done_ev = ipc::event_service(&node, &names.done, limits)?;
+    let server = rpc
+        .server_builder()
+        .initial_max_slice_len(64 * 1024)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
+    let listener: Listener<ServerService> = wake
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot create the wake-up listener: {e:?}"))?;
+    let done = done_ev
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot create the answer notifier: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<ServerService>()
+        .map_err(|e| anyhow!("cannot create the WaitSet: {e:?}"))?;
+    let wake_guard = waitset
+        .attach_notification(&listener)
+        .map_err(|e| anyhow!("cannot attach the listener: {e:?}"))?;
+    let tick_guard = waitset
+        .attach_interval(opts.liveness)
+        .map_err(|e| anyhow!("cannot attach the liveness interval: {e:?}"))?;
+
+    let mut host = Host {
+        server,
+        done,
+        rpc,
+        sessions: Sessions::new(opts.max_envs),
+        listeners: HashMap::new(),
+        round: Vec::with_capacity(opts.max_clients),
+        scratch: Vec::new(),
+    };
+    let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
+    let mut last_liveness = Instant::now();
+    ready();
+
+    loop {
+        let mut woke = false;
+        let mut tick = false;
+        let blocked = Instant::now();
+        let r = waitset
+            .wait_and_process_once(|id| {
+                if id.has_event_from(&wake_guard) {
+                    woke = true;
+                }
+                if id.has_event_from(&tick_guard) {
+                    tick = true;
+                }
+                CallbackProgression::Continue
+            })
+            .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
+        match r {
+            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
+                return Ok(Shutdown::Signal)
+            }
+            _ => {}
+        }
+        if woke {
+            spin.blocked_for(blocked.elapsed());
+        }
+        // Busy phase: serve rounds while requests keep coming within the spin window. Every
+        // millisecond go through the WaitSet with a zero timeout so signals are noticed.
+        let mut since_signal_check = Instant::now();
+        loop {
+            if tick || last_liveness.elapsed() >= opts.liveness {
+                host.reclaim(&node);
+                last_liveness = Instant::now();
+                tick = false;
+            }
+            host.serve_round();
+            let more = spin
+                .spin(|| host.server.has_requests().unwrap_or(false).then_some(()))
+                .is_some();
+            if !more {
+                // Consume the wake-ups, then look once more: a request sent after the last poll
+                // whose notification was coalesced would otherwise wait for the next one.
+                let _ = listener.try_wait(|_| {});
+                if !host.server.has_requests().unwrap_or(false) {
+                    break;
+                }
+            }
+            if since_signal_check.elapsed() >= Duration::from_millis(1) {
+                since_signal_check = Instant::now();
+                let r = waitset
+                    .wait_and_process_once_with_timeout(
+                        |_| CallbackProgression::Continue,
+                        Duration::ZERO,
+                    )
+                    .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
+                match r {
+                    WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
+                        return Ok(Shutdown::Signal)
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+}
+
+fn create_rpc_or_explain(
+    node: &Node<ServerService>,
+    names: &ServiceNames,
+    limits: Limits,
+    name: &str,
+) -> anyhow::Result<ipc::RpcService<ServerService>> {
+    // Clients of a server that was killed may hold the service for up to their liveness check
+    // (< 1 s) before they drop it; wait that long before refusing.
+    let deadline = Instant::now() + Duration::from_secs(2);
+    loop {
+        match ipc::create_rpc(node, names, limits) {
+            Ok(s) => return Ok(s),
+            Err(RequestResponseCreateError::AlreadyExists)
+            | Err(RequestResponseCreateError::IsBeingCreatedByAnotherInstance) => {
+                let served = ipc::open_rpc(node, names)
+                    .map(|s| s.dynamic_config().number_of_servers() > 0)
+                    .unwrap_or(false);
+                if served {
+                    bail!(
+                        "a wmr-server is already serving the name '{name}' (service {}); stop it or pick another --name",
+                        names.rpc
+                    );
+                }
+                if Instant::now() >= deadline {
+                    bail!(
+                        "the name '{name}' (service {}) is still held by clients of an earlier server; retry when they have exited",
+                        names.rpc
+                    );
+                }
+                let _ = node.try_cleanup_dead_nodes();
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => bail!(
+                "cannot create the service {} for '{name}': {e:?}",
+                names.rpc
+            ),
+        }
+    }
+}
+
+impl Host {
+    /// Closes sessions of client ports that are gone, after iceoryx2's dead-node cleanup.
+    fn reclaim(&mut self, node: &Node<ServerService>) {
+        let _ = node.try_cleanup_dead_nodes();
+        let mut alive: Vec<u128> = Vec::new();
+        self.rpc.dynamic_config().list_clients(|c| {
+            alive.push(c.client_id.value());
+            CallbackProgression::Continue
+        });
+        let n = self.sessions.reclaim(|owner| alive.contains(&owner));
+        self.listeners.retain(|id, _| alive.contains(id));
+        if n > 0 {
+            eprintln!(
+                "wmr-server: reclaimed {n} session(s) of vanished clients; {} of {} env slots free",
+                self.sessions.free_envs(),
+                self.sessions.max_envs()
+            );
+        }
+    }
+
+    /// Receives every pending request, then answers each: one request per client per round.
+    fn serve_round(&mut self) {
+        loop {
+            match self.server.receive() {
+                Ok(Some(r)) => self.round.push(r),
+                Ok(None) => break,
+                Err(e) => {
+                    eprintln!("wmr-server: receive failed: {e:?}");
+                    break;
+                }
+            }
+            if self.round.len() == self.round.capacity() {
+                break;
+            }
+        }
+        let round = std::mem::take(&mut self.round);
+        let mut round = round;
+        for req in round.drain(..) {
+            let origin = req.origin().value();
+            self.answer(origin, req);
+            if let Some(key) = self.listeners.get(&origin) {
+                let _ = self.done.notify_single_listener(key);
+            }
+        }
+        self.round = round;
+    }
+
+    fn answer(&mut self, origin: u128, req: Request) {
+        let h = *req.user_header();
+        match self.handle(origin, &h, &req) {
+            Ok(()) => {}
+            Err(f) => send_failure(&req, &h, &f),
+        }
+    }
+
+    fn handle(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        if h.protocol != PROTOCOL_VERSION || h.fingerprint != LAYOUT_FINGERPRINT {
+            return Err(Failure::new(
+                Status::VersionMismatch,
+                format!(
+                    "protocol mismatch: client speaks version {} (layout {:#018x}), server speaks version {} (layout {:#018x}); rebuild the client against this server",
+                    h.protocol, h.fingerprint, PROTOCOL_VERSION, LAYOUT_FINGERPRINT
+                ),
+            ));
+        }
+        let Some(kind) = RequestKind::from_u32(h.kind) else {
+            return Err(Failure::new(
+                Status::BadRequest,
+                format!("unknown request kind {}", h.kind),
+            ));
+        };
+        let payload = req.payload();
+        match kind {
+            RequestKind::Hello => {
+                let hello: HelloRequest = serde_json::from_slice(payload).map_err(|e| {
+                    Failure::new(Status::BadRequest, format!("invalid hello request: {e}"))
+                })?;
+                let id: u128 = hello.listener_id.parse().map_err(|_| {
+                    Failure::new(Status::BadRequest, "hello: listener_id is not a u128")
+                })?;
+                let mut key = None;
+                self.done.for_each_listener(|m, d| {
+                    if d.listener_id.value() == id {
+                        key = Some(m.listener_key());
+                        CallbackProgression::Stop
+                    } else {
+                        CallbackProgression::Continue
+                    }
+                });
+                match key {
+                    Some(k) => {
+                        self.listeners.insert(origin, k);
+                    }
+                    None => {
+                        return Err(Failure::new(
+                            Status::BadRequest,
+                            "hello: no listener with that id on the answer event service",
+                        ))
+                    }
+                }
+                let reply = HelloReply {
+                    server_version: env!("CARGO_PKG_VERSION").to_string(),
+                    protocol: PROTOCOL_VERSION,
+                    max_envs: self.sessions.max_envs(),
+                    free_envs: self.sessions.free_envs(),
+                    pid: std::process::id(),
+                };
+                self.json_reply(req, h, &reply, 0, 0)
+            }
+            RequestKind::Open => {
+                let reply = self.sessions.open(origin, payload)?;
+                let (n, d) = (reply.n_envs as u32, reply.obs_dim as u32);
+                self.json_reply(req, h, &reply, n, d)
+            }
+            RequestKind::Spec => {
+                let bytes = self.sessions.spec(origin, h.session)?;
+                send_bytes(req, h, &bytes, 0, 0)
+            }
+            RequestKind::Reset => {
+                let (bytes, d) = self.sessions.reset(origin, h.session, payload)?;
+                let n = (bytes.len() / (4 * d.max(1))) as u32;
+                send_bytes(req, h, &bytes, n, d as u32)
+            }
+            RequestKind::Step => {
+                let layout = self
+                    .sessions
+                    .step_layout(origin, h.session, h.n_envs as usize)?;
+                self.sessions
+                    .check_step(origin, h.session, layout, payload)?;
+                let mut resp = req.loan_slice(layout.response_len()).map_err(|e| {
+                    Failure::new(Status::Internal, format!("cannot loan the response: {e:?}"))
+                })?;
+                self.sessions
+                    .step(origin, h.session, layout, payload, resp.payload_mut())?;
+                *resp.user_header_mut() = ok_header(h, layout.n as u32, layout.obs_dim as u32);
+                resp.send().map_err(|e| {
+                    Failure::new(Status::Internal, format!("cannot send the response: {e:?}"))
+                })
+            }
+            RequestKind::Metrics => {
+                let bytes = self.sessions.metrics(origin, h.session, payload)?;
+                send_bytes(req, h, &bytes, 0, 0)
+            }
+            RequestKind::Close => {
+                self.sessions.close(origin, h.session)?;
+                send_bytes(req, h, &[], 0, 0)
+            }
+        }
+    }
+
+    fn json_reply<T: serde::Serialize>(
+        &mut self,
+        req: &Request,
+        h: &RequestHeader,
+        value: &T,
+        n: u32,
+        d: u32,
+    ) -> Result<(), Failure> {
+        self.scratch.clear();
+        serde_json::to_writer(&mut self.scratch, value)
+            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode reply: {e}")))?;
+        send_bytes(req, h, &self.scratch, n, d)
+    }
+}
+
+fn ok_header(h: &RequestHeader, n: u32, d: u32) -> ResponseHeader {
+    ResponseHeader {
+        protocol: PROTOCOL_VERSION,
+        status: Status::Ok as u32,
+        fingerprint: LAYOUT_FINGERPRINT,
+        seq: h.seq,
+        n_envs: n,
+        obs_dim: d,
+    }
+}
+
+fn send_bytes(
+    req: &Request,
+    h: &RequestHeader,
+    bytes: &[u8],
+    n: u32,
+    d: u32,
+) -> Result<(), Failure> {
+    let mut resp = req
+        .loan_slice(bytes.len())
+        .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
+    resp.payload_mut().copy_from_slice(bytes);
+    *resp.user_header_mut() = ok_header(h, n, d);
+    resp.send()
+        .map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+}
+
+fn send_failure(req: &Request, h: &RequestHeader, f: &Failure) {
+    let msg = f.message.as_bytes();
+    match req.loan_slice(msg.len()) {
+        Ok(mut resp) => {
+            resp.payload_mut().copy_from_slice(msg);
+            *resp.user_header_mut() = ResponseHeader {
+                status: f.status as u32,
+                ..ok_header(h, 0, 0)
+            };
+            if let Err(e) = resp.send() {
+                eprintln!("wmr-server: cannot send an error response: {e:?}");
+            }
+        }
+        Err(e) => eprintln!("wmr-server: cannot loan an error response: {e:?}"),
+    }
+}

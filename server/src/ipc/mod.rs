@@ -1,0 +1,268 @@
+//! The iceoryx2 transport shared by the server ([`crate::host`]) and the client
+//! ([`crate::client`]): service names, service builders with the exact same types and limits on
+//! both sides, and the wait strategy ([`spin`]).
+//!
+//! A server name `NAME` owns three iceoryx2 services:
+//!
+//! * `wmr-gym/NAME/rpc`: request/response, `[u8]` payloads with the [`crate::wire`] headers.
+//!   Exactly one server port; one client port per connected client.
+//! * `wmr-gym/NAME/wake`: event; every client holds a notifier, the server one listener attached
+//!   to its `WaitSet`. A client notifies after sending a request.
+//! * `wmr-gym/NAME/done`: event; the server holds one notifier, every client one listener. The
+//!   server notifies only the listener of the client it answered
+//!   (`Notifier::notify_single_listener`), so clients never wake each other.
+//!
+//! iceoryx2 events are sticky (a notification sent before the listener waits is not lost) and
+//! skip the system call while a previous notification is still unconsumed, so a peer that is
+//! spinning instead of blocking costs the notifier one atomic compare-exchange, not a syscall.
+
+pub mod spin;
+
+use crate::wire::{RequestHeader, ResponseHeader, PAYLOAD_ALIGN};
+use anyhow::{anyhow, Context};
+use iceoryx2::port::client::Client;
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, request_response};
+
+/// The request/response service of a server name.
+pub type RpcService<S> =
+    request_response::PortFactory<S, [u8], RequestHeader, [u8], ResponseHeader>;
+/// A client port of [`RpcService`].
+pub type RpcClient<S> = Client<S, [u8], RequestHeader, [u8], ResponseHeader>;
+/// The server port of [`RpcService`].
+pub type RpcServer<S> = Server<S, [u8], RequestHeader, [u8], ResponseHeader>;
+/// An event service ([`ServiceNames::wake`] or [`ServiceNames::done`]).
+pub type EventService<S> = event::PortFactory<S>;
+
+/// Longest accepted server name, bytes (iceoryx2 service names are bounded).
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Checks a server name: 1 to [`MAX_NAME_LEN`] bytes of `[A-Za-z0-9._-]`, so it is safe inside
+/// iceoryx2 service and file names.
+pub fn validate_name(name: &str) -> anyhow::Result<()> {
+    if name.is_empty() || name.len() > MAX_NAME_LEN {
+        return Err(anyhow!(
+            "server name '{name}' must have 1 to {MAX_NAME_LEN} characters"
+        ));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-')))
+    {
+        return Err(anyhow!(
+            "server name '{name}' contains '{c}'; use letters, digits, '.', '_' or '-'"
+        ));
+    }
+    Ok(())
+}
+
+/// The default server name, scoped to the user so two users on one machine never collide:
+/// `wmr-gym-u<uid>` (the real uid from `/proc/self/status`), else `wmr-gym-<$USER>`.
+pub fn default_server_name() -> String {
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Uid:"))
+                .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+        });
+    match uid {
+        Some(uid) => format!("wmr-gym-u{uid}"),
+        None => {
+            let user: String = std::env::var("USER")
+                .unwrap_or_else(|_| "anon".into())
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric())
+                .collect();
+            format!("wmr-gym-{user}")
+        }
+    }
+}
+
+/// The iceoryx2 service names of one server name.
+#[derive(Debug, Clone)]
+pub struct ServiceNames {
+    /// `wmr-gym/NAME/rpc`.
+    pub rpc: ServiceName,
+    /// `wmr-gym/NAME/wake`.
+    pub wake: ServiceName,
+    /// `wmr-gym/NAME/done`.
+    pub done: ServiceName,
+}
+
+impl ServiceNames {
+    /// Names for `name` (validated with [`validate_name`]).
+    pub fn new(name: &str) -> anyhow::Result<Self> {
+        validate_name(name)?;
+        let mk = |s: &str| -> anyhow::Result<ServiceName> {
+            ServiceName::new(&format!("wmr-gym/{name}/{s}"))
+                .map_err(|e| anyhow!("invalid service name for '{name}': {e:?}"))
+        };
+        Ok(Self {
+            rpc: mk("rpc")?,
+            wake: mk("wake")?,
+            done: mk("done")?,
+        })
+    }
+}
+
+/// Limits the server creates its services with; clients open with no limits of their own.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Client ports (connected clients) at once.
+    pub max_clients: usize,
+}
+
+impl Limits {
+    /// Nodes that may open a service: every client, the server, and slack for nodes that died
+    /// and are not cleaned up yet.
+    fn max_nodes(&self) -> usize {
+        self.max_clients + 8
+    }
+}
+
+fn rpc_builder<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+) -> iceoryx2::service::builder::request_response::Builder<
+    [u8],
+    RequestHeader,
+    [u8],
+    ResponseHeader,
+    S,
+> {
+    let align = Alignment::new(PAYLOAD_ALIGN).expect("PAYLOAD_ALIGN is a power of two");
+    node.service_builder(&names.rpc)
+        .request_response::<[u8], [u8]>()
+        .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
+        .request_payload_alignment(align)
+        .response_payload_alignment(align)
+}
+
+/// Creates the rpc service (server side). Fails with `AlreadyExists` when the name is served
+/// or still held by clients of an earlier server.
+pub fn create_rpc<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+    limits: Limits,
+) -> Result<RpcService<S>, iceoryx2::service::builder::request_response::RequestResponseCreateError>
+{
+    rpc_builder(node, names)
+        .max_servers(1)
+        .max_clients(limits.max_clients)
+        .max_nodes(limits.max_nodes())
+        // one request in flight per client: the client waits for each answer, which is also
+        // what makes the server's round-robin fair (see `crate::host`).
+        .max_active_requests_per_client(2)
+        .max_loaned_requests(2)
+        .max_response_buffer_size(2)
+        .max_borrowed_responses_per_pending_response(1)
+        .enable_fire_and_forget_requests(false)
+        .create()
+}
+
+/// Opens the rpc service (client side).
+pub fn open_rpc<S: Service>(
+    node: &Node<S>,
+    names: &ServiceNames,
+) -> Result<RpcService<S>, iceoryx2::service::builder::request_response::RequestResponseOpenError> {
+    rpc_builder(node, names).open()
+}
+
+/// Creates or opens an event service with room for every client.
+pub fn event_service<S: Service>(
+    node: &Node<S>,
+    name: &ServiceName,
+    limits: Limits,
+) -> anyhow::Result<EventService<S>> {
+    node.service_builder(name)
+        .event()
+        .max_notifiers(limits.max_clients + 2)
+        .max_listeners(limits.max_clients + 2)
+        .max_nodes(limits.max_nodes())
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot create event service {name}: {e:?}"))
+}
+
+/// Opens an existing event service (client side).
+pub fn open_event<S: Service>(
+    node: &Node<S>,
+    name: &ServiceName,
+) -> anyhow::Result<EventService<S>> {
+    node.service_builder(name)
+        .event()
+        .open()
+        .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+}
+
+/// Creates a node with the given name; creating a node also removes stale resources of dead
+/// nodes (and we ask for it explicitly once more).
+///
+/// iceoryx2's own log is limited to errors (its warnings, e.g. about the missing config file,
+/// would only confuse users) unless `IOX2_LOG_LEVEL` says otherwise.
+pub fn create_node<S: Service>(name: &str) -> anyhow::Result<Node<S>> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let node_name =
+        NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .create::<S>()
+        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))
+        .context("iceoryx2 node")?;
+    let _ = node.try_cleanup_dead_nodes();
+    Ok(node)
+}
+
+/// State of a node by its id value, as seen through iceoryx2's liveness tracking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Liveness {
+    /// The node's process holds its monitoring token.
+    Alive,
+    /// The node is gone or its process died.
+    Gone,
+    /// Could not tell (permissions, transient state).
+    Unknown,
+}
+
+/// Looks a node up by `UniqueNodeId::value()`.
+pub fn node_liveness<S: Service>(config: &Config, node_id: u128) -> Liveness {
+    let mut found = Liveness::Gone;
+    let r = Node::<S>::list(config, |state| {
+        if state.node_id().value() == node_id {
+            found = match state {
+                NodeState::Alive(_) => Liveness::Alive,
+                NodeState::Dead(_) => Liveness::Gone,
+                _ => Liveness::Unknown,
+            };
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    });
+    if r.is_err() {
+        Liveness::Unknown
+    } else {
+        found
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names() {
+        assert!(validate_name("ok-name_1.2").is_ok());
+        assert!(validate_name("").is_err());
+        let e = validate_name("a/b").unwrap_err().to_string();
+        assert!(e.contains("'/'"), "{e}");
+        assert!(validate_name(&"x".repeat(65)).is_err());
+        let d = default_server_name();
+        assert!(d.starts_with("wmr-gym-"), "{d}");
+        validate_name(&d).unwrap();
+        let n = ServiceNames::new("t1").unwrap();
+        assert_eq!(n.rpc.as_str(), "wmr-gym/t1/rpc");
+    }
+}

@@ -1,0 +1,480 @@
+//! Env hosting without I/O: the sessions of a server, their env slots, and the handling of
+//! every request kind on plain byte slices. [`crate::host`] moves those bytes through iceoryx2.
+//!
+//! Every input is validated before any env is touched, so a bad request leaves the session as
+//! it was and never panics the server; each failure names the problem ([`Failure`]).
+
+use crate::task::{Action, ControllerKind, PoseEnv, ResetOptions, TaskConfig};
+use crate::wire::{
+    f32_payload_mut, BaselineMode, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status,
+    StepLayout,
+};
+use std::collections::HashMap;
+
+/// A refused request: the status and a message naming the problem.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Failure {
+    /// Status code sent in the response header.
+    pub status: Status,
+    /// Human-readable message sent as the payload.
+    pub message: String,
+}
+
+impl Failure {
+    /// A failure with `status` and `message`.
+    pub fn new(status: Status, message: impl Into<String>) -> Self {
+        Self {
+            status,
+            message: message.into(),
+        }
+    }
+}
+
+/// Result of a request handler.
+pub type Handled<T> = Result<T, Failure>;
+
+/// Lifecycle of one env slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum EnvState {
+    /// Never reset: stepping is refused.
+    Fresh,
+    /// Mid-episode.
+    Running,
+    /// The episode ended (terminated or truncated); metrics may be read; reset to go on.
+    Ended,
+}
+
+#[derive(Debug)]
+struct Slot {
+    env: PoseEnv,
+    state: EnvState,
+}
+
+/// One client's group of envs, sharing one `TaskConfig`.
+#[derive(Debug)]
+struct Session {
+    owner: u128,
+    config: TaskConfig,
+    obs_dim: usize,
+    slots: Vec<Slot>,
+}
+
+/// All sessions of a server and its env-slot budget.
+#[derive(Debug)]
+pub struct Sessions {
+    max_envs: usize,
+    used_envs: usize,
+    next_id: u64,
+    map: HashMap<u64, Session>,
+}
+
+fn bad_json(what: &str, e: serde_json::Error) -> Failure {
+    Failure::new(Status::BadRequest, format!("invalid {what} request: {e}"))
+}
+
+impl Sessions {
+    /// An empty table with room for `max_envs` envs in all.
+    pub fn new(max_envs: usize) -> Self {
+        Self {
+            max_envs,
+            used_envs: 0,
+            next_id: 1,
+            map: HashMap::new(),
+        }
+    }
+
+    /// Total env slots.
+    pub fn max_envs(&self) -> usize {
+        self.max_envs
+    }
+
+    /// Env slots not in use.
+    pub fn free_envs(&self) -> usize {
+        self.max_envs - self.used_envs
+    }
+
+    /// Number of open sessions.
+    pub fn len(&self) -> usize {
+        self.map.len()
+    }
+
+    /// True when no session is open.
+    pub fn is_empty(&self) -> bool {
+        self.map.is_empty()
+    }
+
+    fn session(&mut self, owner: u128, id: u64) -> Handled<&mut Session> {
+        match self.map.get_mut(&id) {
+            Some(s) if s.owner == owner => Ok(s),
+            _ => Err(Failure::new(
+                Status::UnknownSession,
+                format!("session {id} is not open for this client"),
+            )),
+        }
+    }
+
+    /// Opens a session for `owner` from a JSON [`OpenRequest`].
+    pub fn open(&mut self, owner: u128, payload: &[u8]) -> Handled<OpenReply> {
+        let req: OpenRequest = serde_json::from_slice(payload).map_err(|e| bad_json("open", e))?;
+        if req.n_envs == 0 {
+            return Err(Failure::new(
+                Status::BadRequest,
+                "a session needs at least 1 env",
+            ));
+        }
+        if req.n_envs > self.free_envs() {
+            return Err(Failure::new(
+                Status::Capacity,
+                format!(
+                    "session of {} envs does not fit: {} of {} env slots free (see --max-envs)",
+                    req.n_envs,
+                    self.free_envs(),
+                    self.max_envs
+                ),
+            ));
+        }
+        let config: TaskConfig = if req.config.is_null() {
+            TaskConfig::default()
+        } else {
+            serde_json::from_value(req.config)
+                .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?
+        };
+        let mut slots = Vec::with_capacity(req.n_envs);
+        for _ in 0..req.n_envs {
+            let env = PoseEnv::new(config.clone()).map_err(|e| {
+                Failure::new(Status::BadOption, format!("invalid task config: {e}"))
+            })?;
+            slots.push(Slot {
+                env,
+                state: EnvState::Fresh,
+            });
+        }
+        let obs_dim = slots[0].env.obs_dim();
+        let id = self.next_id;
+        self.next_id += 1;
+        self.used_envs += req.n_envs;
+        self.map.insert(
+            id,
+            Session {
+                owner,
+                config,
+                obs_dim,
+                slots,
+            },
+        );
+        Ok(OpenReply {
+            session: id,
+            n_envs: req.n_envs,
+            obs_dim,
+        })
+    }
+
+    /// Closes a session and frees its slots.
+    pub fn close(&mut self, owner: u128, id: u64) -> Handled<()> {
+        let n = self.session(owner, id)?.slots.len();
+        self.map.remove(&id);
+        self.used_envs -= n;
+        Ok(())
+    }
+
+    /// Closes every session whose owner is not in `alive` (clients that vanished); returns how
+    /// many sessions were closed.
+    pub fn reclaim(&mut self, alive: impl Fn(u128) -> bool) -> usize {
+        let dead: Vec<u64> = self
+            .map
+            .iter()
+            .filter(|(_, s)| !alive(s.owner))
+            .map(|(id, _)| *id)
+            .collect();
+        for id in &dead {
+            if let Some(s) = self.map.remove(id) {
+                self.used_envs -= s.slots.len();
+            }
+        }
+        dead.len()
+    }
+
+    /// The space spec of a session, as JSON.
+    pub fn spec(&mut self, owner: u128, id: u64) -> Handled<Vec<u8>> {
+        let s = self.session(owner, id)?;
+        serde_json::to_vec(&PoseEnv::space_spec(&s.config))
+            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode spec: {e}")))
+    }
+
+    fn env_indices(s: &Session, envs: Option<Vec<u32>>, what: &str) -> Handled<Vec<usize>> {
+        let k = s.slots.len();
+        let idx: Vec<usize> = match envs {
+            None => (0..k).collect(),
+            Some(v) => v.into_iter().map(|i| i as usize).collect(),
+        };
+        let mut seen = vec![false; k];
+        for &i in &idx {
+            if i >= k {
+                return Err(Failure::new(
+                    Status::BadRequest,
+                    format!("{what}: env index {i} out of range for a session of {k} envs"),
+                ));
+            }
+            if std::mem::replace(&mut seen[i], true) {
+                return Err(Failure::new(
+                    Status::BadRequest,
+                    format!("{what}: env index {i} given twice"),
+                ));
+            }
+        }
+        Ok(idx)
+    }
+
+    /// Resets envs from a JSON [`ResetRequest`]; returns the observations of the reset envs, in
+    /// request order, as raw `f32` bytes, and the observation length.
+    ///
+    /// All options are parsed before any env is reset. An env whose reset fails in the task
+    /// (e.g. an unknown scenario) must be reset again before stepping.
+    pub fn reset(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<(Vec<u8>, usize)> {
+        let req: ResetRequest =
+            serde_json::from_slice(payload).map_err(|e| bad_json("reset", e))?;
+        let s = self.session(owner, id)?;
+        let idx = Self::env_indices(s, req.envs, "reset")?;
+        if req.seeds.len() != idx.len() {
+            return Err(Failure::new(
+                Status::BatchSize,
+                format!("reset of {} envs got {} seeds", idx.len(), req.seeds.len()),
+            ));
+        }
+        if !(req.options.is_empty() || req.options.len() == idx.len()) {
+            return Err(Failure::new(
+                Status::BatchSize,
+                format!(
+                    "reset of {} envs got {} option objects (give none or one per env)",
+                    idx.len(),
+                    req.options.len()
+                ),
+            ));
+        }
+        let mut opts = Vec::with_capacity(idx.len());
+        for (j, v) in req.options.into_iter().enumerate() {
+            let o: ResetOptions = if v.is_null() {
+                ResetOptions::default()
+            } else {
+                serde_json::from_value(v).map_err(|e| {
+                    Failure::new(
+                        Status::BadOption,
+                        format!("invalid reset options for env {}: {e}", idx[j]),
+                    )
+                })?
+            };
+            opts.push(o);
+        }
+        let d = s.obs_dim;
+        let mut out = vec![0u8; 4 * d * idx.len()];
+        let obs =
+            f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
+        let default = ResetOptions::default();
+        for (j, &i) in idx.iter().enumerate() {
+            let o = opts.get(j).unwrap_or(&default);
+            let slot = &mut s.slots[i];
+            match slot
+                .env
+                .reset(req.seeds[j], o, &mut obs[j * d..(j + 1) * d])
+            {
+                Ok(()) => slot.state = EnvState::Running,
+                Err(e) => {
+                    slot.state = EnvState::Fresh;
+                    return Err(Failure::new(
+                        Status::BadOption,
+                        format!("reset of env {i} refused: {e}"),
+                    ));
+                }
+            }
+        }
+        Ok((out, d))
+    }
+
+    /// Checks the header of a step request and returns the layout its payloads must have.
+    pub fn step_layout(&mut self, owner: u128, id: u64, n_envs: usize) -> Handled<StepLayout> {
+        let s = self.session(owner, id)?;
+        if n_envs != s.slots.len() {
+            return Err(Failure::new(
+                Status::BatchSize,
+                format!(
+                    "step batch of {n_envs} envs sent to session {id} of {} envs",
+                    s.slots.len()
+                ),
+            ));
+        }
+        Ok(StepLayout {
+            n: n_envs,
+            obs_dim: s.obs_dim,
+        })
+    }
+
+    /// Validates a whole step request (modes, finite agent actions, every env reset), so a bad
+    /// batch changes nothing. Call before loaning the response.
+    pub fn check_step(
+        &mut self,
+        owner: u128,
+        id: u64,
+        layout: StepLayout,
+        request: &[u8],
+    ) -> Handled<()> {
+        let s = self.session(owner, id)?;
+        let req = layout
+            .request(request)
+            .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+        for (i, slot) in s.slots.iter().enumerate() {
+            let mode = req.modes[i];
+            let Some(mode) = BaselineMode::from_u8(mode) else {
+                return Err(Failure::new(
+                    Status::BadRequest,
+                    format!(
+                        "unknown baseline mode {mode} for env {i} (0 = agent, 1 = PI, 2 = STC)"
+                    ),
+                ));
+            };
+            let a = &req.actions[2 * i..2 * i + 2];
+            if mode == BaselineMode::Agent && !(a[0].is_finite() && a[1].is_finite()) {
+                return Err(Failure::new(
+                    Status::NonFinite,
+                    format!("action of env {i} is not finite: [{}, {}]", a[0], a[1]),
+                ));
+            }
+            match slot.state {
+                EnvState::Running => {}
+                EnvState::Fresh => {
+                    return Err(Failure::new(
+                        Status::NotReset,
+                        format!("env {i} stepped before reset; reset it first"),
+                    ))
+                }
+                EnvState::Ended => {
+                    return Err(Failure::new(
+                        Status::NotReset,
+                        format!("env {i} stepped after its episode ended; reset it first"),
+                    ))
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps every env of a checked request, writing the results in place into `response`
+    /// (laid out by `layout`). No allocation.
+    pub fn step(
+        &mut self,
+        owner: u128,
+        id: u64,
+        layout: StepLayout,
+        request: &[u8],
+        response: &mut [u8],
+    ) -> Handled<()> {
+        let s = self.session(owner, id)?;
+        let req = layout
+            .request(request)
+            .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+        let out = layout
+            .response_mut(response)
+            .map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
+        let d = layout.obs_dim;
+        for (i, slot) in s.slots.iter_mut().enumerate() {
+            let action = match BaselineMode::from_u8(req.modes[i]) {
+                Some(BaselineMode::Pi) => Action::Baseline(ControllerKind::Pi),
+                Some(BaselineMode::Stc) => Action::Baseline(ControllerKind::Stc),
+                _ => Action::Agent([req.actions[2 * i], req.actions[2 * i + 1]]),
+            };
+            let o = slot
+                .env
+                .step(action, &mut out.obs[i * d..(i + 1) * d])
+                .map_err(|e| {
+                    slot.state = EnvState::Ended;
+                    Failure::new(Status::Task, format!("step of env {i} failed: {e}"))
+                })?;
+            out.reward[i] = o.reward;
+            out.applied[2 * i] = o.applied[0];
+            out.applied[2 * i + 1] = o.applied[1];
+            out.terminated[i] = o.terminated as u8;
+            out.truncated[i] = o.truncated as u8;
+            if o.terminated || o.truncated {
+                slot.state = EnvState::Ended;
+            }
+        }
+        Ok(())
+    }
+
+    /// Metrics of finished episodes from a JSON [`MetricsRequest`], as a JSON array with `null`
+    /// for envs whose episode has not ended.
+    pub fn metrics(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<Vec<u8>> {
+        let req: MetricsRequest = if payload.is_empty() {
+            MetricsRequest { envs: None }
+        } else {
+            serde_json::from_slice(payload).map_err(|e| bad_json("metrics", e))?
+        };
+        let s = self.session(owner, id)?;
+        let idx = Self::env_indices(s, req.envs, "metrics")?;
+        let m: Vec<_> = idx
+            .iter()
+            .map(|&i| s.slots[i].env.episode_metrics())
+            .collect();
+        serde_json::to_vec(&m)
+            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode metrics: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn aligned(n: usize) -> Vec<u64> {
+        vec![0u64; n.div_ceil(8)]
+    }
+
+    #[test]
+    fn lifecycle_and_errors() {
+        let mut t = Sessions::new(5);
+        let r = t.open(7, br#"{"n_envs": 2}"#).unwrap();
+        assert_eq!(t.free_envs(), 3);
+        let e = t.open(7, br#"{"n_envs": 4}"#).unwrap_err();
+        assert_eq!(e.status, Status::Capacity);
+        let e = t
+            .open(7, br#"{"n_envs": 1, "config": {"nope": 1}}"#)
+            .unwrap_err();
+        assert_eq!(e.status, Status::BadOption);
+        assert!(e.message.contains("nope"), "{}", e.message);
+        let e = t.step_layout(8, r.session, 2).unwrap_err();
+        assert_eq!(e.status, Status::UnknownSession);
+        let e = t.step_layout(7, r.session, 3).unwrap_err();
+        assert_eq!(e.status, Status::BatchSize);
+        let l = t.step_layout(7, r.session, 2).unwrap();
+        let mut rq = aligned(l.request_len());
+        let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..l.request_len()];
+        let e = t.check_step(7, r.session, l, rb).unwrap_err();
+        assert_eq!(e.status, Status::NotReset);
+        let (obs, d) = t.reset(7, r.session, br#"{"seeds": [1, 2]}"#).unwrap();
+        assert_eq!(obs.len(), 4 * d * 2);
+        let e = t
+            .reset(
+                7,
+                r.session,
+                br#"{"seeds": [1], "envs": [0], "options": [{"bogus": 1}]}"#,
+            )
+            .unwrap_err();
+        assert_eq!(e.status, Status::BadOption);
+        assert!(e.message.contains("bogus"), "{}", e.message);
+        t.check_step(7, r.session, l, rb).unwrap();
+        l.request_mut(rb).unwrap().actions[1] = f32::NAN;
+        let e = t.check_step(7, r.session, l, rb).unwrap_err();
+        assert_eq!(e.status, Status::NonFinite);
+        // a baseline ignores the (bad) action
+        l.request_mut(rb).unwrap().modes[0] = 2;
+        t.check_step(7, r.session, l, rb).unwrap();
+        l.request_mut(rb).unwrap().modes[1] = 9;
+        let e = t.check_step(7, r.session, l, rb).unwrap_err();
+        assert!(e.message.contains("mode 9"), "{}", e.message);
+        l.request_mut(rb).unwrap().modes[1] = 1;
+        let mut rs = aligned(l.response_len());
+        let sb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..l.response_len()];
+        t.step(7, r.session, l, rb, sb).unwrap();
+        assert_eq!(t.reclaim(|o| o != 7), 1);
+        assert_eq!(t.free_envs(), 5);
+        assert!(t.is_empty());
+    }
+}

@@ -1,0 +1,526 @@
+//! The wire protocol between `wmr-server serve` and its clients, defined once here.
+//!
+//! Transport: one iceoryx2 request/response service per server name whose request and response
+//! payloads are byte slices (`[u8]`, aligned to [`PAYLOAD_ALIGN`]) behind fixed `#[repr(C)]`
+//! user headers ([`RequestHeader`], [`ResponseHeader`]), plus two event services used only to
+//! wake a blocked peer (see [`crate::ipc`]).
+//!
+//! * Hot path ([`RequestKind::Step`]): the payload is a fixed layout of typed regions computed
+//!   by [`StepLayout`] (actions and baseline modes in; observations, rewards, applied actions,
+//!   terminated and truncated flags out) for the whole batch. Both sides read and write those
+//!   regions in place in shared memory: no serialization and no allocation per step.
+//! * Cold path (hello, open, spec, reset, metrics, close): JSON text (serde_json) in the byte
+//!   payload, so unknown option names are reported by name. A reset answers with the
+//!   observations of the reset envs as a raw `f32` region.
+//! * Errors: a response whose header has `status != 0` ([`Status`]) carries a UTF-8 message
+//!   naming the problem.
+//!
+//! Versioning: iceoryx2 checks the pinned type names, sizes and alignments of the headers when
+//! a port connects, but not field order; every request therefore also carries
+//! [`PROTOCOL_VERSION`] and [`LAYOUT_FINGERPRINT`] (a hash of the header sizes, alignments and
+//! field offsets and of the step layout rules), and the server answers a mismatch with
+//! [`Status::VersionMismatch`] naming both sides' values.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Version of the protocol; bump on any change of meaning or layout.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Alignment of the request and response byte payloads, bytes. Every region of
+/// [`StepLayout`] starts at a multiple of 4, so `f32` views of the payload are aligned.
+pub const PAYLOAD_ALIGN: usize = 8;
+
+/// What a request asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum RequestKind {
+    /// Version handshake; JSON [`HelloRequest`] -> JSON [`HelloReply`].
+    Hello = 1,
+    /// Opens a session of K envs; JSON [`OpenRequest`] -> JSON [`OpenReply`].
+    Open = 2,
+    /// Space spec of a session; empty -> JSON `SpaceSpec`.
+    Spec = 3,
+    /// Resets some envs of a session; JSON [`ResetRequest`] -> raw `f32` observations.
+    Reset = 4,
+    /// Steps every env of a session; [`StepLayout`] request -> [`StepLayout`] response.
+    Step = 5,
+    /// Metrics of finished episodes; JSON [`MetricsRequest`] -> JSON `Vec<Option<metrics>>`.
+    Metrics = 6,
+    /// Closes a session and frees its slots; empty -> empty.
+    Close = 7,
+}
+
+impl RequestKind {
+    /// Decodes a header's `kind` field; `None` for an unknown value.
+    pub fn from_u32(v: u32) -> Option<Self> {
+        Some(match v {
+            1 => Self::Hello,
+            2 => Self::Open,
+            3 => Self::Spec,
+            4 => Self::Reset,
+            5 => Self::Step,
+            6 => Self::Metrics,
+            7 => Self::Close,
+            _ => return None,
+        })
+    }
+}
+
+/// Status of a response; anything but [`Status::Ok`] comes with a UTF-8 message payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum Status {
+    /// Success.
+    Ok = 0,
+    /// Protocol version or layout fingerprint differ between client and server.
+    VersionMismatch = 1,
+    /// Malformed request: unknown kind, bad JSON, wrong payload size, bad baseline mode.
+    BadRequest = 2,
+    /// The session id is not open (or belongs to another client).
+    UnknownSession = 3,
+    /// The batch size does not match the session's number of envs.
+    BatchSize = 4,
+    /// An agent action is NaN or infinite.
+    NonFinite = 5,
+    /// An env was stepped before its first reset (or after its episode ended).
+    NotReset = 6,
+    /// Unknown or invalid option, config field or scenario.
+    BadOption = 7,
+    /// Not enough free env slots or client slots on the server.
+    Capacity = 8,
+    /// The environment itself refused the operation.
+    Task = 9,
+    /// A server-side failure that is not the client's fault.
+    Internal = 10,
+}
+
+impl Status {
+    /// Decodes a header's `status` field; unknown values map to [`Status::Internal`].
+    pub fn from_u32(v: u32) -> Self {
+        match v {
+            0 => Self::Ok,
+            1 => Self::VersionMismatch,
+            2 => Self::BadRequest,
+            3 => Self::UnknownSession,
+            4 => Self::BatchSize,
+            5 => Self::NonFinite,
+            6 => Self::NotReset,
+            7 => Self::BadOption,
+            8 => Self::Capacity,
+            9 => Self::Task,
+            _ => Self::Internal,
+        }
+    }
+}
+
+/// Fixed header of every request (an iceoryx2 request user header).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("wmr_gym::wire::RequestHeader")]
+pub struct RequestHeader {
+    /// [`PROTOCOL_VERSION`] of the sender.
+    pub protocol: u32,
+    /// [`RequestKind`] as `u32`.
+    pub kind: u32,
+    /// [`LAYOUT_FINGERPRINT`] of the sender.
+    pub fingerprint: u64,
+    /// Session id (0 for hello and open).
+    pub session: u64,
+    /// Sequence number chosen by the client, echoed in the response.
+    pub seq: u64,
+    /// Number of envs the payload is laid out for (step), or 0.
+    pub n_envs: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// Fixed header of every response (an iceoryx2 response user header).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("wmr_gym::wire::ResponseHeader")]
+pub struct ResponseHeader {
+    /// [`PROTOCOL_VERSION`] of the server.
+    pub protocol: u32,
+    /// [`Status`] as `u32`.
+    pub status: u32,
+    /// [`LAYOUT_FINGERPRINT`] of the server.
+    pub fingerprint: u64,
+    /// The request's `seq`.
+    pub seq: u64,
+    /// Number of envs the payload is laid out for, or 0.
+    pub n_envs: u32,
+    /// Observation length per env, or 0.
+    pub obs_dim: u32,
+}
+
+/// 64-bit FNV-1a over `words`, usable in constants.
+const fn fnv1a(words: &[u64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut i = 0;
+    while i < words.len() {
+        let mut b = 0;
+        while b < 8 {
+            h ^= (words[i] >> (8 * b)) & 0xff;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            b += 1;
+        }
+        i += 1;
+    }
+    h
+}
+
+/// Hash of everything both sides must agree on byte for byte: header sizes, alignments and
+/// field offsets, the payload alignment, the step layout rules and the protocol version.
+pub const LAYOUT_FINGERPRINT: u64 = {
+    use core::mem::{align_of, offset_of, size_of};
+    fnv1a(&[
+        PROTOCOL_VERSION as u64,
+        size_of::<RequestHeader>() as u64,
+        align_of::<RequestHeader>() as u64,
+        offset_of!(RequestHeader, protocol) as u64,
+        offset_of!(RequestHeader, kind) as u64,
+        offset_of!(RequestHeader, fingerprint) as u64,
+        offset_of!(RequestHeader, session) as u64,
+        offset_of!(RequestHeader, seq) as u64,
+        offset_of!(RequestHeader, n_envs) as u64,
+        offset_of!(RequestHeader, reserved) as u64,
+        size_of::<ResponseHeader>() as u64,
+        align_of::<ResponseHeader>() as u64,
+        offset_of!(ResponseHeader, protocol) as u64,
+        offset_of!(ResponseHeader, status) as u64,
+        offset_of!(ResponseHeader, fingerprint) as u64,
+        offset_of!(ResponseHeader, seq) as u64,
+        offset_of!(ResponseHeader, n_envs) as u64,
+        offset_of!(ResponseHeader, obs_dim) as u64,
+        PAYLOAD_ALIGN as u64,
+        // Step layout rules: request regions (actions f32 x2, modes u8), response regions
+        // (obs f32 x d, reward f32, applied f32 x2, terminated u8, truncated u8), in order.
+        0x5354_4550_5245_5131, // "STEPREQ1"
+        0x5354_4550_5253_5031, // "STEPRSP1"
+    ])
+};
+
+/// Per-env choice of who acts in a step (one `u8` per env in the step request).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum BaselineMode {
+    /// Apply the client's (normalised) action.
+    Agent = 0,
+    /// Apply the PI controller server-side, on the reference planned at reset.
+    Pi = 1,
+    /// Apply the super-twisting controller server-side.
+    Stc = 2,
+}
+
+impl BaselineMode {
+    /// Decodes a mode byte; `None` for an unknown value.
+    pub fn from_u8(v: u8) -> Option<Self> {
+        match v {
+            0 => Some(Self::Agent),
+            1 => Some(Self::Pi),
+            2 => Some(Self::Stc),
+            _ => None,
+        }
+    }
+}
+
+/// Byte layout of a step request and response for `n` envs with observations of `obs_dim`.
+///
+/// Request: `actions: [f32; 2n]` at 0, `modes: [u8; n]` at `8n`.
+/// Response: `obs: [f32; n*obs_dim]` at 0, `reward: [f32; n]`, `applied: [f32; 2n]`,
+/// `terminated: [u8; n]`, `truncated: [u8; n]`, contiguous in that order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepLayout {
+    /// Number of envs in the batch.
+    pub n: usize,
+    /// Observation length per env.
+    pub obs_dim: usize,
+}
+
+/// Borrowed view of a step request payload.
+#[derive(Debug)]
+pub struct StepRequestView<'a> {
+    /// `[v, w]` normalised actions, env-major.
+    pub actions: &'a [f32],
+    /// [`BaselineMode`] bytes, one per env.
+    pub modes: &'a [u8],
+}
+
+/// Mutable view of a step request payload, for the client to fill in place.
+#[derive(Debug)]
+pub struct StepRequestMut<'a> {
+    /// `[v, w]` normalised actions, env-major.
+    pub actions: &'a mut [f32],
+    /// [`BaselineMode`] bytes, one per env.
+    pub modes: &'a mut [u8],
+}
+
+/// Borrowed view of a step response payload.
+#[derive(Debug)]
+pub struct StepResponseView<'a> {
+    /// Observations, env-major, `obs_dim` per env.
+    pub obs: &'a [f32],
+    /// Rewards, one per env.
+    pub reward: &'a [f32],
+    /// Normalised `[v, w]` actually applied (the baseline's when one was asked for).
+    pub applied: &'a [f32],
+    /// 1 when the episode terminated at this step.
+    pub terminated: &'a [u8],
+    /// 1 when the episode was truncated at this step.
+    pub truncated: &'a [u8],
+}
+
+/// Mutable view of a step response payload, for the server to fill in place.
+#[derive(Debug)]
+pub struct StepResponseMut<'a> {
+    /// Observations, env-major, `obs_dim` per env.
+    pub obs: &'a mut [f32],
+    /// Rewards, one per env.
+    pub reward: &'a mut [f32],
+    /// Normalised `[v, w]` actually applied.
+    pub applied: &'a mut [f32],
+    /// 1 when the episode terminated at this step.
+    pub terminated: &'a mut [u8],
+    /// 1 when the episode was truncated at this step.
+    pub truncated: &'a mut [u8],
+}
+
+/// Why a payload could not be viewed with a layout.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LayoutError(pub String);
+
+impl std::fmt::Display for LayoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for LayoutError {}
+
+fn f32s(bytes: &[u8]) -> Result<&[f32], LayoutError> {
+    bytemuck::try_cast_slice(bytes).map_err(|e| {
+        LayoutError(format!(
+            "payload of {} bytes is not an aligned f32 array: {e:?}",
+            bytes.len()
+        ))
+    })
+}
+
+fn f32s_mut(bytes: &mut [u8]) -> Result<&mut [f32], LayoutError> {
+    let len = bytes.len();
+    bytemuck::try_cast_slice_mut(bytes).map_err(|e| {
+        LayoutError(format!(
+            "payload of {len} bytes is not an aligned f32 array: {e:?}"
+        ))
+    })
+}
+
+impl StepLayout {
+    /// Bytes of a step request.
+    pub fn request_len(&self) -> usize {
+        9 * self.n
+    }
+
+    /// Bytes of a step response.
+    pub fn response_len(&self) -> usize {
+        4 * self.n * self.obs_dim + 14 * self.n
+    }
+
+    fn check(&self, what: &str, got: usize, want: usize) -> Result<(), LayoutError> {
+        if got == want {
+            Ok(())
+        } else {
+            Err(LayoutError(format!(
+                "step {what} payload has {got} bytes, {want} expected for {} envs",
+                self.n
+            )))
+        }
+    }
+
+    /// Views a step request payload.
+    pub fn request<'a>(&self, bytes: &'a [u8]) -> Result<StepRequestView<'a>, LayoutError> {
+        self.check("request", bytes.len(), self.request_len())?;
+        let (a, m) = bytes.split_at(8 * self.n);
+        Ok(StepRequestView {
+            actions: f32s(a)?,
+            modes: m,
+        })
+    }
+
+    /// Views a step request payload mutably.
+    pub fn request_mut<'a>(&self, bytes: &'a mut [u8]) -> Result<StepRequestMut<'a>, LayoutError> {
+        self.check("request", bytes.len(), self.request_len())?;
+        let (a, m) = bytes.split_at_mut(8 * self.n);
+        Ok(StepRequestMut {
+            actions: f32s_mut(a)?,
+            modes: m,
+        })
+    }
+
+    /// Views a step response payload.
+    pub fn response<'a>(&self, bytes: &'a [u8]) -> Result<StepResponseView<'a>, LayoutError> {
+        self.check("response", bytes.len(), self.response_len())?;
+        let n = self.n;
+        let (obs, rest) = bytes.split_at(4 * n * self.obs_dim);
+        let (reward, rest) = rest.split_at(4 * n);
+        let (applied, rest) = rest.split_at(8 * n);
+        let (terminated, truncated) = rest.split_at(n);
+        Ok(StepResponseView {
+            obs: f32s(obs)?,
+            reward: f32s(reward)?,
+            applied: f32s(applied)?,
+            terminated,
+            truncated,
+        })
+    }
+
+    /// Views a step response payload mutably.
+    pub fn response_mut<'a>(
+        &self,
+        bytes: &'a mut [u8],
+    ) -> Result<StepResponseMut<'a>, LayoutError> {
+        self.check("response", bytes.len(), self.response_len())?;
+        let n = self.n;
+        let (obs, rest) = bytes.split_at_mut(4 * n * self.obs_dim);
+        let (reward, rest) = rest.split_at_mut(4 * n);
+        let (applied, rest) = rest.split_at_mut(8 * n);
+        let (terminated, truncated) = rest.split_at_mut(n);
+        Ok(StepResponseMut {
+            obs: f32s_mut(obs)?,
+            reward: f32s_mut(reward)?,
+            applied: f32s_mut(applied)?,
+            terminated,
+            truncated,
+        })
+    }
+}
+
+/// Views a raw `f32` payload (reset observations).
+pub fn f32_payload(bytes: &[u8]) -> Result<&[f32], LayoutError> {
+    f32s(bytes)
+}
+
+/// Views a raw `f32` payload mutably.
+pub fn f32_payload_mut(bytes: &mut [u8]) -> Result<&mut [f32], LayoutError> {
+    f32s_mut(bytes)
+}
+
+/// Hello request: the client's wake-up listener, so the server can notify only it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HelloRequest {
+    /// `UniqueListenerId::value()` of the client's listener on the response event service,
+    /// in decimal (JSON numbers cannot hold a u128).
+    pub listener_id: String,
+}
+
+/// Hello reply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HelloReply {
+    /// `wmr-server` crate version.
+    pub server_version: String,
+    /// [`PROTOCOL_VERSION`] of the server.
+    pub protocol: u32,
+    /// Total env slots of the server.
+    pub max_envs: usize,
+    /// Env slots currently free.
+    pub free_envs: usize,
+    /// Process id of the server (informational).
+    pub pid: u32,
+}
+
+/// Open request: K envs with one task configuration (a JSON object of `TaskConfig` fields).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenRequest {
+    /// Number of envs of the session.
+    pub n_envs: usize,
+    /// `TaskConfig` as JSON; `null` for the defaults. Unknown fields are refused by name.
+    #[serde(default)]
+    pub config: serde_json::Value,
+}
+
+/// Open reply.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenReply {
+    /// Session id to put in later request headers.
+    pub session: u64,
+    /// Number of envs of the session.
+    pub n_envs: usize,
+    /// Observation length per env.
+    pub obs_dim: usize,
+}
+
+/// Reset request: which envs, their seeds and their options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResetRequest {
+    /// Env indices within the session; `None` resets all, in order.
+    #[serde(default)]
+    pub envs: Option<Vec<u32>>,
+    /// One seed per reset env.
+    pub seeds: Vec<u64>,
+    /// Empty (no options), or one `ResetOptions` JSON object (or `null`) per reset env.
+    #[serde(default)]
+    pub options: Vec<serde_json::Value>,
+}
+
+/// Metrics request: which envs (`None` = all).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsRequest {
+    /// Env indices within the session; `None` = all, in order.
+    #[serde(default)]
+    pub envs: Option<Vec<u32>>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_layout_round_trip() {
+        let l = StepLayout { n: 3, obs_dim: 7 };
+        // u64 backing store gives the alignment the service guarantees.
+        let mut store = vec![0u64; l.response_len().div_ceil(8)];
+        let bytes = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut store)[..l.response_len()];
+        {
+            let m = l.response_mut(bytes).unwrap();
+            assert_eq!(m.obs.len(), 21);
+            m.obs[20] = 1.5;
+            m.reward[2] = -2.0;
+            m.applied[5] = 0.25;
+            m.terminated[1] = 1;
+            m.truncated[2] = 1;
+        }
+        let v = l.response(bytes).unwrap();
+        assert_eq!((v.obs[20], v.reward[2], v.applied[5]), (1.5, -2.0, 0.25));
+        assert_eq!(
+            (v.terminated, v.truncated),
+            (&[0, 1, 0][..], &[0, 0, 1][..])
+        );
+        let e = l.response(&bytes[..10]).unwrap_err();
+        assert!(e.0.contains("10 bytes"), "{e}");
+        let mut rq = vec![0u64; l.request_len().div_ceil(8)];
+        let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..l.request_len()];
+        let r = l.request_mut(rb).unwrap();
+        assert_eq!((r.actions.len(), r.modes.len()), (6, 3));
+    }
+
+    #[test]
+    fn fingerprint_and_codes() {
+        assert_ne!(LAYOUT_FINGERPRINT, 0);
+        for k in 1..=7 {
+            assert_eq!(RequestKind::from_u32(k).unwrap() as u32, k);
+        }
+        assert_eq!(RequestKind::from_u32(99), None);
+        for s in 0..=10 {
+            assert_eq!(Status::from_u32(s) as u32, s);
+        }
+        assert_eq!(BaselineMode::from_u8(3), None);
+        assert_eq!(BaselineMode::from_u8(2), Some(BaselineMode::Stc));
+    }
+}

@@ -1,0 +1,193 @@
+//! End-to-end tests: the real `wmr-server` binary driven over iceoryx2 by the Rust client.
+
+use std::time::Duration;
+use wmr_e2e::{test_name, ServerProcess};
+use wmr_server::client::{Client, SessionInfo, StepBuffers};
+use wmr_server::wire::{Status, PROTOCOL_VERSION};
+
+const T: Duration = Duration::from_secs(10);
+
+struct Out {
+    obs: Vec<f32>,
+    reward: Vec<f32>,
+    applied: Vec<f32>,
+    terminated: Vec<u8>,
+    truncated: Vec<u8>,
+}
+
+impl Out {
+    fn new(s: &SessionInfo) -> Self {
+        Self {
+            obs: vec![0.0; s.n_envs * s.obs_dim],
+            reward: vec![0.0; s.n_envs],
+            applied: vec![0.0; 2 * s.n_envs],
+            terminated: vec![0; s.n_envs],
+            truncated: vec![0; s.n_envs],
+        }
+    }
+    fn bufs(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            applied: &mut self.applied,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+        }
+    }
+}
+
+#[test]
+fn ready_line_reset_step_round_trip_and_clean_shutdown() {
+    let name = test_name("roundtrip");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    assert_eq!(srv.ready_line, format!("ready {name} {PROTOCOL_VERSION}"));
+    let mut c = Client::connect(&name, T).unwrap();
+    assert_eq!(c.server_info().protocol, PROTOCOL_VERSION);
+    let s = c.open(3, serde_json::Value::Null).unwrap();
+    assert_eq!(s.n_envs, 3);
+    let spec = c.spec(&s).unwrap();
+    assert_eq!(spec.observation.len(), s.obs_dim);
+    assert_eq!(spec.action.len(), 2);
+    let mut obs0 = vec![0.0; 3 * s.obs_dim];
+    c.reset(&s, None, &[1, 2, 3], &[], &mut obs0).unwrap();
+    let mut out = Out::new(&s);
+    c.step(&s, &[0.5, 0.0, -0.5, 0.1, 0.0, 0.0], &[0, 1, 2], out.bufs())
+        .unwrap();
+    assert_eq!(&out.applied[..2], &[0.5, 0.0]);
+    assert!(out.obs.iter().all(|v| v.is_finite()));
+    assert_ne!(out.obs, obs0);
+    // borrowed, zero-copy variant
+    let r0 = c
+        .step_with(&s, |r| r.actions.fill(0.0), |v| v.reward[0])
+        .unwrap();
+    assert!(r0.is_finite());
+    c.close(s).unwrap();
+    drop(c);
+    let (st, err) = srv.terminate(T).unwrap();
+    assert!(st.success(), "exit {st}: {err}");
+    // the name is free again: a new server starts on it
+    let again = ServerProcess::start(&name, &[]).unwrap();
+    again.terminate(T).unwrap();
+}
+
+#[test]
+fn second_server_on_a_served_name_is_refused() {
+    let name = test_name("second");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let e = ServerProcess::start(&name, &[])
+        .err()
+        .expect("second server must fail");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("already serving") && msg.contains(&name),
+        "{msg}"
+    );
+}
+
+#[test]
+fn bad_requests_get_named_errors_and_the_session_keeps_working() {
+    let name = test_name("bad");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(2, serde_json::Value::Null).unwrap();
+    let mut out = Out::new(&s);
+    // step before reset
+    let e = c.step(&s, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::NotReset), "{e}");
+    assert!(e.to_string().contains("before reset"), "{e}");
+    let mut obs = vec![0.0; 2 * s.obs_dim];
+    c.reset(&s, None, &[5, 6], &[], &mut obs).unwrap();
+    // NaN and inf actions
+    let e = c
+        .step(&s, &[0.0, f32::NAN, 0.0, 0.0], &[0, 0], out.bufs())
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
+    assert!(e.to_string().contains("env 0"), "{e}");
+    let e = c
+        .step(&s, &[0.0, 0.0, f32::INFINITY, 0.0], &[0, 0], out.bufs())
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
+    assert!(e.to_string().contains("env 1"), "{e}");
+    // unknown baseline mode
+    let e = c.step(&s, &[0.0; 4], &[0, 7], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadRequest), "{e}");
+    // wrong batch size (header says 3 envs for a session of 2)
+    let (h, p) = c.raw_call(5, s.id, 3, &[0u8; 27]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BatchSize);
+    assert!(String::from_utf8_lossy(&p).contains("3 envs"));
+    // right batch size, wrong payload length
+    let (h, _) = c.raw_call(5, s.id, 2, &[0u8; 5]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    // unknown request kind, unknown session
+    let (h, _) = c.raw_call(99, s.id, 0, &[]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    let e = c
+        .step(
+            &SessionInfo { id: 999, ..s },
+            &[0.0; 4],
+            &[0, 0],
+            out.bufs(),
+        )
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::UnknownSession), "{e}");
+    // unknown reset option, unknown scenario, unknown config field
+    let e = c
+        .reset(
+            &s,
+            Some(&[0]),
+            &[1],
+            &[serde_json::json!({"bogus_option": 1})],
+            &mut obs[..s.obs_dim],
+        )
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("bogus_option"), "{e}");
+    let e = c
+        .reset(
+            &s,
+            Some(&[1]),
+            &[1],
+            &[serde_json::json!({"scenario": "no-such-case"})],
+            &mut obs[..s.obs_dim],
+        )
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("no-such-case"), "{e}");
+    let e = c
+        .open(1, serde_json::json!({"no_such_field": 2}))
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("no_such_field"), "{e}");
+    // garbage JSON
+    let (h, _) = c.raw_call(4, s.id, 0, b"{not json").unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    // the session still works (env 1 needs a new reset after its refused one)
+    c.reset(&s, Some(&[1]), &[9], &[], &mut obs[..s.obs_dim])
+        .unwrap();
+    c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs())
+        .unwrap();
+    assert_eq!(out.applied, vec![0.1, 0.1, 0.1, 0.1]);
+}
+
+#[test]
+fn protocol_version_mismatch_is_refused_by_name() {
+    let name = test_name("version");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let opts = wmr_server::client::ConnectOptions {
+        protocol: PROTOCOL_VERSION + 1,
+        ..Default::default()
+    };
+    let e = Client::connect_with(&name, opts).unwrap_err();
+    assert_eq!(e.status(), Some(Status::VersionMismatch), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&format!("version {}", PROTOCOL_VERSION + 1)),
+        "{msg}"
+    );
+    assert!(
+        msg.contains(&format!("version {PROTOCOL_VERSION}")),
+        "{msg}"
+    );
+    // a well-versioned client is served normally
+    Client::connect(&name, T).unwrap();
+}
