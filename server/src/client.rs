@@ -4,8 +4,12 @@
 //! [`crate::ipc::spin`]), then waits on its wake-up event in bounded slices
 //! ([`ConnectOptions::slice`], 20 ms by default). Between slices it calls the optional
 //! [`WaitHook`] (Python checks Ctrl-C there) and, every [`ConnectOptions::liveness_every`],
-//! checks that the server's iceoryx2 node is still alive, so a dead server is reported within
+//! checks that the server is still alive, so a dead server is reported within
 //! ~`liveness_every` + one slice (< 1 s with the defaults) as [`ClientError::ServerGone`].
+//! Liveness: the server port's connection state (a clean shutdown removes it), then the
+//! server's process (pid from the hello reply, `/proc/<pid>/stat`, one file read), and where
+//! `/proc` cannot tell, iceoryx2's node state (a walk over all nodes, which costs milliseconds
+//! once there are dozens of clients, so it is only the fallback).
 //!
 //! Ports use `ipc_threadsafe::Service`, so a [`Client`] is `Send` and the Python module can
 //! release the GIL while it waits.
@@ -567,9 +571,19 @@ impl Client {
                     }
                     if last_liveness.elapsed() >= self.opts.liveness_every {
                         last_liveness = Instant::now();
-                        if ipc::node_liveness::<ClientService>(self.node.config(), self.server_node)
-                            == Liveness::Gone
-                        {
+                        // pid 0: still in the hello exchange
+                        let by_pid = match self.hello.pid {
+                            0 => Liveness::Unknown,
+                            pid => ipc::process_liveness(pid),
+                        };
+                        let alive = match by_pid {
+                            Liveness::Unknown => ipc::node_liveness::<ClientService>(
+                                self.node.config(),
+                                self.server_node,
+                            ),
+                            l => l,
+                        };
+                        if alive == Liveness::Gone {
                             return Err(ClientError::ServerGone(self.name.clone()));
                         }
                     }

@@ -97,15 +97,9 @@ pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdo
         max_clients: opts.max_clients,
     };
     let node = ipc::create_node::<ServerService>("wmr-server")?;
-    let rpc = create_rpc_or_explain(&node, &names, limits, &opts.name)?;
+    let (rpc, server) = create_rpc_or_explain(&node, &names, limits, &opts.name)?;
     let wake = ipc::event_service(&node, &names.wake, limits)?;
     let done_ev = ipc::event_service(&node, &names.done, limits)?;
-    let server = rpc
-        .server_builder()
-        .initial_max_slice_len(64 * 1024)
-        .allocation_strategy(AllocationStrategy::PowerOfTwo)
-        .create()
-        .map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
     let listener: Listener<ServerService> = wake
         .listener_builder()
         .create()
@@ -206,38 +200,46 @@ fn create_rpc_or_explain(
     names: &ServiceNames,
     limits: Limits,
     name: &str,
-) -> anyhow::Result<ipc::RpcService<ServerService>> {
-    // Clients of a server that was killed may hold the service for up to their liveness check
-    // (< 1 s) before they drop it; wait that long before refusing.
-    let deadline = Instant::now() + Duration::from_secs(2);
-    loop {
-        match ipc::create_rpc(node, names, limits) {
-            Ok(s) => return Ok(s),
-            Err(RequestResponseCreateError::AlreadyExists)
-            | Err(RequestResponseCreateError::IsBeingCreatedByAnotherInstance) => {
-                let served = ipc::open_rpc(node, names)
-                    .map(|s| s.dynamic_config().number_of_servers() > 0)
-                    .unwrap_or(false);
-                if served {
-                    bail!(
-                        "a wmr-server is already serving the name '{name}' (service {}); stop it or pick another --name",
-                        names.rpc
-                    );
-                }
-                if Instant::now() >= deadline {
-                    bail!(
-                        "the name '{name}' (service {}) is still held by clients of an earlier server; retry when they have exited",
-                        names.rpc
-                    );
-                }
-                let _ = node.try_cleanup_dead_nodes();
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            Err(e) => bail!(
-                "cannot create the service {} for '{name}': {e:?}",
-                names.rpc
-            ),
+) -> anyhow::Result<(ipc::RpcService<ServerService>, RpcServer<ServerService>)> {
+    let make_server = |rpc: &ipc::RpcService<ServerService>| {
+        rpc.server_builder()
+            .initial_max_slice_len(64 * 1024)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+    };
+    let refused = || {
+        anyhow!(
+            "a wmr-server is already serving the name '{name}' (service {}); stop it or pick another --name",
+            names.rpc
+        )
+    };
+    match ipc::create_rpc(node, names, limits) {
+        Ok(rpc) => {
+            let server =
+                make_server(&rpc).map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
+            Ok((rpc, server))
         }
+        Err(RequestResponseCreateError::AlreadyExists)
+        | Err(RequestResponseCreateError::IsBeingCreatedByAnotherInstance) => {
+            // Either served, or still held by clients of a server that died (its own ports
+            // were removed by the dead-node cleanup when our node was created). In the second
+            // case take the service over; max_servers(1) makes a racing second server fail.
+            let rpc = ipc::open_rpc(node, names).map_err(|e| {
+                anyhow!(
+                    "the service {} for '{name}' exists but cannot be opened: {e:?}",
+                    names.rpc
+                )
+            })?;
+            if rpc.dynamic_config().number_of_servers() > 0 {
+                return Err(refused());
+            }
+            let server = make_server(&rpc).map_err(|_| refused())?;
+            Ok((rpc, server))
+        }
+        Err(e) => bail!(
+            "cannot create the service {} for '{name}': {e:?}",
+            names.rpc
+        ),
     }
 }
 

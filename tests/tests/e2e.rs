@@ -191,3 +191,134 @@ fn protocol_version_mismatch_is_refused_by_name() {
     // a well-versioned client is served normally
     Client::connect(&name, T).unwrap();
 }
+
+fn episode(c: &mut Client, s: &SessionInfo, seed: u64, steps: usize) -> Vec<f32> {
+    let mut trace = vec![0.0; s.obs_dim];
+    c.reset(s, None, &[seed], &[], &mut trace).unwrap();
+    let mut out = Out::new(s);
+    for k in 0..steps {
+        let a = [((k % 7) as f32 / 7.0) - 0.5, 0.3];
+        c.step(s, &a, &[0], out.bufs()).unwrap();
+        trace.extend_from_slice(&out.obs);
+        trace.push(out.reward[0]);
+    }
+    trace
+}
+
+#[test]
+fn same_seed_same_episode_different_seed_different_episode() {
+    let name = test_name("seeds");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s1 = c.open(1, serde_json::Value::Null).unwrap();
+    let s2 = c.open(1, serde_json::Value::Null).unwrap();
+    let a = episode(&mut c, &s1, 42, 50);
+    let b = episode(&mut c, &s2, 42, 50);
+    let d = episode(&mut c, &s1, 43, 50);
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        "same seed must give a bit-identical episode"
+    );
+    assert_ne!(a, d, "different seeds must give different episodes");
+}
+
+#[test]
+fn sixty_four_concurrent_clients_are_all_served() {
+    let name = test_name("many");
+    let _srv = ServerProcess::start(&name, &["--max-clients", "80"]).unwrap();
+    let threads: Vec<_> = (0..64)
+        .map(|i| {
+            let name = name.clone();
+            std::thread::spawn(move || {
+                let mut c = Client::connect(&name, T).unwrap();
+                let s = c.open(2, serde_json::Value::Null).unwrap();
+                let mut obs = vec![0.0; 2 * s.obs_dim];
+                c.reset(&s, None, &[i, i + 1000], &[], &mut obs).unwrap();
+                let mut out = Out::new(&s);
+                for k in 0..40 {
+                    let a = [0.01 * k as f32, -0.5, 0.2, i as f32 / 64.0];
+                    c.step(&s, &a, &[0, 0], out.bufs()).unwrap();
+                    // each client gets its own answers back
+                    assert_eq!(out.applied, a.to_vec());
+                }
+                c.close(s).unwrap();
+            })
+        })
+        .collect();
+    for t in threads {
+        t.join().expect("client thread");
+    }
+    let c = Client::connect(&name, T).unwrap();
+    assert_eq!(c.server_info().free_envs, c.server_info().max_envs);
+}
+
+/// Polls `f` every 50 ms until it returns true; false if it never did within `limit`. Used
+/// for eventually-consistent reclaiming (a bound, not a timing assertion).
+fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    false
+}
+
+#[test]
+fn kill_9_of_a_client_frees_its_slots() {
+    use std::io::BufRead;
+    let name = test_name("killclient");
+    let _srv = ServerProcess::start(&name, &["--max-envs", "8"]).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_e2e-client"))
+        .args([&name, "8"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert!(line.starts_with("opened"), "{line:?}");
+    let mut c = Client::connect(&name, T).unwrap();
+    let e = c.open(1, serde_json::Value::Null).unwrap_err();
+    assert_eq!(e.status(), Some(Status::Capacity), "{e}");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        eventually(Duration::from_secs(20), || c
+            .open(8, serde_json::Value::Null)
+            .is_ok()),
+        "the killed client's 8 env slots were never reclaimed"
+    );
+}
+
+#[test]
+fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
+    let name = test_name("killserver");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    srv.kill9();
+    // the client does not hang: the next call fails with ServerGone
+    let e = c.reset(&s, None, &[1], &[], &mut obs).unwrap_err();
+    assert!(
+        matches!(e, wmr_server::client::ClientError::ServerGone(_)),
+        "{e}"
+    );
+    // restart while the old client still holds the service, then after it is dropped
+    let srv2 = ServerProcess::start(&name, &[]).unwrap();
+    drop(c);
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    drop(c);
+    srv2.kill9();
+    let _srv3 = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+}

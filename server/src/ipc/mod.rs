@@ -198,7 +198,7 @@ pub fn open_event<S: Service>(
 }
 
 /// Creates a node with the given name; creating a node also removes stale resources of dead
-/// nodes (and we ask for it explicitly once more).
+/// nodes.
 ///
 /// iceoryx2's own log is limited to errors (its warnings, e.g. about the missing config file,
 /// would only confuse users) unless `IOX2_LOG_LEVEL` says otherwise.
@@ -211,7 +211,6 @@ pub fn create_node<S: Service>(name: &str) -> anyhow::Result<Node<S>> {
         .create::<S>()
         .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))
         .context("iceoryx2 node")?;
-    let _ = node.try_cleanup_dead_nodes();
     Ok(node)
 }
 
@@ -226,7 +225,35 @@ pub enum Liveness {
     Unknown,
 }
 
-/// Looks a node up by `UniqueNodeId::value()`.
+/// Liveness of a process by pid, from `/proc/<pid>/stat` (a zombie, i.e. a killed child not yet
+/// reaped, counts as gone). One small file read, versus a directory walk over every node of the
+/// system for [`node_liveness`]; `Unknown` where `/proc` is not available.
+pub fn process_liveness(pid: u32) -> Liveness {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => {
+            // the state letter follows the parenthesised command name
+            match stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.trim_start().chars().next())
+            {
+                Some('Z') | Some('X') | Some('x') => Liveness::Gone,
+                Some(_) => Liveness::Alive,
+                None => Liveness::Unknown,
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if std::path::Path::new("/proc/self/stat").exists() {
+                Liveness::Gone
+            } else {
+                Liveness::Unknown
+            }
+        }
+        Err(_) => Liveness::Unknown,
+    }
+}
+
+/// Looks a node up by `UniqueNodeId::value()` (walks every node of the system: costly with many
+/// nodes, so the client uses it only where [`process_liveness`] cannot tell).
 pub fn node_liveness<S: Service>(config: &Config, node_id: u128) -> Liveness {
     let mut found = Liveness::Gone;
     let r = Node::<S>::list(config, |state| {
@@ -259,6 +286,8 @@ mod tests {
         let e = validate_name("a/b").unwrap_err().to_string();
         assert!(e.contains("'/'"), "{e}");
         assert!(validate_name(&"x".repeat(65)).is_err());
+        assert_eq!(process_liveness(std::process::id()), Liveness::Alive);
+        assert_eq!(process_liveness(u32::MAX - 1), Liveness::Gone);
         let d = default_server_name();
         assert!(d.starts_with("wmr-gym-"), "{d}");
         validate_name(&d).unwrap();
