@@ -31,6 +31,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseCreateError;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// The service type of the server's ports (single-threaded event loop).
@@ -72,6 +73,8 @@ impl ServeOptions {
 pub enum Shutdown {
     /// A termination signal (SIGINT or SIGTERM) was received.
     Signal,
+    /// The stop flag of [`serve_until`] was set.
+    Stopped,
 }
 
 struct Host {
@@ -89,6 +92,16 @@ struct Host {
 ///
 /// Fails with a message naming the server name when another server already serves it.
 pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdown> {
+    serve_until(opts, ready, &AtomicBool::new(false))
+}
+
+/// [`serve`] that also returns (with [`Shutdown::Stopped`]) once `stop` is set; it is looked at
+/// after every wake-up and at least every liveness interval. For in-process use (bench).
+pub fn serve_until(
+    opts: &ServeOptions,
+    ready: impl FnOnce(),
+    stop: &AtomicBool,
+) -> anyhow::Result<Shutdown> {
     if opts.max_envs == 0 || opts.max_clients == 0 {
         bail!("--max-envs and --max-clients must be at least 1");
     }
@@ -151,6 +164,9 @@ pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdo
                 return Ok(Shutdown::Signal)
             }
             _ => {}
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Ok(Shutdown::Stopped);
         }
         if woke {
             spin.blocked_for(blocked.elapsed());

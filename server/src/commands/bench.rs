@@ -1,12 +1,415 @@
-//! `wmr-server bench`.
+//! `wmr-server bench`: in one run, on private service names,
+//!
+//! 1. a bare iceoryx2 request/response echo (same services, payload sizes and wait strategy as
+//!    the server, no env work): round-trip p50/p99 for a one-env-sized and a 1024-env-sized
+//!    payload;
+//! 2. a one-env step through the real server (in-process server thread, real iceoryx2 client):
+//!    round-trip p50/p99 and its ratio to (1);
+//! 3. env-steps/s of 1024-env batched steps through the server, and of the same step done
+//!    in-process on [`wmr_server::session::Sessions`] (validation + step, no IPC), and their
+//!    ratio.
+//!
+//! Run it optimised: `cargo run --release -p wmr-server -- bench`.
 
+use anyhow::anyhow;
 use clap::Args;
+use iceoryx2::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use wmr_server::client::{Client, ConnectOptions, SessionInfo};
+use wmr_server::host::{self, ServeOptions};
+use wmr_server::ipc::spin::AdaptiveSpin;
+use wmr_server::ipc::{self, Limits, ServiceNames};
+use wmr_server::session::Sessions;
+use wmr_server::wire::{RequestHeader, ResponseHeader, StepLayout};
 
 /// Arguments of `bench`.
 #[derive(Debug, Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// Round trips per latency measurement.
+    #[arg(long, default_value_t = 20000)]
+    pub iters: usize,
+    /// Batched steps per throughput measurement.
+    #[arg(long, default_value_t = 2000)]
+    pub batch_iters: usize,
+    /// Envs per batched step.
+    #[arg(long, default_value_t = 1024)]
+    pub batch: usize,
+    /// Spin budget (microseconds) of server, echo and clients; 0 = block only.
+    #[arg(long, default_value_t = 200)]
+    pub spin_us: u64,
+}
+
+fn pct(sorted: &[Duration], p: f64) -> Duration {
+    let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+fn us(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e6
+}
+
+struct Lat {
+    p50: Duration,
+    p99: Duration,
+}
+
+fn latency(mut samples: Vec<Duration>) -> Lat {
+    samples.sort();
+    Lat {
+        p50: pct(&samples, 0.5),
+        p99: pct(&samples, 0.99),
+    }
+}
+
+type S = iceoryx2::service::ipc::Service;
+type CS = wmr_server::client::ClientService;
+
+/// The bare echo server: answers every request with `resp_len` zero bytes, waking the client
+/// through the same event pair and adaptive spin as `wmr-server serve`.
+fn echo_server(
+    name: String,
+    spin: Duration,
+    stop: Arc<AtomicBool>,
+    ready: std::sync::mpsc::Sender<()>,
+) -> anyhow::Result<()> {
+    let names = ServiceNames::new(&name)?;
+    let limits = Limits { max_clients: 4 };
+    let node = ipc::create_node::<S>("wmr-bench-echo")?;
+    let rpc = ipc::create_rpc(&node, &names, limits).map_err(|e| anyhow!("{e:?}"))?;
+    let wake = ipc::event_service(&node, &names.wake, limits)?;
+    let done_ev = ipc::event_service(&node, &names.done, limits)?;
+    let server = rpc
+        .server_builder()
+        .initial_max_slice_len(64 * 1024)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let listener = wake
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let done = done_ev
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let _ = ready.send(());
+    let mut s = AdaptiveSpin::new(Duration::from_micros(5), spin);
+    while !stop.load(Ordering::Relaxed) {
+        let mut served = false;
+        while let Ok(Some(req)) = server.receive() {
+            let h: RequestHeader = *req.user_header();
+            let len = h.reserved as usize;
+            if let Ok(mut resp) = req.loan_slice(len) {
+                *resp.user_header_mut() = ResponseHeader {
+                    seq: h.seq,
+                    ..Default::default()
+                };
+                let _ = resp.send();
+            }
+            let _ = done.notify();
+            served = true;
+        }
+        if served {
+            continue;
+        }
+        if s.spin(|| server.has_requests().unwrap_or(false).then_some(()))
+            .is_some()
+        {
+            continue;
+        }
+        let _ = listener.try_wait(|_| {});
+        if server.has_requests().unwrap_or(false) {
+            continue;
+        }
+        let t = Instant::now();
+        let _ = listener.timed_wait(|_| {}, Duration::from_millis(50));
+        s.blocked_for(t.elapsed());
+    }
+    Ok(())
+}
+
+/// Bare echo client: same spin-then-block wait as [`Client`].
+struct EchoClient {
+    _node: Node<CS>,
+    _rpc: ipc::RpcService<CS>,
+    port: ipc::RpcClient<CS>,
+    wake: iceoryx2::port::notifier::Notifier<CS>,
+    done: iceoryx2::port::listener::Listener<CS>,
+    spin: AdaptiveSpin,
+    seq: u64,
+}
+
+impl EchoClient {
+    fn connect(name: &str, spin: Duration) -> anyhow::Result<Self> {
+        let names = ServiceNames::new(name)?;
+        let node = ipc::create_node::<CS>("wmr-bench-echo-client")?;
+        let rpc = ipc::open_rpc(&node, &names).map_err(|e| anyhow!("{e:?}"))?;
+        let port = rpc
+            .client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let wake = ipc::open_event(&node, &names.wake)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let done = ipc::open_event(&node, &names.done)?
+            .listener_builder()
+            .create()
+            .map_err(|e| anyhow!("{e:?}"))?;
+        Ok(Self {
+            _node: node,
+            _rpc: rpc,
+            port,
+            wake,
+            done,
+            spin: AdaptiveSpin::new(Duration::from_micros(5), spin),
+            seq: 0,
+        })
+    }
+
+    fn round_trip(&mut self, req_len: usize, resp_len: usize) -> anyhow::Result<()> {
+        self.seq += 1;
+        let mut req = self
+            .port
+            .loan_slice(req_len)
+            .map_err(|e| anyhow!("{e:?}"))?;
+        *req.user_header_mut() = RequestHeader {
+            seq: self.seq,
+            reserved: resp_len as u32,
+            ..Default::default()
+        };
+        let pending = req.send().map_err(|e| anyhow!("{e:?}"))?;
+        self.wake.notify().map_err(|e| anyhow!("{e:?}"))?;
+        let resp = match self.spin.spin(|| pending.receive().ok().flatten()) {
+            Some(r) => r,
+            None => {
+                let t = Instant::now();
+                loop {
+                    let _ = self.done.try_wait(|_| {});
+                    if let Some(r) = pending.receive().map_err(|e| anyhow!("{e:?}"))? {
+                        break r;
+                    }
+                    let _ = self.done.timed_wait(|_| {}, Duration::from_millis(20));
+                    if let Some(r) = pending.receive().map_err(|e| anyhow!("{e:?}"))? {
+                        break r;
+                    }
+                    anyhow::ensure!(t.elapsed() < Duration::from_secs(5), "echo timed out");
+                }
+            }
+        };
+        anyhow::ensure!(resp.payload().len() == resp_len, "echo length");
+        Ok(())
+    }
+}
+
+fn step_rate(
+    c: &mut Client,
+    s: &SessionInfo,
+    iters: usize,
+) -> anyhow::Result<(f64, Vec<Duration>)> {
+    let mut obs = vec![0.0; s.n_envs * s.obs_dim];
+    let seeds: Vec<u64> = (0..s.n_envs as u64).collect();
+    c.reset(s, None, &seeds, &[], &mut obs)?;
+    let mut lat = Vec::with_capacity(iters);
+    let start = Instant::now();
+    let mut done_any = false;
+    for k in 0..iters {
+        let t = Instant::now();
+        let ended = c.step_with(
+            s,
+            |r| {
+                for (i, a) in r.actions.iter_mut().enumerate() {
+                    *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
+                }
+                r.modes.fill(0);
+            },
+            |v| v.terminated.iter().any(|&t| t != 0),
+        )?;
+        lat.push(t.elapsed());
+        if ended {
+            done_any = true;
+            c.reset(s, None, &seeds, &[], &mut obs)?;
+        }
+    }
+    let el = start.elapsed().as_secs_f64();
+    let _ = done_any;
+    Ok(((iters * s.n_envs) as f64 / el, lat))
+}
+
+fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
+    let mut t = Sessions::new(n);
+    let open = t
+        .open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes())
+        .map_err(|f| anyhow!(f.message))?;
+    let seeds: Vec<u64> = (0..n as u64).collect();
+    let reset = serde_json::to_vec(&serde_json::json!({ "seeds": seeds })).expect("json");
+    t.reset(1, open.session, &reset)
+        .map_err(|f| anyhow!(f.message))?;
+    let layout = StepLayout {
+        n,
+        obs_dim: open.obs_dim,
+    };
+    let mut rq = vec![0u64; layout.request_len().div_ceil(8)];
+    let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
+    let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
+    let resp = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..layout.response_len()];
+    let start = Instant::now();
+    for k in 0..iters {
+        {
+            let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
+            for (i, a) in r.actions.iter_mut().enumerate() {
+                *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
+            }
+        }
+        t.step_layout(1, open.session, n)
+            .map_err(|f| anyhow!(f.message))?;
+        t.check_step(1, open.session, layout, req)
+            .map_err(|f| anyhow!(f.message))?;
+        t.step(1, open.session, layout, req, resp)
+            .map_err(|f| anyhow!(f.message))?;
+        let ended = layout
+            .response(resp)
+            .map_err(|e| anyhow!(e.0))?
+            .terminated
+            .iter()
+            .any(|&v| v != 0);
+        if ended {
+            t.reset(1, open.session, &reset)
+                .map_err(|f| anyhow!(f.message))?;
+        }
+    }
+    Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
+}
 
 /// Runs `bench`.
-pub fn run(_a: &BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not yet")
+pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
+    let spin = Duration::from_micros(a.spin_us);
+    let pid = std::process::id();
+    if cfg!(debug_assertions) {
+        println!(
+            "note: debug build; run `cargo run --release -p wmr-server -- bench` for real numbers"
+        );
+    }
+
+    // 1. bare echo
+    let echo_name = format!("bench-echo-{pid}");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let echo = {
+        let (n, st) = (echo_name.clone(), stop.clone());
+        std::thread::spawn(move || echo_server(n, spin, st, tx))
+    };
+    rx.recv_timeout(Duration::from_secs(10))
+        .map_err(|_| anyhow!("echo server did not start"))?;
+    let mut ec = EchoClient::connect(&echo_name, spin)?;
+    let one = StepLayout { n: 1, obs_dim: 11 };
+    let big = StepLayout {
+        n: a.batch,
+        obs_dim: 11,
+    };
+    let mut measure_echo = |l: StepLayout, iters: usize| -> anyhow::Result<Lat> {
+        for _ in 0..iters / 10 {
+            ec.round_trip(l.request_len(), l.response_len())?;
+        }
+        let mut v = Vec::with_capacity(iters);
+        for _ in 0..iters {
+            let t = Instant::now();
+            ec.round_trip(l.request_len(), l.response_len())?;
+            v.push(t.elapsed());
+        }
+        Ok(latency(v))
+    };
+    let e1 = measure_echo(one, a.iters)?;
+    let eb = measure_echo(big, a.batch_iters)?;
+    drop(ec);
+    stop.store(true, Ordering::Relaxed);
+    echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
+
+    // 2./3. through the server
+    let name = format!("bench-server-{pid}");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let srv = {
+        let opts = ServeOptions {
+            spin,
+            max_envs: a.batch + 16,
+            ..ServeOptions::new(&name)
+        };
+        let st = stop.clone();
+        std::thread::spawn(move || {
+            host::serve_until(
+                &opts,
+                || {
+                    let _ = tx.send(());
+                },
+                &st,
+            )
+        })
+    };
+    rx.recv_timeout(Duration::from_secs(10))
+        .map_err(|_| anyhow!("server did not start"))?;
+    let mut c = Client::connect_with(
+        &name,
+        ConnectOptions {
+            spin,
+            ..ConnectOptions::default()
+        },
+    )?;
+    let s1 = c.open(1, serde_json::Value::Null)?;
+    let _ = step_rate(&mut c, &s1, a.iters / 10)?;
+    let (_, lat1) = step_rate(&mut c, &s1, a.iters)?;
+    let l1 = latency(lat1);
+    let sb = c.open(a.batch, serde_json::Value::Null)?;
+    let _ = step_rate(&mut c, &sb, a.batch_iters / 10)?;
+    let (ipc_rate, latb) = step_rate(&mut c, &sb, a.batch_iters)?;
+    let lb = latency(latb);
+    drop(c);
+    stop.store(true, Ordering::Relaxed);
+    srv.join()
+        .map_err(|_| anyhow!("server thread panicked"))??;
+    let inproc = in_process_rate(a.batch, a.batch_iters)?;
+
+    println!(
+        "wait strategy: adaptive spin up to {} us, then block on iceoryx2 events",
+        a.spin_us
+    );
+    println!(
+        "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.1} us  p99 {:.1} us",
+        one.request_len(),
+        one.response_len(),
+        us(e1.p50),
+        us(e1.p99)
+    );
+    println!(
+        "bare iceoryx2 echo, {}-env payload ({} B -> {} B): p50 {:.1} us  p99 {:.1} us",
+        a.batch,
+        big.request_len(),
+        big.response_len(),
+        us(eb.p50),
+        us(eb.p99)
+    );
+    println!(
+        "server step, 1 env: p50 {:.1} us  p99 {:.1} us  (p50 = {:.2}x bare echo; target <= 1.5x)",
+        us(l1.p50),
+        us(l1.p99),
+        us(l1.p50) / us(e1.p50)
+    );
+    println!(
+        "server step, {} envs: p50 {:.1} us  p99 {:.1} us  -> {:.3e} env-steps/s",
+        a.batch,
+        us(lb.p50),
+        us(lb.p99),
+        ipc_rate
+    );
+    println!(
+        "in-process step, {} envs (no IPC): {:.3e} env-steps/s; IPC/in-process = {:.2}x (target >= 0.6x)",
+        a.batch,
+        inproc,
+        ipc_rate / inproc
+    );
+    Ok(())
 }
