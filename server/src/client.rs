@@ -18,9 +18,9 @@ use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
 use crate::task::{EpisodeMetrics, SpaceSpec};
 use crate::wire::{
-    f32_payload, HelloReply, HelloRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader,
-    RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut,
-    StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    f32_payload, HelloReply, HelloRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
+    ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView, LAYOUT_FINGERPRINT,
+    PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -170,30 +170,21 @@ pub struct Client {
 
 impl std::fmt::Debug for Client {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Client")
-            .field("name", &self.name)
-            .field("hello", &self.hello)
-            .finish_non_exhaustive()
+        f.debug_struct("Client").field("name", &self.name).field("hello", &self.hello).finish_non_exhaustive()
     }
 }
 
 impl Client {
     /// Connects to the server `name` with default options, waiting up to `timeout` for it.
     pub fn connect(name: &str, timeout: Duration) -> ClientResult<Self> {
-        Self::connect_with(
-            name,
-            ConnectOptions {
-                connect_timeout: timeout,
-                ..ConnectOptions::default()
-            },
-        )
+        Self::connect_with(name, ConnectOptions { connect_timeout: timeout, ..ConnectOptions::default() })
     }
 
     /// Connects with explicit options and checks the protocol version (hello).
     pub fn connect_with(name: &str, opts: ConnectOptions) -> ClientResult<Self> {
         let names = ServiceNames::new(name).map_err(|e| ClientError::Protocol(e.to_string()))?;
-        let node = ipc::create_node::<ClientService>("wmr-client")
-            .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
+        let node =
+            ipc::create_node::<ClientService>("wmr-client").map_err(|e| ClientError::Transport(format!("{e:#}")))?;
         let start = Instant::now();
         let (rpc, server_node) = loop {
             match ipc::open_rpc(&node, &names) {
@@ -226,10 +217,7 @@ impl Client {
                 Err(e) => return Err(ClientError::Transport(format!("open {}: {e:?}", names.rpc))),
             }
             if start.elapsed() >= opts.connect_timeout {
-                return Err(ClientError::NoServer {
-                    name: name.to_string(),
-                    waited: opts.connect_timeout,
-                });
+                return Err(ClientError::NoServer { name: name.to_string(), waited: opts.connect_timeout });
             }
             std::thread::sleep(Duration::from_millis(10));
         };
@@ -240,23 +228,13 @@ impl Client {
             .create()
             .map_err(|e| ClientError::Server {
                 status: Status::Capacity,
-                message: format!(
-                    "cannot connect to '{name}': {e:?} (all client slots taken? see --max-clients)"
-                ),
+                message: format!("cannot connect to '{name}': {e:?} (all client slots taken? see --max-clients)"),
             })?;
         let wake = ipc::open_event(&node, &names.wake)
-            .and_then(|ev| {
-                ev.notifier_builder()
-                    .create()
-                    .map_err(|e| anyhow::anyhow!("wake-up notifier: {e:?}"))
-            })
+            .and_then(|ev| ev.notifier_builder().create().map_err(|e| anyhow::anyhow!("wake-up notifier: {e:?}")))
             .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
         let done = ipc::open_event(&node, &names.done)
-            .and_then(|ev| {
-                ev.listener_builder()
-                    .create()
-                    .map_err(|e| anyhow::anyhow!("answer listener: {e:?}"))
-            })
+            .and_then(|ev| ev.listener_builder().create().map_err(|e| anyhow::anyhow!("answer listener: {e:?}")))
             .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
         let spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
         let mut client = Self {
@@ -271,18 +249,10 @@ impl Client {
             seq: 0,
             spin,
             hook: None,
-            hello: HelloReply {
-                server_version: String::new(),
-                protocol: 0,
-                max_envs: 0,
-                free_envs: 0,
-                pid: 0,
-            },
+            hello: HelloReply { server_version: String::new(), protocol: 0, max_envs: 0, free_envs: 0, pid: 0 },
         };
-        let req = serde_json::to_vec(&HelloRequest {
-            listener_id: client.done.id().value().to_string(),
-        })
-        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let req = serde_json::to_vec(&HelloRequest { listener_id: client.done.id().value().to_string() })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
         client.hello = client.json_call(RequestKind::Hello, 0, 0, &req)?;
         Ok(client)
     }
@@ -304,14 +274,10 @@ impl Client {
 
     /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
     pub fn open(&mut self, n_envs: usize, config: serde_json::Value) -> ClientResult<SessionInfo> {
-        let req = serde_json::to_vec(&OpenRequest { n_envs, config })
-            .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let req =
+            serde_json::to_vec(&OpenRequest { n_envs, config }).map_err(|e| ClientError::Protocol(e.to_string()))?;
         let r: OpenReply = self.json_call(RequestKind::Open, 0, 0, &req)?;
-        Ok(SessionInfo {
-            id: r.session,
-            n_envs: r.n_envs,
-            obs_dim: r.obs_dim,
-        })
+        Ok(SessionInfo { id: r.session, n_envs: r.n_envs, obs_dim: r.obs_dim })
     }
 
     /// The observation and action spaces of a session.
@@ -366,10 +332,7 @@ impl Client {
         fill: impl FnOnce(StepRequestMut<'_>),
         read: impl FnOnce(StepResponseView<'_>) -> R,
     ) -> ClientResult<R> {
-        let layout = StepLayout {
-            n: s.n_envs,
-            obs_dim: s.obs_dim,
-        };
+        let layout = StepLayout { n: s.n_envs, obs_dim: s.obs_dim };
         self.call(
             RequestKind::Step,
             s.id,
@@ -381,9 +344,7 @@ impl Client {
                 }
             },
             |_, payload| {
-                let v = layout
-                    .response(payload)
-                    .map_err(|e| ClientError::Protocol(e.0))?;
+                let v = layout.response(payload).map_err(|e| ClientError::Protocol(e.0))?;
                 Ok(read(v))
             },
         )
@@ -391,13 +352,7 @@ impl Client {
 
     /// Steps every env with `actions` (`2 * n_envs`, normalised) and `modes` (one
     /// [`crate::wire::BaselineMode`] byte per env), copying the results into `out`.
-    pub fn step(
-        &mut self,
-        s: &SessionInfo,
-        actions: &[f32],
-        modes: &[u8],
-        out: StepBuffers<'_>,
-    ) -> ClientResult<()> {
+    pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepBuffers<'_>) -> ClientResult<()> {
         let n = s.n_envs;
         if actions.len() != 2 * n || modes.len() != n {
             return Err(ClientError::Protocol(format!(
@@ -435,15 +390,9 @@ impl Client {
     }
 
     /// Metrics of the envs' finished episodes (`None` for an env whose episode has not ended).
-    pub fn metrics(
-        &mut self,
-        s: &SessionInfo,
-        envs: Option<&[u32]>,
-    ) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
-        let req = serde_json::to_vec(&MetricsRequest {
-            envs: envs.map(<[u32]>::to_vec),
-        })
-        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+    pub fn metrics(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
+        let req = serde_json::to_vec(&MetricsRequest { envs: envs.map(<[u32]>::to_vec) })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
         self.json_call(RequestKind::Metrics, s.id, 0, &req)
     }
 
@@ -461,14 +410,7 @@ impl Client {
         n_envs: u32,
         payload: &[u8],
     ) -> ClientResult<(ResponseHeader, Vec<u8>)> {
-        self.exchange(
-            kind,
-            session,
-            n_envs,
-            payload.len(),
-            |p| p.copy_from_slice(payload),
-            |h, p| Ok((*h, p.to_vec())),
-        )
+        self.exchange(kind, session, n_envs, payload.len(), |p| p.copy_from_slice(payload), |h, p| Ok((*h, p.to_vec())))
     }
 
     fn json_call<T: serde::de::DeserializeOwned>(
@@ -484,10 +426,7 @@ impl Client {
             n_envs,
             req.len(),
             |p| p.copy_from_slice(req),
-            |_, p| {
-                serde_json::from_slice(p)
-                    .map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
-            },
+            |_, p| serde_json::from_slice(p).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}"))),
         )
     }
 
@@ -504,10 +443,7 @@ impl Client {
         self.exchange(kind as u32, session, n_envs, len, fill, |h, p| {
             let status = Status::from_u32(h.status);
             if status != Status::Ok {
-                return Err(ClientError::Server {
-                    status,
-                    message: String::from_utf8_lossy(p).into_owned(),
-                });
+                return Err(ClientError::Server { status, message: String::from_utf8_lossy(p).into_owned() });
             }
             read(h, p)
         })
@@ -524,10 +460,7 @@ impl Client {
     ) -> ClientResult<R> {
         self.seq += 1;
         let seq = self.seq;
-        let mut req = self
-            .port
-            .loan_slice(len)
-            .map_err(transport("loan a request"))?;
+        let mut req = self.port.loan_slice(len).map_err(transport("loan a request"))?;
         *req.user_header_mut() = RequestHeader {
             protocol: self.opts.protocol,
             kind,
@@ -556,9 +489,7 @@ impl Client {
                         self.spin.blocked_for(start.elapsed());
                         break r;
                     }
-                    self.done
-                        .timed_wait(|_| {}, self.opts.slice)
-                        .map_err(transport("wait for the answer"))?;
+                    self.done.timed_wait(|_| {}, self.opts.slice).map_err(transport("wait for the answer"))?;
                     if let Some(r) = pending.receive().map_err(transport("receive"))? {
                         self.spin.blocked_for(start.elapsed());
                         break r;
@@ -577,10 +508,9 @@ impl Client {
                             pid => ipc::process_liveness(pid),
                         };
                         let alive = match by_pid {
-                            Liveness::Unknown => ipc::node_liveness::<ClientService>(
-                                self.node.config(),
-                                self.server_node,
-                            ),
+                            Liveness::Unknown => {
+                                ipc::node_liveness::<ClientService>(self.node.config(), self.server_node)
+                            }
                             l => l,
                         };
                         if alive == Liveness::Gone {
@@ -589,10 +519,7 @@ impl Client {
                     }
                     if let Some(t) = self.opts.request_timeout {
                         if start.elapsed() >= t {
-                            return Err(ClientError::Timeout {
-                                name: self.name.clone(),
-                                after: t,
-                            });
+                            return Err(ClientError::Timeout { name: self.name.clone(), after: t });
                         }
                     }
                 }
@@ -600,10 +527,7 @@ impl Client {
         };
         let h = *resp.user_header();
         if h.seq != seq {
-            return Err(ClientError::Protocol(format!(
-                "answer to request {} received for request {seq}",
-                h.seq
-            )));
+            return Err(ClientError::Protocol(format!("answer to request {} received for request {seq}", h.seq)));
         }
         read(&h, resp.payload())
     }

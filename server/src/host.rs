@@ -20,8 +20,7 @@ use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
 use crate::session::{Failure, Sessions};
 use crate::wire::{
-    HelloReply, HelloRequest, RequestHeader, RequestKind, ResponseHeader, Status,
-    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    HelloReply, HelloRequest, RequestHeader, RequestKind, ResponseHeader, Status, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use anyhow::{anyhow, bail};
 use iceoryx2::active_request::ActiveRequest;
@@ -97,39 +96,25 @@ pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdo
 
 /// [`serve`] that also returns (with [`Shutdown::Stopped`]) once `stop` is set; it is looked at
 /// after every wake-up and at least every liveness interval. For in-process use (bench).
-pub fn serve_until(
-    opts: &ServeOptions,
-    ready: impl FnOnce(),
-    stop: &AtomicBool,
-) -> anyhow::Result<Shutdown> {
+pub fn serve_until(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> anyhow::Result<Shutdown> {
     if opts.max_envs == 0 || opts.max_clients == 0 {
         bail!("--max-envs and --max-clients must be at least 1");
     }
     let names = ServiceNames::new(&opts.name)?;
-    let limits = Limits {
-        max_clients: opts.max_clients,
-    };
+    let limits = Limits { max_clients: opts.max_clients };
     let node = ipc::create_node::<ServerService>("wmr-server")?;
     let (rpc, server) = create_rpc_or_explain(&node, &names, limits, &opts.name)?;
     let wake = ipc::event_service(&node, &names.wake, limits)?;
     let done_ev = ipc::event_service(&node, &names.done, limits)?;
-    let listener: Listener<ServerService> = wake
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot create the wake-up listener: {e:?}"))?;
-    let done = done_ev
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot create the answer notifier: {e:?}"))?;
-    let waitset = WaitSetBuilder::new()
-        .create::<ServerService>()
-        .map_err(|e| anyhow!("cannot create the WaitSet: {e:?}"))?;
-    let wake_guard = waitset
-        .attach_notification(&listener)
-        .map_err(|e| anyhow!("cannot attach the listener: {e:?}"))?;
-    let tick_guard = waitset
-        .attach_interval(opts.liveness)
-        .map_err(|e| anyhow!("cannot attach the liveness interval: {e:?}"))?;
+    let listener: Listener<ServerService> =
+        wake.listener_builder().create().map_err(|e| anyhow!("cannot create the wake-up listener: {e:?}"))?;
+    let done = done_ev.notifier_builder().create().map_err(|e| anyhow!("cannot create the answer notifier: {e:?}"))?;
+    let waitset =
+        WaitSetBuilder::new().create::<ServerService>().map_err(|e| anyhow!("cannot create the WaitSet: {e:?}"))?;
+    let wake_guard =
+        waitset.attach_notification(&listener).map_err(|e| anyhow!("cannot attach the listener: {e:?}"))?;
+    let tick_guard =
+        waitset.attach_interval(opts.liveness).map_err(|e| anyhow!("cannot attach the liveness interval: {e:?}"))?;
 
     let mut host = Host {
         server,
@@ -160,9 +145,7 @@ pub fn serve_until(
             })
             .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
         match r {
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
-                return Ok(Shutdown::Signal)
-            }
+            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(Shutdown::Signal),
             _ => {}
         }
         if stop.load(Ordering::Relaxed) {
@@ -181,9 +164,7 @@ pub fn serve_until(
                 tick = false;
             }
             host.serve_round();
-            let more = spin
-                .spin(|| host.server.has_requests().unwrap_or(false).then_some(()))
-                .is_some();
+            let more = spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some();
             if !more {
                 // Consume the wake-ups, then look once more: a request sent after the last poll
                 // whose notification was coalesced would otherwise wait for the next one.
@@ -195,15 +176,10 @@ pub fn serve_until(
             if since_signal_check.elapsed() >= Duration::from_millis(1) {
                 since_signal_check = Instant::now();
                 let r = waitset
-                    .wait_and_process_once_with_timeout(
-                        |_| CallbackProgression::Continue,
-                        Duration::ZERO,
-                    )
+                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
                     .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
                 match r {
-                    WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
-                        return Ok(Shutdown::Signal)
-                    }
+                    WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(Shutdown::Signal),
                     _ => {}
                 }
             }
@@ -231,8 +207,7 @@ fn create_rpc_or_explain(
     };
     match ipc::create_rpc(node, names, limits) {
         Ok(rpc) => {
-            let server =
-                make_server(&rpc).map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
+            let server = make_server(&rpc).map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
             Ok((rpc, server))
         }
         Err(RequestResponseCreateError::AlreadyExists)
@@ -240,22 +215,15 @@ fn create_rpc_or_explain(
             // Either served, or still held by clients of a server that died (its own ports
             // were removed by the dead-node cleanup when our node was created). In the second
             // case take the service over; max_servers(1) makes a racing second server fail.
-            let rpc = ipc::open_rpc(node, names).map_err(|e| {
-                anyhow!(
-                    "the service {} for '{name}' exists but cannot be opened: {e:?}",
-                    names.rpc
-                )
-            })?;
+            let rpc = ipc::open_rpc(node, names)
+                .map_err(|e| anyhow!("the service {} for '{name}' exists but cannot be opened: {e:?}", names.rpc))?;
             if rpc.dynamic_config().number_of_servers() > 0 {
                 return Err(refused());
             }
             let server = make_server(&rpc).map_err(|_| refused())?;
             Ok((rpc, server))
         }
-        Err(e) => bail!(
-            "cannot create the service {} for '{name}': {e:?}",
-            names.rpc
-        ),
+        Err(e) => bail!("cannot create the service {} for '{name}': {e:?}", names.rpc),
     }
 }
 
@@ -325,20 +293,17 @@ impl Host {
             ));
         }
         let Some(kind) = RequestKind::from_u32(h.kind) else {
-            return Err(Failure::new(
-                Status::BadRequest,
-                format!("unknown request kind {}", h.kind),
-            ));
+            return Err(Failure::new(Status::BadRequest, format!("unknown request kind {}", h.kind)));
         };
         let payload = req.payload();
         match kind {
             RequestKind::Hello => {
-                let hello: HelloRequest = serde_json::from_slice(payload).map_err(|e| {
-                    Failure::new(Status::BadRequest, format!("invalid hello request: {e}"))
-                })?;
-                let id: u128 = hello.listener_id.parse().map_err(|_| {
-                    Failure::new(Status::BadRequest, "hello: listener_id is not a u128")
-                })?;
+                let hello: HelloRequest = serde_json::from_slice(payload)
+                    .map_err(|e| Failure::new(Status::BadRequest, format!("invalid hello request: {e}")))?;
+                let id: u128 = hello
+                    .listener_id
+                    .parse()
+                    .map_err(|_| Failure::new(Status::BadRequest, "hello: listener_id is not a u128"))?;
                 let mut key = None;
                 self.done.for_each_listener(|m, d| {
                     if d.listener_id.value() == id {
@@ -383,20 +348,14 @@ impl Host {
                 send_bytes(req, h, &bytes, n, d as u32)
             }
             RequestKind::Step => {
-                let layout = self
-                    .sessions
-                    .step_layout(origin, h.session, h.n_envs as usize)?;
-                self.sessions
-                    .check_step(origin, h.session, layout, payload)?;
-                let mut resp = req.loan_slice(layout.response_len()).map_err(|e| {
-                    Failure::new(Status::Internal, format!("cannot loan the response: {e:?}"))
-                })?;
-                self.sessions
-                    .step(origin, h.session, layout, payload, resp.payload_mut())?;
+                let layout = self.sessions.step_layout(origin, h.session, h.n_envs as usize)?;
+                self.sessions.check_step(origin, h.session, layout, payload)?;
+                let mut resp = req
+                    .loan_slice(layout.response_len())
+                    .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
+                self.sessions.step(origin, h.session, layout, payload, resp.payload_mut())?;
                 *resp.user_header_mut() = ok_header(h, layout.n as u32, layout.obs_dim as u32);
-                resp.send().map_err(|e| {
-                    Failure::new(Status::Internal, format!("cannot send the response: {e:?}"))
-                })
+                resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
             }
             RequestKind::Metrics => {
                 let bytes = self.sessions.metrics(origin, h.session, payload)?;
@@ -435,20 +394,13 @@ fn ok_header(h: &RequestHeader, n: u32, d: u32) -> ResponseHeader {
     }
 }
 
-fn send_bytes(
-    req: &Request,
-    h: &RequestHeader,
-    bytes: &[u8],
-    n: u32,
-    d: u32,
-) -> Result<(), Failure> {
+fn send_bytes(req: &Request, h: &RequestHeader, bytes: &[u8], n: u32, d: u32) -> Result<(), Failure> {
     let mut resp = req
         .loan_slice(bytes.len())
         .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
     resp.payload_mut().copy_from_slice(bytes);
     *resp.user_header_mut() = ok_header(h, n, d);
-    resp.send()
-        .map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+    resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
 }
 
 fn send_failure(req: &Request, h: &RequestHeader, f: &Failure) {
@@ -456,10 +408,7 @@ fn send_failure(req: &Request, h: &RequestHeader, f: &Failure) {
     match req.loan_slice(msg.len()) {
         Ok(mut resp) => {
             resp.payload_mut().copy_from_slice(msg);
-            *resp.user_header_mut() = ResponseHeader {
-                status: f.status as u32,
-                ..ok_header(h, 0, 0)
-            };
+            *resp.user_header_mut() = ResponseHeader { status: f.status as u32, ..ok_header(h, 0, 0) };
             if let Err(e) = resp.send() {
                 eprintln!("wmr-server: cannot send an error response: {e:?}");
             }

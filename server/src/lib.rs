@@ -8,13 +8,12 @@
 //! * [`client`]: the Rust client used by the end-to-end tests and the Python module.
 
 pub mod cli;
-pub mod commands;
 pub mod client;
+pub mod commands;
 pub mod host;
 pub mod ipc;
 pub mod session;
 pub mod wire;
 
-pub mod task_standin;
 /// The hosted task (re-exported so clients name the same types as the server).
-pub use task_standin as task;
+pub use wmr_envs::task;

@@ -4,12 +4,12 @@
 //! Every input is validated before any env is touched, so a bad request leaves the session as
 //! it was and never panics the server; each failure names the problem ([`Failure`]).
 
-use crate::task::{Action, ControllerKind, PoseEnv, ResetOptions, TaskConfig};
+use crate::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig};
 use crate::wire::{
-    f32_payload_mut, BaselineMode, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status,
-    StepLayout,
+    f32_payload_mut, BaselineMode, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status, StepLayout,
 };
 use std::collections::HashMap;
+use wmr_envs::controller::ControllerKind;
 
 /// A refused request: the status and a message naming the problem.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -23,10 +23,7 @@ pub struct Failure {
 impl Failure {
     /// A failure with `status` and `message`.
     pub fn new(status: Status, message: impl Into<String>) -> Self {
-        Self {
-            status,
-            message: message.into(),
-        }
+        Self { status, message: message.into() }
     }
 }
 
@@ -75,12 +72,7 @@ fn bad_json(what: &str, e: serde_json::Error) -> Failure {
 impl Sessions {
     /// An empty table with room for `max_envs` envs in all.
     pub fn new(max_envs: usize) -> Self {
-        Self {
-            max_envs,
-            used_envs: 0,
-            next_id: 1,
-            map: HashMap::new(),
-        }
+        Self { max_envs, used_envs: 0, next_id: 1, map: HashMap::new() }
     }
 
     /// Total env slots.
@@ -106,10 +98,7 @@ impl Sessions {
     fn session(&mut self, owner: u128, id: u64) -> Handled<&mut Session> {
         match self.map.get_mut(&id) {
             Some(s) if s.owner == owner => Ok(s),
-            _ => Err(Failure::new(
-                Status::UnknownSession,
-                format!("session {id} is not open for this client"),
-            )),
+            _ => Err(Failure::new(Status::UnknownSession, format!("session {id} is not open for this client"))),
         }
     }
 
@@ -117,10 +106,7 @@ impl Sessions {
     pub fn open(&mut self, owner: u128, payload: &[u8]) -> Handled<OpenReply> {
         let req: OpenRequest = serde_json::from_slice(payload).map_err(|e| bad_json("open", e))?;
         if req.n_envs == 0 {
-            return Err(Failure::new(
-                Status::BadRequest,
-                "a session needs at least 1 env",
-            ));
+            return Err(Failure::new(Status::BadRequest, "a session needs at least 1 env"));
         }
         if req.n_envs > self.free_envs() {
             return Err(Failure::new(
@@ -141,32 +127,16 @@ impl Sessions {
         };
         let mut slots = Vec::with_capacity(req.n_envs);
         for _ in 0..req.n_envs {
-            let env = PoseEnv::new(config.clone()).map_err(|e| {
-                Failure::new(Status::BadOption, format!("invalid task config: {e}"))
-            })?;
-            slots.push(Slot {
-                env,
-                state: EnvState::Fresh,
-            });
+            let env = PoseEnv::new(config.clone())
+                .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?;
+            slots.push(Slot { env, state: EnvState::Fresh });
         }
         let obs_dim = slots[0].env.obs_dim();
         let id = self.next_id;
         self.next_id += 1;
         self.used_envs += req.n_envs;
-        self.map.insert(
-            id,
-            Session {
-                owner,
-                config,
-                obs_dim,
-                slots,
-            },
-        );
-        Ok(OpenReply {
-            session: id,
-            n_envs: req.n_envs,
-            obs_dim,
-        })
+        self.map.insert(id, Session { owner, config, obs_dim, slots });
+        Ok(OpenReply { session: id, n_envs: req.n_envs, obs_dim })
     }
 
     /// Closes a session and frees its slots.
@@ -180,12 +150,7 @@ impl Sessions {
     /// Closes every session whose owner is not in `alive` (clients that vanished); returns how
     /// many sessions were closed.
     pub fn reclaim(&mut self, alive: impl Fn(u128) -> bool) -> usize {
-        let dead: Vec<u64> = self
-            .map
-            .iter()
-            .filter(|(_, s)| !alive(s.owner))
-            .map(|(id, _)| *id)
-            .collect();
+        let dead: Vec<u64> = self.map.iter().filter(|(_, s)| !alive(s.owner)).map(|(id, _)| *id).collect();
         for id in &dead {
             if let Some(s) = self.map.remove(id) {
                 self.used_envs -= s.slots.len();
@@ -197,7 +162,7 @@ impl Sessions {
     /// The space spec of a session, as JSON.
     pub fn spec(&mut self, owner: u128, id: u64) -> Handled<Vec<u8>> {
         let s = self.session(owner, id)?;
-        serde_json::to_vec(&PoseEnv::space_spec(&s.config))
+        serde_json::to_vec(&space_spec(&s.config))
             .map_err(|e| Failure::new(Status::Internal, format!("cannot encode spec: {e}")))
     }
 
@@ -216,10 +181,7 @@ impl Sessions {
                 ));
             }
             if std::mem::replace(&mut seen[i], true) {
-                return Err(Failure::new(
-                    Status::BadRequest,
-                    format!("{what}: env index {i} given twice"),
-                ));
+                return Err(Failure::new(Status::BadRequest, format!("{what}: env index {i} given twice")));
             }
         }
         Ok(idx)
@@ -231,8 +193,7 @@ impl Sessions {
     /// All options are parsed before any env is reset. An env whose reset fails in the task
     /// (e.g. an unknown scenario) must be reset again before stepping.
     pub fn reset(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<(Vec<u8>, usize)> {
-        let req: ResetRequest =
-            serde_json::from_slice(payload).map_err(|e| bad_json("reset", e))?;
+        let req: ResetRequest = serde_json::from_slice(payload).map_err(|e| bad_json("reset", e))?;
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, req.envs, "reset")?;
         if req.seeds.len() != idx.len() {
@@ -257,33 +218,23 @@ impl Sessions {
                 ResetOptions::default()
             } else {
                 serde_json::from_value(v).map_err(|e| {
-                    Failure::new(
-                        Status::BadOption,
-                        format!("invalid reset options for env {}: {e}", idx[j]),
-                    )
+                    Failure::new(Status::BadOption, format!("invalid reset options for env {}: {e}", idx[j]))
                 })?
             };
             opts.push(o);
         }
         let d = s.obs_dim;
         let mut out = vec![0u8; 4 * d * idx.len()];
-        let obs =
-            f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
+        let obs = f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
         let default = ResetOptions::default();
         for (j, &i) in idx.iter().enumerate() {
             let o = opts.get(j).unwrap_or(&default);
             let slot = &mut s.slots[i];
-            match slot
-                .env
-                .reset(req.seeds[j], o, &mut obs[j * d..(j + 1) * d])
-            {
+            match slot.env.reset(req.seeds[j], o, &mut obs[j * d..(j + 1) * d]) {
                 Ok(()) => slot.state = EnvState::Running,
                 Err(e) => {
                     slot.state = EnvState::Fresh;
-                    return Err(Failure::new(
-                        Status::BadOption,
-                        format!("reset of env {i} refused: {e}"),
-                    ));
+                    return Err(Failure::new(Status::BadOption, format!("reset of env {i} refused: {e}")));
                 }
             }
         }
@@ -296,39 +247,23 @@ impl Sessions {
         if n_envs != s.slots.len() {
             return Err(Failure::new(
                 Status::BatchSize,
-                format!(
-                    "step batch of {n_envs} envs sent to session {id} of {} envs",
-                    s.slots.len()
-                ),
+                format!("step batch of {n_envs} envs sent to session {id} of {} envs", s.slots.len()),
             ));
         }
-        Ok(StepLayout {
-            n: n_envs,
-            obs_dim: s.obs_dim,
-        })
+        Ok(StepLayout { n: n_envs, obs_dim: s.obs_dim })
     }
 
     /// Validates a whole step request (modes, finite agent actions, every env reset), so a bad
     /// batch changes nothing. Call before loaning the response.
-    pub fn check_step(
-        &mut self,
-        owner: u128,
-        id: u64,
-        layout: StepLayout,
-        request: &[u8],
-    ) -> Handled<()> {
+    pub fn check_step(&mut self, owner: u128, id: u64, layout: StepLayout, request: &[u8]) -> Handled<()> {
         let s = self.session(owner, id)?;
-        let req = layout
-            .request(request)
-            .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+        let req = layout.request(request).map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
         for (i, slot) in s.slots.iter().enumerate() {
             let mode = req.modes[i];
             let Some(mode) = BaselineMode::from_u8(mode) else {
                 return Err(Failure::new(
                     Status::BadRequest,
-                    format!(
-                        "unknown baseline mode {mode} for env {i} (0 = agent, 1 = PI, 2 = STC)"
-                    ),
+                    format!("unknown baseline mode {mode} for env {i} (0 = agent, 1 = PI, 2 = STC)"),
                 ));
             };
             let a = &req.actions[2 * i..2 * i + 2];
@@ -341,10 +276,7 @@ impl Sessions {
             match slot.state {
                 EnvState::Running => {}
                 EnvState::Fresh => {
-                    return Err(Failure::new(
-                        Status::NotReset,
-                        format!("env {i} stepped before reset; reset it first"),
-                    ))
+                    return Err(Failure::new(Status::NotReset, format!("env {i} stepped before reset; reset it first")))
                 }
                 EnvState::Ended => {
                     return Err(Failure::new(
@@ -368,12 +300,8 @@ impl Sessions {
         response: &mut [u8],
     ) -> Handled<()> {
         let s = self.session(owner, id)?;
-        let req = layout
-            .request(request)
-            .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
-        let out = layout
-            .response_mut(response)
-            .map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
+        let req = layout.request(request).map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+        let out = layout.response_mut(response).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
         let d = layout.obs_dim;
         for (i, slot) in s.slots.iter_mut().enumerate() {
             let action = match BaselineMode::from_u8(req.modes[i]) {
@@ -381,13 +309,10 @@ impl Sessions {
                 Some(BaselineMode::Stc) => Action::Baseline(ControllerKind::Stc),
                 _ => Action::Agent([req.actions[2 * i], req.actions[2 * i + 1]]),
             };
-            let o = slot
-                .env
-                .step(action, &mut out.obs[i * d..(i + 1) * d])
-                .map_err(|e| {
-                    slot.state = EnvState::Ended;
-                    Failure::new(Status::Task, format!("step of env {i} failed: {e}"))
-                })?;
+            let o = slot.env.step(action, &mut out.obs[i * d..(i + 1) * d]).map_err(|e| {
+                slot.state = EnvState::Ended;
+                Failure::new(Status::Task, format!("step of env {i} failed: {e}"))
+            })?;
             out.reward[i] = o.reward;
             out.applied[2 * i] = o.applied[0];
             out.applied[2 * i + 1] = o.applied[1];
@@ -410,12 +335,8 @@ impl Sessions {
         };
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, req.envs, "metrics")?;
-        let m: Vec<_> = idx
-            .iter()
-            .map(|&i| s.slots[i].env.episode_metrics())
-            .collect();
-        serde_json::to_vec(&m)
-            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode metrics: {e}")))
+        let m: Vec<_> = idx.iter().map(|&i| s.slots[i].env.episode_metrics()).collect();
+        serde_json::to_vec(&m).map_err(|e| Failure::new(Status::Internal, format!("cannot encode metrics: {e}")))
     }
 }
 
@@ -434,9 +355,7 @@ mod tests {
         assert_eq!(t.free_envs(), 3);
         let e = t.open(7, br#"{"n_envs": 4}"#).unwrap_err();
         assert_eq!(e.status, Status::Capacity);
-        let e = t
-            .open(7, br#"{"n_envs": 1, "config": {"nope": 1}}"#)
-            .unwrap_err();
+        let e = t.open(7, br#"{"n_envs": 1, "config": {"nope": 1}}"#).unwrap_err();
         assert_eq!(e.status, Status::BadOption);
         assert!(e.message.contains("nope"), "{}", e.message);
         let e = t.step_layout(8, r.session, 2).unwrap_err();
@@ -450,13 +369,7 @@ mod tests {
         assert_eq!(e.status, Status::NotReset);
         let (obs, d) = t.reset(7, r.session, br#"{"seeds": [1, 2]}"#).unwrap();
         assert_eq!(obs.len(), 4 * d * 2);
-        let e = t
-            .reset(
-                7,
-                r.session,
-                br#"{"seeds": [1], "envs": [0], "options": [{"bogus": 1}]}"#,
-            )
-            .unwrap_err();
+        let e = t.reset(7, r.session, br#"{"seeds": [1], "envs": [0], "options": [{"bogus": 1}]}"#).unwrap_err();
         assert_eq!(e.status, Status::BadOption);
         assert!(e.message.contains("bogus"), "{}", e.message);
         t.check_step(7, r.session, l, rb).unwrap();

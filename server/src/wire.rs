@@ -299,21 +299,14 @@ impl std::fmt::Display for LayoutError {
 impl std::error::Error for LayoutError {}
 
 fn f32s(bytes: &[u8]) -> Result<&[f32], LayoutError> {
-    bytemuck::try_cast_slice(bytes).map_err(|e| {
-        LayoutError(format!(
-            "payload of {} bytes is not an aligned f32 array: {e:?}",
-            bytes.len()
-        ))
-    })
+    bytemuck::try_cast_slice(bytes)
+        .map_err(|e| LayoutError(format!("payload of {} bytes is not an aligned f32 array: {e:?}", bytes.len())))
 }
 
 fn f32s_mut(bytes: &mut [u8]) -> Result<&mut [f32], LayoutError> {
     let len = bytes.len();
-    bytemuck::try_cast_slice_mut(bytes).map_err(|e| {
-        LayoutError(format!(
-            "payload of {len} bytes is not an aligned f32 array: {e:?}"
-        ))
-    })
+    bytemuck::try_cast_slice_mut(bytes)
+        .map_err(|e| LayoutError(format!("payload of {len} bytes is not an aligned f32 array: {e:?}")))
 }
 
 impl StepLayout {
@@ -331,10 +324,7 @@ impl StepLayout {
         if got == want {
             Ok(())
         } else {
-            Err(LayoutError(format!(
-                "step {what} payload has {got} bytes, {want} expected for {} envs",
-                self.n
-            )))
+            Err(LayoutError(format!("step {what} payload has {got} bytes, {want} expected for {} envs", self.n)))
         }
     }
 
@@ -342,20 +332,14 @@ impl StepLayout {
     pub fn request<'a>(&self, bytes: &'a [u8]) -> Result<StepRequestView<'a>, LayoutError> {
         self.check("request", bytes.len(), self.request_len())?;
         let (a, m) = bytes.split_at(8 * self.n);
-        Ok(StepRequestView {
-            actions: f32s(a)?,
-            modes: m,
-        })
+        Ok(StepRequestView { actions: f32s(a)?, modes: m })
     }
 
     /// Views a step request payload mutably.
     pub fn request_mut<'a>(&self, bytes: &'a mut [u8]) -> Result<StepRequestMut<'a>, LayoutError> {
         self.check("request", bytes.len(), self.request_len())?;
         let (a, m) = bytes.split_at_mut(8 * self.n);
-        Ok(StepRequestMut {
-            actions: f32s_mut(a)?,
-            modes: m,
-        })
+        Ok(StepRequestMut { actions: f32s_mut(a)?, modes: m })
     }
 
     /// Views a step response payload.
@@ -366,20 +350,11 @@ impl StepLayout {
         let (reward, rest) = rest.split_at(4 * n);
         let (applied, rest) = rest.split_at(8 * n);
         let (terminated, truncated) = rest.split_at(n);
-        Ok(StepResponseView {
-            obs: f32s(obs)?,
-            reward: f32s(reward)?,
-            applied: f32s(applied)?,
-            terminated,
-            truncated,
-        })
+        Ok(StepResponseView { obs: f32s(obs)?, reward: f32s(reward)?, applied: f32s(applied)?, terminated, truncated })
     }
 
     /// Views a step response payload mutably.
-    pub fn response_mut<'a>(
-        &self,
-        bytes: &'a mut [u8],
-    ) -> Result<StepResponseMut<'a>, LayoutError> {
+    pub fn response_mut<'a>(&self, bytes: &'a mut [u8]) -> Result<StepResponseMut<'a>, LayoutError> {
         self.check("response", bytes.len(), self.response_len())?;
         let n = self.n;
         let (obs, rest) = bytes.split_at_mut(4 * n * self.obs_dim);
@@ -498,10 +473,7 @@ mod tests {
         }
         let v = l.response(bytes).unwrap();
         assert_eq!((v.obs[20], v.reward[2], v.applied[5]), (1.5, -2.0, 0.25));
-        assert_eq!(
-            (v.terminated, v.truncated),
-            (&[0, 1, 0][..], &[0, 0, 1][..])
-        );
+        assert_eq!((v.terminated, v.truncated), (&[0, 1, 0][..], &[0, 0, 1][..]));
         let e = l.response(&bytes[..10]).unwrap_err();
         assert!(e.0.contains("10 bytes"), "{e}");
         let mut rq = vec![0u64; l.request_len().div_ceil(8)];

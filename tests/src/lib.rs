@@ -69,24 +69,14 @@ impl ServerProcess {
         BufReader::new(stdout).read_line(&mut line)?;
         if line.is_empty() {
             let out = child.wait_with_output()?;
-            anyhow::bail!(
-                "server exited before ready ({}): {}",
-                out.status,
-                String::from_utf8_lossy(&out.stderr)
-            );
+            anyhow::bail!("server exited before ready ({}): {}", out.status, String::from_utf8_lossy(&out.stderr));
         }
-        Ok(Self {
-            name: name.to_string(),
-            child,
-            ready_line: line.trim_end().to_string(),
-        })
+        Ok(Self { name: name.to_string(), child, ready_line: line.trim_end().to_string() })
     }
 
     /// Sends a signal with `kill -SIG pid`.
     pub fn signal(&self, sig: &str) {
-        let _ = Command::new("kill")
-            .args([format!("-{sig}"), self.child.id().to_string()])
-            .status();
+        let _ = Command::new("kill").args([format!("-{sig}"), self.child.id().to_string()]).status();
     }
 
     /// SIGKILLs the server and reaps it.
@@ -97,10 +87,7 @@ impl ServerProcess {
 
     /// Sends SIGTERM and waits for the exit (at most `timeout`); returns the exit status and
     /// stderr.
-    pub fn terminate(
-        mut self,
-        timeout: Duration,
-    ) -> anyhow::Result<(std::process::ExitStatus, String)> {
+    pub fn terminate(mut self, timeout: Duration) -> anyhow::Result<(std::process::ExitStatus, String)> {
         self.signal("TERM");
         let start = std::time::Instant::now();
         loop {

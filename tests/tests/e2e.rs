@@ -51,15 +51,12 @@ fn ready_line_reset_step_round_trip_and_clean_shutdown() {
     let mut obs0 = vec![0.0; 3 * s.obs_dim];
     c.reset(&s, None, &[1, 2, 3], &[], &mut obs0).unwrap();
     let mut out = Out::new(&s);
-    c.step(&s, &[0.5, 0.0, -0.5, 0.1, 0.0, 0.0], &[0, 1, 2], out.bufs())
-        .unwrap();
+    c.step(&s, &[0.5, 0.0, -0.5, 0.1, 0.0, 0.0], &[0, 1, 2], out.bufs()).unwrap();
     assert_eq!(&out.applied[..2], &[0.5, 0.0]);
     assert!(out.obs.iter().all(|v| v.is_finite()));
     assert_ne!(out.obs, obs0);
     // borrowed, zero-copy variant
-    let r0 = c
-        .step_with(&s, |r| r.actions.fill(0.0), |v| v.reward[0])
-        .unwrap();
+    let r0 = c.step_with(&s, |r| r.actions.fill(0.0), |v| v.reward[0]).unwrap();
     assert!(r0.is_finite());
     c.close(s).unwrap();
     drop(c);
@@ -74,14 +71,9 @@ fn ready_line_reset_step_round_trip_and_clean_shutdown() {
 fn second_server_on_a_served_name_is_refused() {
     let name = test_name("second");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
-    let e = ServerProcess::start(&name, &[])
-        .err()
-        .expect("second server must fail");
+    let e = ServerProcess::start(&name, &[]).err().expect("second server must fail");
     let msg = e.to_string();
-    assert!(
-        msg.contains("already serving") && msg.contains(&name),
-        "{msg}"
-    );
+    assert!(msg.contains("already serving") && msg.contains(&name), "{msg}");
 }
 
 #[test]
@@ -98,14 +90,10 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
     let mut obs = vec![0.0; 2 * s.obs_dim];
     c.reset(&s, None, &[5, 6], &[], &mut obs).unwrap();
     // NaN and inf actions
-    let e = c
-        .step(&s, &[0.0, f32::NAN, 0.0, 0.0], &[0, 0], out.bufs())
-        .unwrap_err();
+    let e = c.step(&s, &[0.0, f32::NAN, 0.0, 0.0], &[0, 0], out.bufs()).unwrap_err();
     assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
     assert!(e.to_string().contains("env 0"), "{e}");
-    let e = c
-        .step(&s, &[0.0, 0.0, f32::INFINITY, 0.0], &[0, 0], out.bufs())
-        .unwrap_err();
+    let e = c.step(&s, &[0.0, 0.0, f32::INFINITY, 0.0], &[0, 0], out.bufs()).unwrap_err();
     assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
     assert!(e.to_string().contains("env 1"), "{e}");
     // unknown baseline mode
@@ -121,51 +109,27 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
     // unknown request kind, unknown session
     let (h, _) = c.raw_call(99, s.id, 0, &[]).unwrap();
     assert_eq!(Status::from_u32(h.status), Status::BadRequest);
-    let e = c
-        .step(
-            &SessionInfo { id: 999, ..s },
-            &[0.0; 4],
-            &[0, 0],
-            out.bufs(),
-        )
-        .unwrap_err();
+    let e = c.step(&SessionInfo { id: 999, ..s }, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
     assert_eq!(e.status(), Some(Status::UnknownSession), "{e}");
     // unknown reset option, unknown scenario, unknown config field
-    let e = c
-        .reset(
-            &s,
-            Some(&[0]),
-            &[1],
-            &[serde_json::json!({"bogus_option": 1})],
-            &mut obs[..s.obs_dim],
-        )
-        .unwrap_err();
+    let e =
+        c.reset(&s, Some(&[0]), &[1], &[serde_json::json!({"bogus_option": 1})], &mut obs[..s.obs_dim]).unwrap_err();
     assert_eq!(e.status(), Some(Status::BadOption), "{e}");
     assert!(e.to_string().contains("bogus_option"), "{e}");
     let e = c
-        .reset(
-            &s,
-            Some(&[1]),
-            &[1],
-            &[serde_json::json!({"scenario": "no-such-case"})],
-            &mut obs[..s.obs_dim],
-        )
+        .reset(&s, Some(&[1]), &[1], &[serde_json::json!({"scenario": "no-such-case"})], &mut obs[..s.obs_dim])
         .unwrap_err();
     assert_eq!(e.status(), Some(Status::BadOption), "{e}");
     assert!(e.to_string().contains("no-such-case"), "{e}");
-    let e = c
-        .open(1, serde_json::json!({"no_such_field": 2}))
-        .unwrap_err();
+    let e = c.open(1, serde_json::json!({"no_such_field": 2})).unwrap_err();
     assert_eq!(e.status(), Some(Status::BadOption), "{e}");
     assert!(e.to_string().contains("no_such_field"), "{e}");
     // garbage JSON
     let (h, _) = c.raw_call(4, s.id, 0, b"{not json").unwrap();
     assert_eq!(Status::from_u32(h.status), Status::BadRequest);
     // the session still works (env 1 needs a new reset after its refused one)
-    c.reset(&s, Some(&[1]), &[9], &[], &mut obs[..s.obs_dim])
-        .unwrap();
-    c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs())
-        .unwrap();
+    c.reset(&s, Some(&[1]), &[9], &[], &mut obs[..s.obs_dim]).unwrap();
+    c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs()).unwrap();
     assert_eq!(out.applied, vec![0.1, 0.1, 0.1, 0.1]);
 }
 
@@ -173,21 +137,12 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
 fn protocol_version_mismatch_is_refused_by_name() {
     let name = test_name("version");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
-    let opts = wmr_server::client::ConnectOptions {
-        protocol: PROTOCOL_VERSION + 1,
-        ..Default::default()
-    };
+    let opts = wmr_server::client::ConnectOptions { protocol: PROTOCOL_VERSION + 1, ..Default::default() };
     let e = Client::connect_with(&name, opts).unwrap_err();
     assert_eq!(e.status(), Some(Status::VersionMismatch), "{e}");
     let msg = e.to_string();
-    assert!(
-        msg.contains(&format!("version {}", PROTOCOL_VERSION + 1)),
-        "{msg}"
-    );
-    assert!(
-        msg.contains(&format!("version {PROTOCOL_VERSION}")),
-        "{msg}"
-    );
+    assert!(msg.contains(&format!("version {}", PROTOCOL_VERSION + 1)), "{msg}");
+    assert!(msg.contains(&format!("version {PROTOCOL_VERSION}")), "{msg}");
     // a well-versioned client is served normally
     Client::connect(&name, T).unwrap();
 }
@@ -277,9 +232,7 @@ fn kill_9_of_a_client_frees_its_slots() {
         .spawn()
         .unwrap();
     let mut line = String::new();
-    std::io::BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
     assert!(line.starts_with("opened"), "{line:?}");
     let mut c = Client::connect(&name, T).unwrap();
     let e = c.open(1, serde_json::Value::Null).unwrap_err();
@@ -287,9 +240,7 @@ fn kill_9_of_a_client_frees_its_slots() {
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
-        eventually(Duration::from_secs(20), || c
-            .open(8, serde_json::Value::Null)
-            .is_ok()),
+        eventually(Duration::from_secs(20), || c.open(8, serde_json::Value::Null).is_ok()),
         "the killed client's 8 env slots were never reclaimed"
     );
 }
@@ -305,10 +256,7 @@ fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
     srv.kill9();
     // the client does not hang: the next call fails with ServerGone
     let e = c.reset(&s, None, &[1], &[], &mut obs).unwrap_err();
-    assert!(
-        matches!(e, wmr_server::client::ClientError::ServerGone(_)),
-        "{e}"
-    );
+    assert!(matches!(e, wmr_server::client::ClientError::ServerGone(_)), "{e}");
     // restart while the old client still holds the service, then after it is dropped
     let srv2 = ServerProcess::start(&name, &[]).unwrap();
     drop(c);
@@ -321,4 +269,66 @@ fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
     let mut c = Client::connect(&name, T).unwrap();
     let s = c.open(1, serde_json::Value::Null).unwrap();
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+}
+
+#[test]
+fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
+    use std::collections::HashMap;
+    let out = std::process::Command::new(wmr_e2e::server_binary())
+        .args(["baseline", "--suite", "paper", "--controller", "both", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut offline: HashMap<(String, String), serde_json::Value> = HashMap::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let key = (v["scenario"].as_str().unwrap().to_string(), v["controller"].as_str().unwrap().to_string());
+        offline.insert(key, v);
+    }
+    assert_eq!(offline.len(), 16, "8 scenarios x 2 controllers");
+
+    let name = test_name("baselines");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let cases: Vec<(String, &str, u8)> = offline
+        .keys()
+        .map(|(s, k)| (s.clone(), if k == "pi" { "pi" } else { "stc" }, if k == "pi" { 1 } else { 2 }))
+        .collect();
+    let s = c.open(cases.len(), serde_json::Value::Null).unwrap();
+    let opts: Vec<_> =
+        cases.iter().map(|(sc, _, _)| serde_json::json!({"scenario": sc, "reference": "paper"})).collect();
+    let mut obs = vec![0.0; s.n_envs * s.obs_dim];
+    c.reset(&s, None, &vec![0; s.n_envs], &opts, &mut obs).unwrap();
+    let modes: Vec<u8> = cases.iter().map(|c| c.2).collect();
+    let actions = vec![0.0; 2 * s.n_envs];
+    let mut o = Out::new(&s);
+    let mut steps = 0;
+    loop {
+        c.step(&s, &actions, &modes, o.bufs()).unwrap();
+        steps += 1;
+        let ended = o.terminated.iter().filter(|&&t| t != 0).count();
+        if ended == s.n_envs {
+            break;
+        }
+        assert_eq!(ended, 0, "all paper episodes end together at tau (step {steps})");
+    }
+    let metrics = c.metrics(&s, None).unwrap();
+    let fields = [
+        "final_point_error_m",
+        "final_centre_error_m",
+        "final_orientation_error_deg",
+        "tracking_mse_m2",
+        "peak_v",
+        "peak_w",
+        "control_effort",
+        "direction",
+        "trajectory",
+    ];
+    for ((sc, k, _), m) in cases.iter().zip(metrics) {
+        let m = serde_json::to_value(m.expect("metrics after the episode")).unwrap();
+        let off = &offline[&(sc.clone(), k.to_string())];
+        for f in fields {
+            assert_eq!(m[f], off[f], "{sc} {k}: field {f}");
+        }
+    }
 }

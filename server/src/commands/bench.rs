@@ -6,23 +6,23 @@
 //! 2. a one-env step through the real server (in-process server thread, real iceoryx2 client):
 //!    round-trip p50/p99 and its ratio to (1);
 //! 3. env-steps/s of 1024-env batched steps through the server, and of the same step done
-//!    in-process on [`wmr_server::session::Sessions`] (validation + step, no IPC), and their
+//!    in-process on [`crate::session::Sessions`] (validation + step, no IPC), and their
 //!    ratio.
 //!
 //! Run it optimised: `cargo run --release -p wmr-server -- bench`.
 
+use crate::client::{Client, ConnectOptions, SessionInfo};
+use crate::host::{self, ServeOptions};
+use crate::ipc::spin::AdaptiveSpin;
+use crate::ipc::{self, Limits, ServiceNames};
+use crate::session::Sessions;
+use crate::wire::{RequestHeader, ResponseHeader, StepLayout};
 use anyhow::anyhow;
 use clap::Args;
 use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use wmr_server::client::{Client, ConnectOptions, SessionInfo};
-use wmr_server::host::{self, ServeOptions};
-use wmr_server::ipc::spin::AdaptiveSpin;
-use wmr_server::ipc::{self, Limits, ServiceNames};
-use wmr_server::session::Sessions;
-use wmr_server::wire::{RequestHeader, ResponseHeader, StepLayout};
 
 /// Arguments of `bench`.
 #[derive(Debug, Args)]
@@ -57,14 +57,11 @@ struct Lat {
 
 fn latency(mut samples: Vec<Duration>) -> Lat {
     samples.sort();
-    Lat {
-        p50: pct(&samples, 0.5),
-        p99: pct(&samples, 0.99),
-    }
+    Lat { p50: pct(&samples, 0.5), p99: pct(&samples, 0.99) }
 }
 
 type S = iceoryx2::service::ipc::Service;
-type CS = wmr_server::client::ClientService;
+type CS = crate::client::ClientService;
 
 /// The bare echo server: answers every request with `resp_len` zero bytes, waking the client
 /// through the same event pair and adaptive spin as `wmr-server serve`.
@@ -86,14 +83,8 @@ fn echo_server(
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
         .map_err(|e| anyhow!("{e:?}"))?;
-    let listener = wake
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let done = done_ev
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
+    let listener = wake.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let done = done_ev.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let _ = ready.send(());
     let mut s = AdaptiveSpin::new(Duration::from_micros(5), spin);
     while !stop.load(Ordering::Relaxed) {
@@ -102,10 +93,7 @@ fn echo_server(
             let h: RequestHeader = *req.user_header();
             let len = h.reserved as usize;
             if let Ok(mut resp) = req.loan_slice(len) {
-                *resp.user_header_mut() = ResponseHeader {
-                    seq: h.seq,
-                    ..Default::default()
-                };
+                *resp.user_header_mut() = ResponseHeader { seq: h.seq, ..Default::default() };
                 let _ = resp.send();
             }
             let _ = done.notify();
@@ -114,9 +102,7 @@ fn echo_server(
         if served {
             continue;
         }
-        if s.spin(|| server.has_requests().unwrap_or(false).then_some(()))
-            .is_some()
-        {
+        if s.spin(|| server.has_requests().unwrap_or(false).then_some(())).is_some() {
             continue;
         }
         let _ = listener.try_wait(|_| {});
@@ -152,14 +138,8 @@ impl EchoClient {
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .map_err(|e| anyhow!("{e:?}"))?;
-        let wake = ipc::open_event(&node, &names.wake)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| anyhow!("{e:?}"))?;
-        let done = ipc::open_event(&node, &names.done)?
-            .listener_builder()
-            .create()
-            .map_err(|e| anyhow!("{e:?}"))?;
+        let wake = ipc::open_event(&node, &names.wake)?.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+        let done = ipc::open_event(&node, &names.done)?.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
         Ok(Self {
             _node: node,
             _rpc: rpc,
@@ -173,15 +153,8 @@ impl EchoClient {
 
     fn round_trip(&mut self, req_len: usize, resp_len: usize) -> anyhow::Result<()> {
         self.seq += 1;
-        let mut req = self
-            .port
-            .loan_slice(req_len)
-            .map_err(|e| anyhow!("{e:?}"))?;
-        *req.user_header_mut() = RequestHeader {
-            seq: self.seq,
-            reserved: resp_len as u32,
-            ..Default::default()
-        };
+        let mut req = self.port.loan_slice(req_len).map_err(|e| anyhow!("{e:?}"))?;
+        *req.user_header_mut() = RequestHeader { seq: self.seq, reserved: resp_len as u32, ..Default::default() };
         let pending = req.send().map_err(|e| anyhow!("{e:?}"))?;
         self.wake.notify().map_err(|e| anyhow!("{e:?}"))?;
         let resp = match self.spin.spin(|| pending.receive().ok().flatten()) {
@@ -206,11 +179,7 @@ impl EchoClient {
     }
 }
 
-fn step_rate(
-    c: &mut Client,
-    s: &SessionInfo,
-    iters: usize,
-) -> anyhow::Result<(f64, Vec<Duration>)> {
+fn step_rate(c: &mut Client, s: &SessionInfo, iters: usize) -> anyhow::Result<(f64, Vec<Duration>)> {
     let mut obs = vec![0.0; s.n_envs * s.obs_dim];
     let seeds: Vec<u64> = (0..s.n_envs as u64).collect();
     c.reset(s, None, &seeds, &[], &mut obs)?;
@@ -242,17 +211,11 @@ fn step_rate(
 
 fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
     let mut t = Sessions::new(n);
-    let open = t
-        .open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes())
-        .map_err(|f| anyhow!(f.message))?;
+    let open = t.open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes()).map_err(|f| anyhow!(f.message))?;
     let seeds: Vec<u64> = (0..n as u64).collect();
     let reset = serde_json::to_vec(&serde_json::json!({ "seeds": seeds })).expect("json");
-    t.reset(1, open.session, &reset)
-        .map_err(|f| anyhow!(f.message))?;
-    let layout = StepLayout {
-        n,
-        obs_dim: open.obs_dim,
-    };
+    t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
+    let layout = StepLayout { n, obs_dim: open.obs_dim };
     let mut rq = vec![0u64; layout.request_len().div_ceil(8)];
     let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
     let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
@@ -265,21 +228,12 @@ fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
                 *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
             }
         }
-        t.step_layout(1, open.session, n)
-            .map_err(|f| anyhow!(f.message))?;
-        t.check_step(1, open.session, layout, req)
-            .map_err(|f| anyhow!(f.message))?;
-        t.step(1, open.session, layout, req, resp)
-            .map_err(|f| anyhow!(f.message))?;
-        let ended = layout
-            .response(resp)
-            .map_err(|e| anyhow!(e.0))?
-            .terminated
-            .iter()
-            .any(|&v| v != 0);
+        t.step_layout(1, open.session, n).map_err(|f| anyhow!(f.message))?;
+        t.check_step(1, open.session, layout, req).map_err(|f| anyhow!(f.message))?;
+        t.step(1, open.session, layout, req, resp).map_err(|f| anyhow!(f.message))?;
+        let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
         if ended {
-            t.reset(1, open.session, &reset)
-                .map_err(|f| anyhow!(f.message))?;
+            t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
         }
     }
     Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
@@ -290,9 +244,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let spin = Duration::from_micros(a.spin_us);
     let pid = std::process::id();
     if cfg!(debug_assertions) {
-        println!(
-            "note: debug build; run `cargo run --release -p wmr-server -- bench` for real numbers"
-        );
+        println!("note: debug build; run `cargo run --release -p wmr-server -- bench` for real numbers");
     }
 
     // 1. bare echo
@@ -303,14 +255,10 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         let (n, st) = (echo_name.clone(), stop.clone());
         std::thread::spawn(move || echo_server(n, spin, st, tx))
     };
-    rx.recv_timeout(Duration::from_secs(10))
-        .map_err(|_| anyhow!("echo server did not start"))?;
+    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("echo server did not start"))?;
     let mut ec = EchoClient::connect(&echo_name, spin)?;
     let one = StepLayout { n: 1, obs_dim: 11 };
-    let big = StepLayout {
-        n: a.batch,
-        obs_dim: 11,
-    };
+    let big = StepLayout { n: a.batch, obs_dim: 11 };
     let mut measure_echo = |l: StepLayout, iters: usize| -> anyhow::Result<Lat> {
         for _ in 0..iters / 10 {
             ec.round_trip(l.request_len(), l.response_len())?;
@@ -334,11 +282,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = std::sync::mpsc::channel();
     let srv = {
-        let opts = ServeOptions {
-            spin,
-            max_envs: a.batch + 16,
-            ..ServeOptions::new(&name)
-        };
+        let opts = ServeOptions { spin, max_envs: a.batch + 16, ..ServeOptions::new(&name) };
         let st = stop.clone();
         std::thread::spawn(move || {
             host::serve_until(
@@ -350,15 +294,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             )
         })
     };
-    rx.recv_timeout(Duration::from_secs(10))
-        .map_err(|_| anyhow!("server did not start"))?;
-    let mut c = Client::connect_with(
-        &name,
-        ConnectOptions {
-            spin,
-            ..ConnectOptions::default()
-        },
-    )?;
+    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("server did not start"))?;
+    let mut c = Client::connect_with(&name, ConnectOptions { spin, ..ConnectOptions::default() })?;
     let s1 = c.open(1, serde_json::Value::Null)?;
     let _ = step_rate(&mut c, &s1, a.iters / 10)?;
     let (_, lat1) = step_rate(&mut c, &s1, a.iters)?;
@@ -369,14 +306,10 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let lb = latency(latb);
     drop(c);
     stop.store(true, Ordering::Relaxed);
-    srv.join()
-        .map_err(|_| anyhow!("server thread panicked"))??;
+    srv.join().map_err(|_| anyhow!("server thread panicked"))??;
     let inproc = in_process_rate(a.batch, a.batch_iters)?;
 
-    println!(
-        "wait strategy: adaptive spin up to {} us, then block on iceoryx2 events",
-        a.spin_us
-    );
+    println!("wait strategy: adaptive spin up to {} us, then block on iceoryx2 events", a.spin_us);
     println!(
         "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.1} us  p99 {:.1} us",
         one.request_len(),

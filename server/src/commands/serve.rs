@@ -1,19 +1,17 @@
 //! `wmr-server serve`: host environments for clients until SIGINT/SIGTERM.
 
+use crate::host::{self, ServeOptions};
+use crate::wire::PROTOCOL_VERSION;
 use clap::Args;
 use std::io::Write;
 use std::time::Duration;
-use crate::host::{self, ServeOptions};
-use crate::wire::PROTOCOL_VERSION;
 
 /// Arguments of `serve`.
 #[derive(Debug, Args)]
-#[command(
-    after_help = "Prints exactly one line `ready <name> <protocol version>` on stdout once \
+#[command(after_help = "Prints exactly one line `ready <name> <protocol version>` on stdout once \
 it accepts requests. SIGINT or SIGTERM shut it down and release its shared memory. A second \
 server on a name already served is refused; stale resources of a killed server are cleaned up \
-at start."
-)]
+at start.")]
 pub struct ServeArgs {
     /// Server name clients connect to [default: wmr-gym-u<uid>, scoped to the user].
     #[arg(long)]
@@ -35,10 +33,7 @@ pub struct ServeArgs {
 
 /// Runs `serve`.
 pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
-    let name = a
-        .name
-        .clone()
-        .unwrap_or_else(crate::ipc::default_server_name);
+    let name = a.name.clone().unwrap_or_else(crate::ipc::default_server_name);
     let opts = ServeOptions {
         max_envs: a.max_envs,
         max_clients: a.max_clients,

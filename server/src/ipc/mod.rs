@@ -26,8 +26,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, request_response};
 
 /// The request/response service of a server name.
-pub type RpcService<S> =
-    request_response::PortFactory<S, [u8], RequestHeader, [u8], ResponseHeader>;
+pub type RpcService<S> = request_response::PortFactory<S, [u8], RequestHeader, [u8], ResponseHeader>;
 /// A client port of [`RpcService`].
 pub type RpcClient<S> = Client<S, [u8], RequestHeader, [u8], ResponseHeader>;
 /// The server port of [`RpcService`].
@@ -42,17 +41,10 @@ pub const MAX_NAME_LEN: usize = 64;
 /// iceoryx2 service and file names.
 pub fn validate_name(name: &str) -> anyhow::Result<()> {
     if name.is_empty() || name.len() > MAX_NAME_LEN {
-        return Err(anyhow!(
-            "server name '{name}' must have 1 to {MAX_NAME_LEN} characters"
-        ));
+        return Err(anyhow!("server name '{name}' must have 1 to {MAX_NAME_LEN} characters"));
     }
-    if let Some(c) = name
-        .chars()
-        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-')))
-    {
-        return Err(anyhow!(
-            "server name '{name}' contains '{c}'; use letters, digits, '.', '_' or '-'"
-        ));
+    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))) {
+        return Err(anyhow!("server name '{name}' contains '{c}'; use letters, digits, '.', '_' or '-'"));
     }
     Ok(())
 }
@@ -60,13 +52,9 @@ pub fn validate_name(name: &str) -> anyhow::Result<()> {
 /// The default server name, scoped to the user so two users on one machine never collide:
 /// `wmr-gym-u<uid>` (the real uid from `/proc/self/status`), else `wmr-gym-<$USER>`.
 pub fn default_server_name() -> String {
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find_map(|l| l.strip_prefix("Uid:"))
-                .and_then(|l| l.split_whitespace().next().map(str::to_owned))
-        });
+    let uid = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
+        s.lines().find_map(|l| l.strip_prefix("Uid:")).and_then(|l| l.split_whitespace().next().map(str::to_owned))
+    });
     match uid {
         Some(uid) => format!("wmr-gym-u{uid}"),
         None => {
@@ -99,11 +87,7 @@ impl ServiceNames {
             ServiceName::new(&format!("wmr-gym/{name}/{s}"))
                 .map_err(|e| anyhow!("invalid service name for '{name}': {e:?}"))
         };
-        Ok(Self {
-            rpc: mk("rpc")?,
-            wake: mk("wake")?,
-            done: mk("done")?,
-        })
+        Ok(Self { rpc: mk("rpc")?, wake: mk("wake")?, done: mk("done")? })
     }
 }
 
@@ -125,13 +109,7 @@ impl Limits {
 fn rpc_builder<S: Service>(
     node: &Node<S>,
     names: &ServiceNames,
-) -> iceoryx2::service::builder::request_response::Builder<
-    [u8],
-    RequestHeader,
-    [u8],
-    ResponseHeader,
-    S,
-> {
+) -> iceoryx2::service::builder::request_response::Builder<[u8], RequestHeader, [u8], ResponseHeader, S> {
     let align = Alignment::new(PAYLOAD_ALIGN).expect("PAYLOAD_ALIGN is a power of two");
     node.service_builder(&names.rpc)
         .request_response::<[u8], [u8]>()
@@ -147,8 +125,7 @@ pub fn create_rpc<S: Service>(
     node: &Node<S>,
     names: &ServiceNames,
     limits: Limits,
-) -> Result<RpcService<S>, iceoryx2::service::builder::request_response::RequestResponseCreateError>
-{
+) -> Result<RpcService<S>, iceoryx2::service::builder::request_response::RequestResponseCreateError> {
     rpc_builder(node, names)
         .max_servers(1)
         .max_clients(limits.max_clients)
@@ -187,14 +164,8 @@ pub fn event_service<S: Service>(
 }
 
 /// Opens an existing event service (client side).
-pub fn open_event<S: Service>(
-    node: &Node<S>,
-    name: &ServiceName,
-) -> anyhow::Result<EventService<S>> {
-    node.service_builder(name)
-        .event()
-        .open()
-        .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+pub fn open_event<S: Service>(node: &Node<S>, name: &ServiceName) -> anyhow::Result<EventService<S>> {
+    node.service_builder(name).event().open().map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
 }
 
 /// Creates a node with the given name; creating a node also removes stale resources of dead
@@ -204,8 +175,7 @@ pub fn open_event<S: Service>(
 /// would only confuse users) unless `IOX2_LOG_LEVEL` says otherwise.
 pub fn create_node<S: Service>(name: &str) -> anyhow::Result<Node<S>> {
     set_log_level_from_env_or(LogLevel::Error);
-    let node_name =
-        NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
+    let node_name = NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .create::<S>()
@@ -232,10 +202,7 @@ pub fn process_liveness(pid: u32) -> Liveness {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Ok(stat) => {
             // the state letter follows the parenthesised command name
-            match stat
-                .rsplit_once(')')
-                .and_then(|(_, rest)| rest.trim_start().chars().next())
-            {
+            match stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next()) {
                 Some('Z') | Some('X') | Some('x') => Liveness::Gone,
                 Some(_) => Liveness::Alive,
                 None => Liveness::Unknown,

@@ -31,11 +31,7 @@ impl AdaptiveSpin {
     /// A budget between `min` and `max`, starting at `max`. `max == 0` disables spinning.
     pub fn new(min: Duration, max: Duration) -> Self {
         let min = min.min(max);
-        Self {
-            budget: max,
-            min,
-            max,
-        }
+        Self { budget: max, min, max }
     }
 
     /// The current budget.
