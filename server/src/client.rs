@@ -532,3 +532,13 @@ impl Client {
         read(&h, resp.payload())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// The Python module releases the GIL while a call waits, which needs a `Send` client.
+    #[test]
+    fn client_is_send() {
+        fn assert_send<T: Send>() {}
+        assert_send::<super::Client>();
+    }
+}
