@@ -1,0 +1,334 @@
+//! End-to-end tests: the real `wmr-server` binary driven over iceoryx2 by the Rust client.
+
+use std::time::Duration;
+use wmr_e2e::{test_name, ServerProcess};
+use wmr_server::client::{Client, SessionInfo, StepBuffers};
+use wmr_server::wire::{Status, PROTOCOL_VERSION};
+
+const T: Duration = Duration::from_secs(10);
+
+struct Out {
+    obs: Vec<f32>,
+    reward: Vec<f32>,
+    applied: Vec<f32>,
+    terminated: Vec<u8>,
+    truncated: Vec<u8>,
+}
+
+impl Out {
+    fn new(s: &SessionInfo) -> Self {
+        Self {
+            obs: vec![0.0; s.n_envs * s.obs_dim],
+            reward: vec![0.0; s.n_envs],
+            applied: vec![0.0; 2 * s.n_envs],
+            terminated: vec![0; s.n_envs],
+            truncated: vec![0; s.n_envs],
+        }
+    }
+    fn bufs(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            applied: &mut self.applied,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+        }
+    }
+}
+
+#[test]
+fn ready_line_reset_step_round_trip_and_clean_shutdown() {
+    let name = test_name("roundtrip");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    assert_eq!(srv.ready_line, format!("ready {name} {PROTOCOL_VERSION}"));
+    let mut c = Client::connect(&name, T).unwrap();
+    assert_eq!(c.server_info().protocol, PROTOCOL_VERSION);
+    let s = c.open(3, serde_json::Value::Null).unwrap();
+    assert_eq!(s.n_envs, 3);
+    let spec = c.spec(&s).unwrap();
+    assert_eq!(spec.observation.len(), s.obs_dim);
+    assert_eq!(spec.action.len(), 2);
+    let mut obs0 = vec![0.0; 3 * s.obs_dim];
+    c.reset(&s, None, &[1, 2, 3], &[], &mut obs0).unwrap();
+    let mut out = Out::new(&s);
+    c.step(&s, &[0.5, 0.0, -0.5, 0.1, 0.0, 0.0], &[0, 1, 2], out.bufs()).unwrap();
+    assert_eq!(&out.applied[..2], &[0.5, 0.0]);
+    assert!(out.obs.iter().all(|v| v.is_finite()));
+    assert_ne!(out.obs, obs0);
+    // borrowed, zero-copy variant
+    let r0 = c.step_with(&s, |r| r.actions.fill(0.0), |v| v.reward[0]).unwrap();
+    assert!(r0.is_finite());
+    c.close(s).unwrap();
+    drop(c);
+    let (st, err) = srv.terminate(T).unwrap();
+    assert!(st.success(), "exit {st}: {err}");
+    // the name is free again: a new server starts on it
+    let again = ServerProcess::start(&name, &[]).unwrap();
+    again.terminate(T).unwrap();
+}
+
+#[test]
+fn second_server_on_a_served_name_is_refused() {
+    let name = test_name("second");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let e = ServerProcess::start(&name, &[]).err().expect("second server must fail");
+    let msg = e.to_string();
+    assert!(msg.contains("already serving") && msg.contains(&name), "{msg}");
+}
+
+#[test]
+fn bad_requests_get_named_errors_and_the_session_keeps_working() {
+    let name = test_name("bad");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(2, serde_json::Value::Null).unwrap();
+    let mut out = Out::new(&s);
+    // step before reset
+    let e = c.step(&s, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::NotReset), "{e}");
+    assert!(e.to_string().contains("before reset"), "{e}");
+    let mut obs = vec![0.0; 2 * s.obs_dim];
+    c.reset(&s, None, &[5, 6], &[], &mut obs).unwrap();
+    // NaN and inf actions
+    let e = c.step(&s, &[0.0, f32::NAN, 0.0, 0.0], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
+    assert!(e.to_string().contains("env 0"), "{e}");
+    let e = c.step(&s, &[0.0, 0.0, f32::INFINITY, 0.0], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::NonFinite), "{e}");
+    assert!(e.to_string().contains("env 1"), "{e}");
+    // unknown baseline mode
+    let e = c.step(&s, &[0.0; 4], &[0, 7], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadRequest), "{e}");
+    // wrong batch size (header says 3 envs for a session of 2)
+    let (h, p) = c.raw_call(5, s.id, 3, &[0u8; 27]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BatchSize);
+    assert!(String::from_utf8_lossy(&p).contains("3 envs"));
+    // right batch size, wrong payload length
+    let (h, _) = c.raw_call(5, s.id, 2, &[0u8; 5]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    // unknown request kind, unknown session
+    let (h, _) = c.raw_call(99, s.id, 0, &[]).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    let e = c.step(&SessionInfo { id: 999, ..s }, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::UnknownSession), "{e}");
+    // unknown reset option, unknown scenario, unknown config field
+    let e =
+        c.reset(&s, Some(&[0]), &[1], &[serde_json::json!({"bogus_option": 1})], &mut obs[..s.obs_dim]).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("bogus_option"), "{e}");
+    let e = c
+        .reset(&s, Some(&[1]), &[1], &[serde_json::json!({"scenario": "no-such-case"})], &mut obs[..s.obs_dim])
+        .unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("no-such-case"), "{e}");
+    let e = c.open(1, serde_json::json!({"no_such_field": 2})).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("no_such_field"), "{e}");
+    // garbage JSON
+    let (h, _) = c.raw_call(4, s.id, 0, b"{not json").unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::BadRequest);
+    // the session still works (env 1 needs a new reset after its refused one)
+    c.reset(&s, Some(&[1]), &[9], &[], &mut obs[..s.obs_dim]).unwrap();
+    c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs()).unwrap();
+    assert_eq!(out.applied, vec![0.1, 0.1, 0.1, 0.1]);
+}
+
+#[test]
+fn protocol_version_mismatch_is_refused_by_name() {
+    let name = test_name("version");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let opts = wmr_server::client::ConnectOptions { protocol: PROTOCOL_VERSION + 1, ..Default::default() };
+    let e = Client::connect_with(&name, opts).unwrap_err();
+    assert_eq!(e.status(), Some(Status::VersionMismatch), "{e}");
+    let msg = e.to_string();
+    assert!(msg.contains(&format!("version {}", PROTOCOL_VERSION + 1)), "{msg}");
+    assert!(msg.contains(&format!("version {PROTOCOL_VERSION}")), "{msg}");
+    // a well-versioned client is served normally
+    Client::connect(&name, T).unwrap();
+}
+
+fn episode(c: &mut Client, s: &SessionInfo, seed: u64, steps: usize) -> Vec<f32> {
+    let mut trace = vec![0.0; s.obs_dim];
+    c.reset(s, None, &[seed], &[], &mut trace).unwrap();
+    let mut out = Out::new(s);
+    for k in 0..steps {
+        let a = [((k % 7) as f32 / 7.0) - 0.5, 0.3];
+        c.step(s, &a, &[0], out.bufs()).unwrap();
+        trace.extend_from_slice(&out.obs);
+        trace.push(out.reward[0]);
+    }
+    trace
+}
+
+#[test]
+fn same_seed_same_episode_different_seed_different_episode() {
+    let name = test_name("seeds");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s1 = c.open(1, serde_json::Value::Null).unwrap();
+    let s2 = c.open(1, serde_json::Value::Null).unwrap();
+    let a = episode(&mut c, &s1, 42, 50);
+    let b = episode(&mut c, &s2, 42, 50);
+    let d = episode(&mut c, &s1, 43, 50);
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        "same seed must give a bit-identical episode"
+    );
+    assert_ne!(a, d, "different seeds must give different episodes");
+}
+
+#[test]
+fn sixty_four_concurrent_clients_are_all_served() {
+    let name = test_name("many");
+    let _srv = ServerProcess::start(&name, &["--max-clients", "80"]).unwrap();
+    let threads: Vec<_> = (0..64)
+        .map(|i| {
+            let name = name.clone();
+            std::thread::spawn(move || {
+                let mut c = Client::connect(&name, T).unwrap();
+                let s = c.open(2, serde_json::Value::Null).unwrap();
+                let mut obs = vec![0.0; 2 * s.obs_dim];
+                c.reset(&s, None, &[i, i + 1000], &[], &mut obs).unwrap();
+                let mut out = Out::new(&s);
+                for k in 0..40 {
+                    let a = [0.01 * k as f32, -0.5, 0.2, i as f32 / 64.0];
+                    c.step(&s, &a, &[0, 0], out.bufs()).unwrap();
+                    // each client gets its own answers back
+                    assert_eq!(out.applied, a.to_vec());
+                }
+                c.close(s).unwrap();
+            })
+        })
+        .collect();
+    for t in threads {
+        t.join().expect("client thread");
+    }
+    let c = Client::connect(&name, T).unwrap();
+    assert_eq!(c.server_info().free_envs, c.server_info().max_envs);
+}
+
+/// Polls `f` every 50 ms until it returns true; false if it never did within `limit`. Used
+/// for eventually-consistent reclaiming (a bound, not a timing assertion).
+fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    false
+}
+
+#[test]
+fn kill_9_of_a_client_frees_its_slots() {
+    use std::io::BufRead;
+    let name = test_name("killclient");
+    let _srv = ServerProcess::start(&name, &["--max-envs", "8"]).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_e2e-client"))
+        .args([&name, "8"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    assert!(line.starts_with("opened"), "{line:?}");
+    let mut c = Client::connect(&name, T).unwrap();
+    let e = c.open(1, serde_json::Value::Null).unwrap_err();
+    assert_eq!(e.status(), Some(Status::Capacity), "{e}");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        eventually(Duration::from_secs(20), || c.open(8, serde_json::Value::Null).is_ok()),
+        "the killed client's 8 env slots were never reclaimed"
+    );
+}
+
+#[test]
+fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
+    let name = test_name("killserver");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    srv.kill9();
+    // the client does not hang: the next call fails with ServerGone
+    let e = c.reset(&s, None, &[1], &[], &mut obs).unwrap_err();
+    assert!(matches!(e, wmr_server::client::ClientError::ServerGone(_)), "{e}");
+    // restart while the old client still holds the service, then after it is dropped
+    let srv2 = ServerProcess::start(&name, &[]).unwrap();
+    drop(c);
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    drop(c);
+    srv2.kill9();
+    let _srv3 = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+}
+
+#[test]
+fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
+    use std::collections::HashMap;
+    let out = std::process::Command::new(wmr_e2e::server_binary())
+        .args(["baseline", "--suite", "paper", "--controller", "both", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut offline: HashMap<(String, String), serde_json::Value> = HashMap::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let key = (v["scenario"].as_str().unwrap().to_string(), v["controller"].as_str().unwrap().to_string());
+        offline.insert(key, v);
+    }
+    assert_eq!(offline.len(), 16, "8 scenarios x 2 controllers");
+
+    let name = test_name("baselines");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let cases: Vec<(String, &str, u8)> = offline
+        .keys()
+        .map(|(s, k)| (s.clone(), if k == "pi" { "pi" } else { "stc" }, if k == "pi" { 1 } else { 2 }))
+        .collect();
+    let s = c.open(cases.len(), serde_json::Value::Null).unwrap();
+    let opts: Vec<_> =
+        cases.iter().map(|(sc, _, _)| serde_json::json!({"scenario": sc, "reference": "paper"})).collect();
+    let mut obs = vec![0.0; s.n_envs * s.obs_dim];
+    c.reset(&s, None, &vec![0; s.n_envs], &opts, &mut obs).unwrap();
+    let modes: Vec<u8> = cases.iter().map(|c| c.2).collect();
+    let actions = vec![0.0; 2 * s.n_envs];
+    let mut o = Out::new(&s);
+    let mut steps = 0;
+    loop {
+        c.step(&s, &actions, &modes, o.bufs()).unwrap();
+        steps += 1;
+        let ended = o.terminated.iter().filter(|&&t| t != 0).count();
+        if ended == s.n_envs {
+            break;
+        }
+        assert_eq!(ended, 0, "all paper episodes end together at tau (step {steps})");
+    }
+    let metrics = c.metrics(&s, None).unwrap();
+    let fields = [
+        "final_point_error_m",
+        "final_centre_error_m",
+        "final_orientation_error_deg",
+        "tracking_mse_m2",
+        "peak_v",
+        "peak_w",
+        "control_effort",
+        "direction",
+        "trajectory",
+    ];
+    for ((sc, k, _), m) in cases.iter().zip(metrics) {
+        let m = serde_json::to_value(m.expect("metrics after the episode")).unwrap();
+        let off = &offline[&(sc.clone(), k.to_string())];
+        for f in fields {
+            assert_eq!(m[f], off[f], "{sc} {k}: field {f}");
+        }
+    }
+}
