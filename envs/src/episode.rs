@@ -34,6 +34,10 @@ pub struct Episode {
     pub n: usize,
     pub dt: f64,
     final_pose: Option<Pose>,
+    /// z^d(t_k) and dz^d(t_k)/dt, evaluated once per instant (the step hot path reads it twice).
+    zd: (Vector2<f64>, Vector2<f64>),
+    /// Virtual point (2) of the true pose at t_k.
+    z: Vector2<f64>,
 }
 
 impl Episode {
@@ -45,8 +49,9 @@ impl Episode {
         let disturbance = scenario.disturbance.realise(&mut rng);
         let plant = Plant::new(scenario.start, disturbance);
         let mut acc = MetricsAccumulator::default();
-        let (zd, _) = plan.eval(0.0);
-        acc.track(&virtual_point(&plant.pose, plan.direction, plan.l), &zd);
+        let zd = plan.eval(0.0);
+        let z = virtual_point(&plant.pose, plan.direction, plan.l);
+        acc.track(&z, &zd.0);
         let measured = scenario.noise.measure(&plant.pose, &mut rng);
         Ok(Self {
             plan,
@@ -59,6 +64,8 @@ impl Episode {
             n: step_count(scenario.tau, scenario.dt),
             dt: scenario.dt,
             final_pose: None,
+            zd,
+            z,
         })
     }
 
@@ -73,8 +80,31 @@ impl Episode {
     }
 
     /// z^d(t_k) and dz^d(t_k)/dt.
+    #[inline]
     pub fn reference(&self) -> (Vector2<f64>, Vector2<f64>) {
-        self.plan.eval(self.t())
+        self.zd
+    }
+
+    /// Virtual point (2) of the true pose at t_k.
+    #[inline]
+    pub fn point(&self) -> Vector2<f64> {
+        self.z
+    }
+
+    /// Virtual point (2) of the measured pose at t_k (the true one when there is no noise).
+    #[inline]
+    pub fn measured_point(&self) -> Vector2<f64> {
+        if self.noise.is_zero() {
+            self.z
+        } else {
+            virtual_point(&self.measured, self.plan.direction, self.plan.l)
+        }
+    }
+
+    /// True when the measurement is exact (no sensor noise).
+    #[inline]
+    pub fn exact_measurement(&self) -> bool {
+        self.noise.is_zero()
     }
 
     /// The command a baseline controller gives at this instant from the measured pose.
@@ -98,9 +128,10 @@ impl Episode {
         self.acc.command(v, w, self.dt, self.k < self.n, self.k >= self.n);
         self.plant.step(v, w, self.dt);
         self.k += 1;
+        self.zd = self.plan.eval(self.t());
+        self.z = virtual_point(&self.plant.pose, self.plan.direction, self.plan.l);
         if self.k <= self.n {
-            let (zd, _) = self.reference();
-            self.acc.track(&virtual_point(&self.plant.pose, self.plan.direction, self.plan.l), &zd);
+            self.acc.track(&self.z, &self.zd.0);
         }
         if self.k == self.n {
             self.final_pose = Some(self.plant.pose);

@@ -22,12 +22,11 @@ pub use config::{RewardWeights, TaskConfig};
 pub use options::{DisturbanceOption, ResetOptions};
 pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 
-use crate::angle::wrap;
 use crate::controller::{ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains};
 use crate::episode::Episode;
 use crate::metrics::RunMetrics;
 use crate::reference::{PlanError, PlanLimits};
-use crate::robot::{virtual_point, Pose};
+use crate::robot::Pose;
 use crate::scenario::{self, Scenario};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -119,6 +118,8 @@ pub struct PoseEnv {
     pi: Controller,
     stc: Controller,
     applied: [f64; 2],
+    /// sin and cos of the goal heading, fixed per episode (the goal frame of the observation).
+    goal_sc: (f64, f64),
     ended: bool,
     left_arena: bool,
     metrics: Option<EpisodeMetrics>,
@@ -136,6 +137,7 @@ impl PoseEnv {
             cfg,
             episode: None,
             applied: [0.0; 2],
+            goal_sc: (0.0, 1.0),
             ended: false,
             left_arena: false,
             metrics: None,
@@ -213,6 +215,7 @@ impl PoseEnv {
         let s = self.scenario_for(seed, opts)?;
         let mode = opts.reference.unwrap_or(self.cfg.reference);
         let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
+        self.goal_sc = ep.plan.goal.theta.sin_cos();
         self.episode = Some(ep);
         self.pi.reset();
         self.stc.reset();
@@ -220,7 +223,9 @@ impl PoseEnv {
         self.ended = false;
         self.left_arena = false;
         self.metrics = None;
-        self.write_obs(obs);
+        let ep = self.episode.as_ref().expect("just set");
+        let heading = (ep.measured.theta - ep.plan.goal.theta).sin_cos();
+        self.write_obs(obs, heading);
         Ok(())
     }
 
@@ -253,18 +258,20 @@ impl PoseEnv {
         let pose = ep.plant.pose;
         let goal = ep.plan.goal;
         let dist = (pose.position() - goal.position()).norm();
-        let e = wrap(pose.theta - goal.theta);
+        let heading = (pose.theta - goal.theta).sin_cos(); // of the true pose (reward)
         let left = dist > self.cfg.arena_radius;
         let terminated = ep.done() || left;
-        let mut r = reward::dense(&self.cfg.reward, dist, e, a, ep.dt, ep.plan.tau);
+        let mut r = reward::dense(&self.cfg.reward, dist, heading.1, a, ep.dt, ep.plan.tau);
         if terminated {
-            r += reward::terminal(&self.cfg.reward, dist, e, left);
+            r += reward::terminal(&self.cfg.reward, dist, heading.1, left);
             let m = ep.metrics().unwrap_or_else(|| ep.metrics_now());
             self.metrics = Some(EpisodeMetrics::new(&m, ep, left));
             self.ended = true;
             self.left_arena = left;
         }
-        self.write_obs(obs);
+        let measured_heading =
+            if ep.exact_measurement() { heading } else { (ep.measured.theta - goal.theta).sin_cos() };
+        self.write_obs(obs, measured_heading);
         Ok(StepOutcome { reward: r as f32, terminated, truncated: false, applied: [a[0] as f32, a[1] as f32] })
     }
 
@@ -280,26 +287,26 @@ impl PoseEnv {
         Ok(())
     }
 
-    fn write_obs(&self, obs: &mut [f32]) {
+    /// Writes the observation of the measured pose; `heading` is sin/cos of its heading error.
+    fn write_obs(&self, obs: &mut [f32], heading: (f64, f64)) {
         let ep = self.episode.as_ref().expect("reset");
         let m = ep.measured;
         let g = ep.plan.goal;
-        let (s, c) = g.theta.sin_cos();
+        let (s, c) = self.goal_sc;
         let to_goal = |dx: f64, dy: f64| (c * dx + s * dy, -s * dx + c * dy);
         let pb = f64::from(spec::position_bound(&self.cfg));
         let (xg, yg) = to_goal(m.x - g.x, m.y - g.y);
-        let e = m.theta - g.theta;
         let ttg = ((ep.plan.tau - ep.t()) / ep.plan.tau).clamp(0.0, 1.0);
         obs[0] = xg.clamp(-pb, pb) as f32;
         obs[1] = yg.clamp(-pb, pb) as f32;
-        obs[2] = e.cos() as f32;
-        obs[3] = e.sin() as f32;
+        obs[2] = heading.1 as f32;
+        obs[3] = heading.0 as f32;
         obs[4] = ttg as f32;
         obs[5] = self.applied[0].clamp(-1.0, 1.0) as f32;
         obs[6] = self.applied[1].clamp(-1.0, 1.0) as f32;
         if self.cfg.include_reference {
             let (zd, dzd) = ep.reference();
-            let z = virtual_point(&m, ep.plan.direction, ep.plan.l);
+            let z = ep.measured_point();
             let (rx, ry) = to_goal(zd.x - z.x, zd.y - z.y);
             let (vx, vy) = to_goal(dzd.x, dzd.y);
             let vb = f64::from(spec::REF_SPEED_BOUND);

@@ -13,14 +13,14 @@
 
 use super::config::RewardWeights;
 
-/// Dense reward of one step.
+/// Dense reward of one step; `cos_e` is the cosine of the heading error.
 #[inline]
-pub fn dense(w: &RewardWeights, dist: f64, heading_error: f64, a: [f64; 2], dt: f64, tau: f64) -> f64 {
-    -(dt / tau) * (w.position * dist + w.heading * (1.0 - heading_error.cos()) + w.effort * (a[0] * a[0] + a[1] * a[1]))
+pub fn dense(w: &RewardWeights, dist: f64, cos_e: f64, a: [f64; 2], dt: f64, tau: f64) -> f64 {
+    -(dt / tau) * (w.position * dist + w.heading * (1.0 - cos_e) + w.effort * (a[0] * a[0] + a[1] * a[1]))
 }
 
 /// Terminal reward at the final step.
 #[inline]
-pub fn terminal(w: &RewardWeights, dist: f64, heading_error: f64, left_arena: bool) -> f64 {
-    -w.terminal * (w.position * dist + w.heading * (1.0 - heading_error.cos())) - if left_arena { w.exit } else { 0.0 }
+pub fn terminal(w: &RewardWeights, dist: f64, cos_e: f64, left_arena: bool) -> f64 {
+    -w.terminal * (w.position * dist + w.heading * (1.0 - cos_e)) - if left_arena { w.exit } else { 0.0 }
 }
