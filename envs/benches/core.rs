@@ -54,6 +54,29 @@ fn main() {
         "task env step (agent action, observation written): {:.0} ns/step (median of 7 episodes)",
         median(per_step)
     );
+    for n in [1024usize, 4096] {
+        let mut envs: Vec<PoseEnv> = (0..n).map(|_| PoseEnv::new(TaskConfig::default()).unwrap()).collect();
+        let d = envs[0].obs_dim();
+        let mut out = vec![0.0f32; n * d];
+        for (i, e) in envs.iter_mut().enumerate() {
+            e.reset(i as u64, &ResetOptions::default(), &mut out[i * d..(i + 1) * d]).unwrap();
+        }
+        let mut per_step = Vec::new();
+        for _ in 0..7 {
+            let t = Instant::now();
+            for _ in 0..50 {
+                for (i, e) in envs.iter_mut().enumerate() {
+                    let o = &mut out[i * d..(i + 1) * d];
+                    if e.step(Action::Agent([0.3, -0.2]), o).unwrap().terminated {
+                        e.reset(i as u64, &ResetOptions::default(), o).unwrap();
+                    }
+                }
+            }
+            per_step.push(t.elapsed().as_secs_f64() * 1e9 / (50 * n) as f64);
+        }
+        let ns = median(per_step);
+        println!("task env step in a batch of {n} (one thread): {ns:.0} ns/env-step = {:.2e} env-steps/s", 1e9 / ns);
+    }
     let mut resets = Vec::new();
     for seed in 0..50 {
         let t = Instant::now();
