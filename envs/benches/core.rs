@@ -54,7 +54,7 @@ fn main() {
         "task env step (agent action, observation written): {:.0} ns/step (median of 7 episodes)",
         median(per_step)
     );
-    for n in [1024usize, 4096] {
+    for n in [64usize, 1024, 4096] {
         let mut envs: Vec<PoseEnv> = (0..n).map(|_| PoseEnv::new(TaskConfig::default()).unwrap()).collect();
         let d = envs[0].obs_dim();
         let mut out = vec![0.0f32; n * d];
