@@ -1,0 +1,147 @@
+"""A whole benchmark: every policy on every suite, then the table, the files and the plots."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from . import records as rec
+from .policies import Policy
+from .runner import EpisodeResult, EpisodeVectorEnv, run_policy
+from .suites import Suite
+from .table import episode_table, suite_header, summary_table
+
+#: Velocity limits of the benchmark sessions (the task's defaults; the baselines stay far
+#: below them on the paper's cases, so those runs match the unsaturated offline baseline).
+V_MAX, W_MAX = 1.0, 3.0
+#: Suites with at most this many episodes also get a per-episode table.
+EPISODE_TABLE_MAX = 16
+
+
+@dataclass
+class Benchmark:
+    """Results of :func:`run_benchmark`: records in (suite, policy, episode) order."""
+
+    suites: list[Suite]
+    policies: list[Policy]
+    tolerance_cm: float
+    tolerance_deg: float
+    seed: int
+    results: dict[tuple[str, str], list[EpisodeResult]] = field(default_factory=dict)
+    records: list[dict[str, Any]] = field(default_factory=list)
+
+    def records_of(self, suite: str, policy: str | None = None) -> list[dict[str, Any]]:
+        """The records of one suite (and policy)."""
+        return [r for r in self.records if r["suite"] == suite and (policy is None or r["policy"] == policy)]
+
+    def summaries(self) -> list[dict[str, Any]]:
+        """One :func:`records.summarise` entry per (suite, policy), with their names."""
+        return [
+            {"suite": s.name, "policy": p.name, **rec.summarise(self.records_of(s.name, p.name))}
+            for s in self.suites
+            for p in self.policies
+        ]
+
+    def meta(self) -> dict[str, Any]:
+        """What defines the run (no timings, so the files are reproducible)."""
+        return {
+            "wmr_gym": __version__,
+            "seed": self.seed,
+            "tolerance_cm": self.tolerance_cm,
+            "tolerance_deg": self.tolerance_deg,
+            "v_max": V_MAX,
+            "w_max": W_MAX,
+            "success": "final centre error < tolerance_cm and |final orientation error| < tolerance_deg, arena not left",
+            "success_point": "the same with the final virtual point error instead of the centre error",
+            "suites": [
+                {
+                    "name": s.name,
+                    "description": s.description,
+                    "episodes": len(s.episodes),
+                    "reference": s.reference,
+                    "control_period_s": s.control_period,
+                    "tau_s": s.tau,
+                }
+                for s in self.suites
+            ],
+            "policies": [{"name": p.name, "kind": p.kind, "source": p.source} for p in self.policies],
+        }
+
+    def report(self) -> str:
+        """The terminal table: per suite a header, the summary and (small suites) every episode."""
+        parts = []
+        for s in self.suites:
+            parts.append(suite_header(s, self.tolerance_cm, self.tolerance_deg))
+            parts.append(
+                summary_table([(p.name, rec.summarise(self.records_of(s.name, p.name))) for p in self.policies])
+            )
+            if len(s.episodes) <= EPISODE_TABLE_MAX:
+                rows = [r for e in s.episodes for r in self.records_of(s.name) if r["episode"] == e.index]
+                parts.append(episode_table(rows))
+            parts.append("")
+        return "\n".join(parts)
+
+
+def run_benchmark(
+    suites: list[Suite],
+    policies: list[Policy],
+    *,
+    tolerance_cm: float = 5.0,
+    tolerance_deg: float = 5.0,
+    seed: int = 0,
+    num_envs: int = 64,
+    backend: str = "server",
+    server_name: str | None = None,
+    trace_episodes: int = 8,
+    progress: bool = True,
+) -> Benchmark:
+    """Runs every policy on every suite; each suite uses one vector env of its own.
+
+    The first `trace_episodes` episodes of each suite (all eight of ``paper``) are traced for
+    the plots. A tqdm bar counts env steps when `progress` and the run takes over a second.
+    """
+    from tqdm import tqdm
+
+    bench = Benchmark(suites, policies, tolerance_cm, tolerance_deg, seed)
+    total = sum(s.total_steps for s in suites) * len(policies)
+    with tqdm(total=total, unit="step", unit_scale=True, delay=1.0, disable=not progress, dynamic_ncols=True) as bar:
+        for s in suites:
+            k = max(1, min(num_envs, len(s.episodes)))
+            venv = EpisodeVectorEnv(
+                k, backend=backend, server_name=server_name, v_max=V_MAX, w_max=W_MAX, **s.config
+            )
+            try:
+                for p in policies:
+                    bar.set_description(f"{s.name}/{p.name}")
+                    res = run_policy(
+                        p, s, venv, v_max=V_MAX, w_max=W_MAX,
+                        trace_episodes=max(trace_episodes, len(s.episodes) if s.name == "paper" else 0),
+                        on_steps=bar.update,
+                    )
+                    bench.results[(s.name, p.name)] = res
+                    bench.records.extend(rec.make_record(s.name, p.name, r, tolerance_cm, tolerance_deg) for r in res)
+            finally:
+                venv.close()
+    return bench
+
+
+def write_outputs(bench: Benchmark, out: Path, *, plots: bool = True) -> list[Path]:
+    """Writes ``episodes.csv``, ``episodes.json``, ``table.txt`` and (with `plots`) the PNGs."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = [out / "episodes.csv", out / "episodes.json", out / "table.txt"]
+    rec.write_csv(written[0], bench.records)
+    rec.write_json(written[1], bench.meta(), bench.records, bench.summaries())
+    written[2].write_text(bench.report() + "\n", encoding="utf-8")
+    if plots:
+        from .figures import write_figures
+
+        written.extend(write_figures(bench, out / "plots"))
+    return written
+
+
+def load_json(path: Path) -> dict[str, Any]:
+    """Reads an ``episodes.json`` written by :func:`write_outputs`."""
+    return json.loads(path.read_text(encoding="utf-8"))
