@@ -1,0 +1,134 @@
+"""Training callbacks: a tqdm progress bar, and periodic evaluation on a fixed benchmark suite.
+
+SB3's own ``progress_bar=True`` needs ``rich``; this bar needs only tqdm. The evaluation runs
+the benchmark runner (the same code and metrics as ``wmr-benchmark``) on a fixed seeded suite,
+so evaluations are comparable over the run and with the final table, and keeps the best model.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from ..benchmark.policies import Policy
+from ..benchmark.records import make_record, summarise
+from ..benchmark.runner import EpisodeVectorEnv, run_policy
+from ..benchmark.suites import Suite
+
+
+class ProgressBar(BaseCallback):
+    """A tqdm bar over the training timesteps; shows the last evaluation as its postfix."""
+
+    def __init__(self, total: int, enabled: bool = True) -> None:
+        super().__init__()
+        self.total, self.enabled = total, enabled
+        self.bar: Any = None
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=self.total, unit="step", unit_scale=True, disable=not self.enabled, dynamic_ncols=True)
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def set_postfix(self, text: str) -> None:
+        """Shows `text` beside the bar."""
+        if self.bar is not None:
+            self.bar.set_postfix_str(text)
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+class TimeBudget(BaseCallback):
+    """Stops training once `seconds` of wall time have passed since training started."""
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds = seconds
+        self._t0 = time.perf_counter()
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        return time.perf_counter() - self._t0 < self.seconds
+
+
+class SuiteEval(BaseCallback):
+    """Every `every` timesteps, runs the model on `suite` and logs success and errors.
+
+    Rows go to `log_path` (CSV: timesteps, wall time, success rate, centre and orientation
+    error statistics); the model with the best (success rate, -median centre error) is saved
+    to `best_path`. `venv` must match the training env's config.
+    """
+
+    FIELDS = ("timesteps", "wall_s", "success_rate", "centre_cm_mean", "centre_cm_median", "orient_deg_median", "left_arena")
+
+    def __init__(
+        self,
+        suite: Suite,
+        venv: EpisodeVectorEnv,
+        *,
+        every: int,
+        v_max: float,
+        w_max: float,
+        tolerance_cm: float,
+        tolerance_deg: float,
+        log_path: Path,
+        best_path: Path,
+        progress: ProgressBar | None = None,
+    ) -> None:
+        super().__init__()
+        self.suite, self.venv, self.every = suite, venv, every
+        self.v_max, self.w_max = v_max, w_max
+        self.tol = (tolerance_cm, tolerance_deg)
+        self.log_path, self.best_path, self.progress = log_path, best_path, progress
+        self.rows: list[dict[str, Any]] = []
+        self.best: tuple[float, float] | None = None
+        self._next = every
+        self._t0 = time.perf_counter()
+
+    def _on_training_start(self) -> None:
+        self._t0 = time.perf_counter()
+        with self.log_path.open("w", newline="") as f:
+            csv.writer(f).writerow(self.FIELDS)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.every
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict[str, Any]:
+        """Runs the evaluation now; returns and logs its row."""
+        policy = Policy("model", "sb3", self.model)
+        res = run_policy(policy, self.suite, self.venv, v_max=self.v_max, w_max=self.w_max)
+        s = summarise([make_record(self.suite.name, "model", r, *self.tol) for r in res])
+        row = {
+            "timesteps": self.num_timesteps,
+            "wall_s": round(time.perf_counter() - self._t0, 1),
+            "success_rate": s["success_rate"],
+            "centre_cm_mean": s["centre_cm"]["mean"],
+            "centre_cm_median": s["centre_cm"]["median"],
+            "orient_deg_median": s["orient_deg"]["median"],
+            "left_arena": s["left_arena"],
+        }
+        self.rows.append(row)
+        with self.log_path.open("a", newline="") as f:
+            csv.writer(f).writerow([row[k] for k in self.FIELDS])
+        score = (row["success_rate"], -row["centre_cm_median"])
+        if self.best is None or score > self.best:
+            self.best = score
+            self.model.save(str(self.best_path))
+        if self.progress is not None:
+            self.progress.set_postfix(
+                f"eval ok {100 * row['success_rate']:.0f}% centre med {row['centre_cm_median']:.1f} cm"
+            )
+        return row
