@@ -163,7 +163,7 @@ def summary_figure(path: Path, per_policy: Sequence[tuple[str, list[dict[str, An
         ax.set_title(label, fontsize=9)
         ax.grid(True, axis="y", alpha=0.3, which="both")
         ax.tick_params(axis="x", labelrotation=30, labelsize=8)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(f"{title}  (log scale, values below 1e-6 drawn at 1e-6; whiskers 5-95 %)", fontsize=10)
     return _save(fig, path)
 
 
