@@ -88,3 +88,19 @@ def test_ppo_is_detected_and_junk_is_refused(tmp_path: Path, backend: str) -> No
     (tmp_path / "junk.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="ALGO:PATH"):
         detect_algorithm(tmp_path / "junk.zip")
+
+
+def test_a_model_for_other_observations_is_refused(tmp_path: Path, backend: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from stable_baselines3 import PPO
+
+    from wmr_gym.sb3 import SB3VecEnv
+
+    env = SB3VecEnv(1, backend=backend, tau=2.0, control_period=0.1, include_reference=False)
+    try:
+        PPO("MlpPolicy", env, n_steps=64, batch_size=64, device="cpu").save(str(tmp_path / "small"))
+    finally:
+        env.close()
+    args = ["--suite", "random", "--episodes", "1", "--policy", str(tmp_path / "small.zip"), "--tau", "2",
+            "--control-period", "0.1", "--backend", backend, "--out", str(tmp_path / "o"), "--no-progress"]
+    assert bench_cli.main(args) == 1
+    assert "shape (7,)" in capsys.readouterr().err

@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import WmrError
 from .policies import BUILTIN, resolve_all
 from .run import run_benchmark, write_outputs
 from .suites import SUITE_NAMES, build_suite, expand
@@ -73,11 +74,15 @@ def main(argv: list[str] | None = None) -> int:
     for p in policies:
         _warn_config(p.name, p.meta, suites)
     started = time.perf_counter()
-    bench = run_benchmark(
-        suites, policies, tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg, seed=args.seed,
-        num_envs=args.num_envs, backend=args.backend, server_name=args.server_name,
-        trace_episodes=args.trace_episodes, progress=not args.no_progress,
-    )
+    try:
+        bench = run_benchmark(
+            suites, policies, tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg, seed=args.seed,
+            num_envs=args.num_envs, backend=args.backend, server_name=args.server_name,
+            trace_episodes=args.trace_episodes, progress=not args.no_progress,
+        )
+    except (ValueError, WmrError) as e:
+        print(f"wmr-benchmark: {e}", file=sys.stderr)
+        return 1
     elapsed = time.perf_counter() - started
     print(bench.report())
     files = write_outputs(bench, args.out, plots=not args.no_plots)

@@ -51,6 +51,17 @@ class Policy:
         if self.kind == "random":
             self._rngs = [np.random.default_rng([self.seed, e.seed]) for e in episodes]
 
+    def check(self, observation_space: Any) -> None:
+        """Raises ``ValueError`` when a learned model expects another observation shape than
+        the env serves (e.g. trained with ``include_reference=False``)."""
+        space = getattr(self.predictor, "observation_space", None)
+        if space is not None and not isinstance(self.predictor, ServerBaseline):
+            if tuple(space.shape) != tuple(observation_space.shape):
+                raise ValueError(
+                    f"policy {self.name}: the model takes observations of shape {tuple(space.shape)}, "
+                    f"the benchmark env serves {tuple(observation_space.shape)} (its training config differs)"
+                )
+
     def act(self, obs: NDArray[np.float32]) -> Any:
         """The batch of actions for `obs` (deterministic for learned models)."""
         k = obs.shape[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -107,24 +108,24 @@ def run_benchmark(
 
     bench = Benchmark(suites, policies, tolerance_cm, tolerance_deg, seed)
     total = sum(s.total_steps for s in suites) * len(policies)
-    with tqdm(total=total, unit="step", unit_scale=True, delay=1.0, disable=not progress, dynamic_ncols=True) as bar:
+    bar = tqdm(total=total, unit="step", unit_scale=True, delay=1.0, disable=not progress, dynamic_ncols=True)
+    # Every env stays open until the end, so a server started for the first keeps serving.
+    with bar, contextlib.ExitStack() as envs:
         for s in suites:
             k = max(1, min(num_envs, len(s.episodes)))
             venv = EpisodeVectorEnv(
                 k, backend=backend, server_name=server_name, v_max=V_MAX, w_max=W_MAX, **s.config
             )
-            try:
-                for p in policies:
-                    bar.set_description(f"{s.name}/{p.name}")
-                    res = run_policy(
-                        p, s, venv, v_max=V_MAX, w_max=W_MAX,
-                        trace_episodes=max(trace_episodes, len(s.episodes) if s.name == "paper" else 0),
-                        on_steps=bar.update,
-                    )
-                    bench.results[(s.name, p.name)] = res
-                    bench.records.extend(rec.make_record(s.name, p.name, r, tolerance_cm, tolerance_deg) for r in res)
-            finally:
-                venv.close()
+            envs.callback(venv.close)
+            for p in policies:
+                bar.set_description(f"{s.name}/{p.name}")
+                res = run_policy(
+                    p, s, venv, v_max=V_MAX, w_max=W_MAX,
+                    trace_episodes=max(trace_episodes, len(s.episodes) if s.name == "paper" else 0),
+                    on_steps=bar.update,
+                )
+                bench.results[(s.name, p.name)] = res
+                bench.records.extend(rec.make_record(s.name, p.name, r, tolerance_cm, tolerance_deg) for r in res)
     return bench
 
 

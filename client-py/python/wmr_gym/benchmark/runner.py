@@ -85,6 +85,7 @@ def run_policy(
     episodes done at each step (for a progress bar). `v_max`/`w_max` turn the applied,
     normalised command back into m/s and rad/s for traces.
     """
+    policy.check(venv.single_observation_space)
     k = venv.num_envs
     results: list[EpisodeResult] = []
     for batch in _batches(suite.episodes, k):
@@ -108,7 +109,7 @@ def _run_batch(
 ) -> list[EpisodeResult]:
     obs, infos = venv.reset_episodes(episodes)
     policy.begin(episodes)
-    traced = [i for i in range(min(m, max(n_trace, 0)))]
+    traced = list(range(min(m, max(n_trace, 0))))
     rows: dict[int, list[NDArray[np.float64]]] = {i: [] for i in traced}
     metrics: dict[int, dict[str, Any]] = {}
     scale = np.array([v_max, w_max])
