@@ -13,6 +13,15 @@ from .run import run_benchmark, write_outputs
 from .suites import SUITE_NAMES, build_suite, expand
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows defaults, except where there is none (the help then says what applies)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None:
+            return action.help or ""
+        return super()._get_help_string(action) or ""
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser (also used by ``wmr_gym.train`` for its closing benchmark)."""
     p = argparse.ArgumentParser(
@@ -22,7 +31,7 @@ def parser() -> argparse.ArgumentParser:
             "identical seeded episodes of the wmr-gym pose-regulation task; print a table and write "
             "episodes.csv, episodes.json, table.txt and plots/*.png."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_Help,
     )
     p.add_argument(
         "--suite", action="append", choices=[*SUITE_NAMES, "all"], metavar="NAME",
@@ -32,7 +41,7 @@ def parser() -> argparse.ArgumentParser:
         "--policy", action="append", metavar="NAME|PATH",
         help=f"policy, repeatable: {', '.join(BUILTIN)}, a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)",
     )
-    p.add_argument("--episodes", type=int, default=100, help="episodes of each random-start suite")
+    p.add_argument("--episodes", type=int, default=100, help="episodes of each random-start suite (paper: always 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of starts, goals, disturbance draws and random actions")
     p.add_argument("--out", type=Path, default=Path("out/benchmark"), help="output directory")
     p.add_argument("--tolerance-cm", type=float, default=5.0, help="success: final centre error below this")
@@ -47,7 +56,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--num-envs", type=int, default=64, help="episodes stepped together per server round trip")
     p.add_argument("--trace-episodes", type=int, default=8, help="episodes per suite traced for path plots")
     p.add_argument("--backend", choices=["server", "local"], default="server", help="server (shared memory) or local (in-process)")
-    p.add_argument("--server-name", default=None, help="server to attach to (default: per-user name, started if absent)")
+    p.add_argument("--server-name", default=None, help="server name to attach to, started if none answers (default: per-user name)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

@@ -23,6 +23,7 @@ from ..benchmark.policies import Policy, load_model, meta_path, resolve
 from ..benchmark.run import V_MAX, W_MAX, run_benchmark, write_outputs
 from ..benchmark.runner import EpisodeVectorEnv
 from ..benchmark.suites import build_suite
+from ..benchmark.cli import _Help
 from .algos import ALGOS, make_model, parse_hyper
 from .callbacks import ProgressBar, SuiteEval, TimeBudget
 
@@ -32,32 +33,32 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="wmr-train",
         description="Train an SB3 policy on the wmr-gym pose-regulation task and benchmark it beside PI and STC.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_Help,
     )
-    p.add_argument("--algo", choices=ALGOS, default="sac")
+    p.add_argument("--algo", choices=ALGOS, default="sac", help="SB3 algorithm")
     p.add_argument("--timesteps", type=int, default=100_000, help="environment steps to train for")
     p.add_argument("--num-envs", type=int, default=8, help="envs of the training vector env")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the model, the training episodes and the benchmark")
     p.add_argument("--control-period", type=float, default=0.05, help="control period of training and evaluation, s")
     p.add_argument("--tau", type=float, default=30.0, help="horizon tau, s")
     p.add_argument("--reference", choices=["paper", "centre"], default="centre", help="reference in the observation")
     p.add_argument("--start-half-width", type=float, default=5.0, help="random starts in goal + [-h, h]^2, m")
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="algorithm keyword argument, repeatable")
     p.add_argument("--eval-every", type=int, default=None, help="timesteps between evaluations (default: timesteps / 10)")
-    p.add_argument("--eval-episodes", type=int, default=32)
+    p.add_argument("--eval-episodes", type=int, default=32, help="episodes of each evaluation (fixed random suite, seed + 1)")
     p.add_argument("--benchmark-episodes", type=int, default=100, help="episodes of the closing random-suite benchmark")
-    p.add_argument("--tolerance-cm", type=float, default=5.0)
-    p.add_argument("--tolerance-deg", type=float, default=5.0)
-    p.add_argument("--out", type=Path, default=Path("out/train"))
-    p.add_argument("--backend", choices=["server", "local"], default="server")
-    p.add_argument("--server-name", default=None)
+    p.add_argument("--tolerance-cm", type=float, default=5.0, help="success: final centre error below this")
+    p.add_argument("--tolerance-deg", type=float, default=5.0, help="success: |final orientation error| below this")
+    p.add_argument("--out", type=Path, default=Path("out/train"), help="output directory")
+    p.add_argument("--backend", choices=["server", "local"], default="server", help="server (shared memory) or local (in-process)")
+    p.add_argument("--server-name", default=None, help="server name to attach to, started if none answers")
     p.add_argument(
         "--threads", type=int, default=1,
         help="torch threads; 1 is fastest for these small networks on a 2-core machine (0: torch's choice)",
     )
     p.add_argument("--time-budget-min", type=float, default=None, help="stop training after this many minutes")
     p.add_argument("--no-plots", action="store_true", help="no PNGs from the closing benchmark")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
 
