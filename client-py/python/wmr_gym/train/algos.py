@@ -4,6 +4,12 @@ Defaults (every one can be overridden with ``--hyper KEY=VALUE``): a 256x256 MLP
 (episodes of 600 steps at 50 ms; the dense reward already pays for arriving early and staying),
 SAC and TD3 with a replay buffer of 1M and 1000 random steps first, PPO with 8 x 256-step
 rollouts per update.
+
+SAC starts its automatically tuned entropy coefficient at 0.001 instead of SB3's 1.0: the
+task's dense reward is a time average, about -(dt / tau) * 4 = -0.007 per step at 4 m and
+50 ms, so with alpha = 1 the entropy bonus outweighs it a hundredfold and the policy stays
+near-random until alpha has decayed (a first 100k-step run with alpha from 1.0 did worse than
+standing still). The tuning still raises alpha when the entropy falls below its target.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ def defaults(algo: str, num_envs: int) -> dict[str, Any]:
     """The default keyword arguments of `algo` for a vector env of `num_envs`."""
     common: dict[str, Any] = {"gamma": 0.99, "policy_kwargs": {"net_arch": [256, 256]}}
     if algo == "sac":
-        return {**common, "learning_starts": 1000, "batch_size": 256, "buffer_size": 1_000_000}
+        return {**common, "learning_starts": 1000, "batch_size": 256, "buffer_size": 1_000_000, "ent_coef": "auto_0.001"}
     if algo == "td3":
         return {**common, "learning_starts": 1000, "batch_size": 256, "buffer_size": 1_000_000}
     if algo == "ppo":
