@@ -36,6 +36,22 @@ def parse_hyper(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def parse_config(items: list[str]) -> dict[str, Any]:
+    """``KEY=JSON`` strings to task-config entries (validated by the server when the env opens)."""
+    import json
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"--config wants KEY=JSON, got {item!r}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"--config {key}: not JSON ({e})") from e
+    return out
+
+
 def defaults(algo: str, num_envs: int) -> dict[str, Any]:
     """The default keyword arguments of `algo` for a vector env of `num_envs`."""
     common: dict[str, Any] = {"gamma": 0.99, "policy_kwargs": {"net_arch": [256, 256]}}

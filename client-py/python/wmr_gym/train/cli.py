@@ -24,7 +24,7 @@ from ..benchmark.run import V_MAX, W_MAX, run_benchmark, write_outputs
 from ..benchmark.runner import EpisodeVectorEnv
 from ..benchmark.suites import build_suite
 from ..benchmark.cli import _Help
-from .algos import ALGOS, make_model, parse_hyper
+from .algos import ALGOS, make_model, parse_config, parse_hyper
 from .callbacks import ProgressBar, SuiteEval, TimeBudget
 
 
@@ -43,6 +43,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--tau", type=float, default=30.0, help="horizon tau, s")
     p.add_argument("--reference", choices=["paper", "centre"], default="centre", help="reference in the observation")
     p.add_argument("--start-half-width", type=float, default=5.0, help="random starts in goal + [-h, h]^2, m")
+    p.add_argument(
+        "--config", action="append", default=[], metavar="KEY=JSON",
+        help="task config entry of the training env, repeatable, e.g. 'reward={\"position\": 30}'",
+    )
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE", help="algorithm keyword argument, repeatable")
     p.add_argument("--eval-every", type=int, default=None, help="timesteps between evaluations (default: timesteps / 10)")
     p.add_argument("--eval-episodes", type=int, default=32, help="episodes of each evaluation (fixed random suite, seed + 1)")
@@ -67,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         hyper = parse_hyper(args.hyper)
+        extra = parse_config(args.config)
     except ValueError as e:
         print(f"wmr-train: {e}", file=sys.stderr)
         return 2
@@ -83,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         "start_half_width": args.start_half_width,
         "v_max": V_MAX,
         "w_max": W_MAX,
+        **extra,
     }
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
