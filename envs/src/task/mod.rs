@@ -110,6 +110,38 @@ impl EpisodeMetrics {
     }
 }
 
+/// Names of the columns of [`PoseEnv::state_row`]: time, true pose of the robot centre, the
+/// virtual point z and the baseline reference z^d, world frame, SI units (s, m, rad).
+pub const STATE_COLUMNS: [&str; 8] = ["t", "x", "y", "theta", "z_x", "z_y", "zd_x", "zd_y"];
+
+/// What was drawn or planned at a reset: what a client needs to render an episode and to check
+/// its physics independently (start, goal, realised disturbance, the baseline plan).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeInfo {
+    /// Start pose [x m, y m, theta rad], world frame.
+    pub start: [f64; 3],
+    /// Goal pose [x m, y m, theta rad], world frame.
+    pub goal: [f64; 3],
+    /// Disturbance (d1 on v in m/s, d2 on w in rad/s) at t = 0.
+    pub disturbance_at_start: [f64; 2],
+    /// True when the disturbance is constant over the episode.
+    pub disturbance_constant: bool,
+    /// Motion direction of the baseline plan (forward or backward).
+    pub direction: String,
+    /// Trajectory label of the baseline plan.
+    pub trajectory: String,
+    /// Reference construction ("paper" or "centre").
+    pub reference: String,
+    /// Virtual point offset l, m.
+    pub l: f64,
+    /// Episode duration tau, s.
+    pub tau: f64,
+    /// Control period, s.
+    pub control_period: f64,
+    /// Control periods in the episode.
+    pub episode_steps: usize,
+}
+
 /// One environment of the task.
 #[derive(Debug, Clone)]
 pub struct PoseEnv {
@@ -122,6 +154,8 @@ pub struct PoseEnv {
     ended: bool,
     left_arena: bool,
     metrics: Option<EpisodeMetrics>,
+    /// Start pose of the current episode.
+    start: Option<Pose>,
 }
 
 impl PoseEnv {
@@ -139,6 +173,7 @@ impl PoseEnv {
             ended: false,
             left_arena: false,
             metrics: None,
+            start: None,
         })
     }
 
@@ -213,6 +248,7 @@ impl PoseEnv {
         let s = self.scenario_for(seed, opts)?;
         let mode = opts.reference.unwrap_or(self.cfg.reference);
         let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
+        self.start = Some(ep.plant.pose);
         self.episode = Some(ep);
         self.pi.reset();
         self.stc.reset();
@@ -266,6 +302,35 @@ impl PoseEnv {
         }
         self.write_obs(obs);
         Ok(StepOutcome { reward: r as f32, terminated, truncated: false, applied: [a[0] as f32, a[1] as f32] })
+    }
+
+    /// What the last reset drew and planned (None before the first reset).
+    pub fn episode_info(&self) -> Option<EpisodeInfo> {
+        let ep = self.episode.as_ref()?;
+        let p = self.start?;
+        let g = ep.plan.goal;
+        Some(EpisodeInfo {
+            start: [p.x, p.y, p.theta],
+            goal: [g.x, g.y, g.theta],
+            disturbance_at_start: ep.plant.disturbance.at(0.0),
+            disturbance_constant: ep.plant.disturbance.is_constant(),
+            direction: ep.plan.direction.name().into(),
+            trajectory: ep.plan.trajectory.label().into(),
+            reference: ep.plan.mode.name().into(),
+            l: ep.plan.l,
+            tau: ep.plan.tau,
+            control_period: ep.dt,
+            episode_steps: ep.n,
+        })
+    }
+
+    /// True state now, columns [`STATE_COLUMNS`], f64 (None before the first reset).
+    pub fn state_row(&self) -> Option<[f64; 8]> {
+        let ep = self.episode.as_ref()?;
+        let p = ep.plant.pose;
+        let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
+        let (zd, _) = ep.reference();
+        Some([ep.t(), p.x, p.y, p.theta, z.x, z.y, zd.x, zd.y])
     }
 
     /// Metrics of the episode that just ended (None while it runs).

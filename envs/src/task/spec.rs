@@ -23,6 +23,10 @@ pub struct SpaceSpec {
     pub episode_steps: usize,
     pub control_period: f64,
     pub tau: f64,
+    /// The resolved session configuration (defaults filled in), so clients read reward weights
+    /// and limits from the server instead of restating them.
+    #[serde(default)]
+    pub config: TaskConfig,
 }
 
 /// Clip bound for speeds of the reference in the observation, m/s.
@@ -67,5 +71,6 @@ pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
         episode_steps: crate::episode::step_count(cfg.tau, cfg.control_period),
         control_period: cfg.control_period,
         tau: cfg.tau,
+        config: cfg.clone(),
     }
 }
