@@ -92,3 +92,28 @@ pub struct BaselineArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// Parses `args` (`args[0]` is the program name) and runs the command: the whole `wmr-server`
+/// program as a library call, so the Python package can run the same server in its own
+/// process. Returns the exit code: 0 on success and for `--help`/`--version`, clap's code
+/// (2) for a usage error, 2 for a failed command; messages go to stderr (help to stdout).
+pub fn run_from<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return e.exit_code();
+        }
+    };
+    match crate::commands::run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            2
+        }
+    }
+}

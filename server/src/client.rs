@@ -16,11 +16,11 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
-use crate::task::{EpisodeMetrics, SpaceSpec};
+use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
 use crate::wire::{
-    f32_payload, HelloReply, HelloRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
-    ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView, LAYOUT_FINGERPRINT,
-    PROTOCOL_VERSION,
+    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest,
+    RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView,
+    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -394,6 +394,37 @@ impl Client {
         let req = serde_json::to_vec(&MetricsRequest { envs: envs.map(<[u32]>::to_vec) })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
         self.json_call(RequestKind::Metrics, s.id, 0, &req)
+    }
+
+    /// True state of every env of the session, copied into `out` (`n_envs *
+    /// STATE_COLUMNS.len()` f64, env-major, NaN rows for envs never reset).
+    pub fn state(&mut self, s: &SessionInfo, out: &mut [f64]) -> ClientResult<()> {
+        self.call(
+            RequestKind::State,
+            s.id,
+            0,
+            0,
+            |_| {},
+            |_, payload| {
+                let got = f64_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
+                if got.len() != out.len() {
+                    return Err(ClientError::Protocol(format!(
+                        "state returned {} values, the buffer holds {}",
+                        got.len(),
+                        out.len()
+                    )));
+                }
+                out.copy_from_slice(got);
+                Ok(())
+            },
+        )
+    }
+
+    /// What the last reset of each env drew and planned (`None` for an env never reset).
+    pub fn info(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeInfo>>> {
+        let req = serde_json::to_vec(&InfoRequest { envs: envs.map(<[u32]>::to_vec) })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        self.json_call(RequestKind::Info, s.id, 0, &req)
     }
 
     /// Closes a session and frees its env slots.

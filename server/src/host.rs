@@ -361,6 +361,15 @@ impl Host {
                 let bytes = self.sessions.metrics(origin, h.session, payload)?;
                 send_bytes(req, h, &bytes, 0, 0)
             }
+            RequestKind::State => {
+                let bytes = self.sessions.state(origin, h.session)?;
+                let n = (bytes.len() / (8 * crate::wire::STATE_COLUMNS.len())) as u32;
+                send_bytes(req, h, &bytes, n, 0)
+            }
+            RequestKind::Info => {
+                let bytes = self.sessions.info(origin, h.session, payload)?;
+                send_bytes(req, h, &bytes, 0, 0)
+            }
             RequestKind::Close => {
                 self.sessions.close(origin, h.session)?;
                 send_bytes(req, h, &[], 0, 0)

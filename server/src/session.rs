@@ -4,9 +4,10 @@
 //! Every input is validated before any env is touched, so a bad request leaves the session as
 //! it was and never panics the server; each failure names the problem ([`Failure`]).
 
-use crate::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig};
+use crate::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig, STATE_COLUMNS};
 use crate::wire::{
-    f32_payload_mut, BaselineMode, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status, StepLayout,
+    f32_payload_mut, BaselineMode, InfoRequest, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status,
+    StepLayout,
 };
 use std::collections::HashMap;
 use wmr_envs::controller::ControllerKind;
@@ -340,6 +341,37 @@ impl Sessions {
     }
 }
 
+impl Sessions {
+    /// True state of every env of a session as raw `f64` bytes, [`STATE_COLUMNS`] per env
+    /// (NaN for an env never reset).
+    pub fn state(&mut self, owner: u128, id: u64) -> Handled<Vec<u8>> {
+        let s = self.session(owner, id)?;
+        let c = STATE_COLUMNS.len();
+        let mut out = vec![0f64; c * s.slots.len()];
+        for (row, slot) in out.chunks_exact_mut(c).zip(&s.slots) {
+            match slot.env.state_row() {
+                Some(r) => row.copy_from_slice(&r),
+                None => row.fill(f64::NAN),
+            }
+        }
+        Ok(bytemuck::cast_slice(&out).to_vec())
+    }
+
+    /// What the last reset of each selected env drew and planned, from a JSON [`InfoRequest`]
+    /// (empty = all envs), as a JSON array with `null` for envs never reset.
+    pub fn info(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<Vec<u8>> {
+        let req: InfoRequest = if payload.is_empty() {
+            InfoRequest { envs: None }
+        } else {
+            serde_json::from_slice(payload).map_err(|e| bad_json("info", e))?
+        };
+        let s = self.session(owner, id)?;
+        let idx = Self::env_indices(s, req.envs, "info")?;
+        let v: Vec<_> = idx.iter().map(|&i| s.slots[i].env.episode_info()).collect();
+        serde_json::to_vec(&v).map_err(|e| Failure::new(Status::Internal, format!("cannot encode info: {e}")))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -386,6 +418,16 @@ mod tests {
         let mut rs = aligned(l.response_len());
         let sb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..l.response_len()];
         t.step(7, r.session, l, rb, sb).unwrap();
+        let st = t.state(7, r.session).unwrap();
+        let st: &[f64] = bytemuck::cast_slice(&st);
+        assert_eq!(st.len(), 2 * STATE_COLUMNS.len());
+        assert!(st.iter().all(|v| v.is_finite()) && st[0] > 0.0, "{st:?}");
+        let info: Vec<Option<crate::task::EpisodeInfo>> =
+            serde_json::from_slice(&t.info(7, r.session, br#"{"envs": [1]}"#).unwrap()).unwrap();
+        assert_eq!(info.len(), 1);
+        assert!(info[0].as_ref().unwrap().episode_steps > 0);
+        let e = t.info(7, r.session, br#"{"envs": [2]}"#).unwrap_err();
+        assert!(e.message.contains("out of range"), "{}", e.message);
         assert_eq!(t.reclaim(|o| o != 7), 1);
         assert_eq!(t.free_envs(), 5);
         assert!(t.is_empty());

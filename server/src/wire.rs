@@ -9,9 +9,10 @@
 //!   by [`StepLayout`] (actions and baseline modes in; observations, rewards, applied actions,
 //!   terminated and truncated flags out) for the whole batch. Both sides read and write those
 //!   regions in place in shared memory: no serialization and no allocation per step.
-//! * Cold path (hello, open, spec, reset, metrics, close): JSON text (serde_json) in the byte
-//!   payload, so unknown option names are reported by name. A reset answers with the
-//!   observations of the reset envs as a raw `f32` region.
+//! * Cold path (hello, open, spec, reset, metrics, info, state, close): JSON text (serde_json)
+//!   in the byte payload, so unknown option names are reported by name. A reset answers with
+//!   the observations of the reset envs as a raw `f32` region, a state request with the true
+//!   state of every env as a raw `f64` region ([`STATE_COLUMNS`] per env).
 //! * Errors: a response whose header has `status != 0` ([`Status`]) carries a UTF-8 message
 //!   naming the problem.
 //!
@@ -25,7 +26,10 @@ use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
+
+/// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
+pub use crate::task::STATE_COLUMNS;
 
 /// Alignment of the request and response byte payloads, bytes. Every region of
 /// [`StepLayout`] starts at a multiple of 4, so `f32` views of the payload are aligned.
@@ -49,6 +53,12 @@ pub enum RequestKind {
     Metrics = 6,
     /// Closes a session and frees its slots; empty -> empty.
     Close = 7,
+    /// True state of every env of a session; empty -> raw `f64`, [`STATE_COLUMNS`] per env
+    /// (NaN for an env never reset).
+    State = 8,
+    /// What the last reset of each env drew and planned; JSON [`InfoRequest`] -> JSON
+    /// `Vec<Option<EpisodeInfo>>` (`null` for an env never reset).
+    Info = 9,
 }
 
 impl RequestKind {
@@ -62,6 +72,8 @@ impl RequestKind {
             5 => Self::Step,
             6 => Self::Metrics,
             7 => Self::Close,
+            8 => Self::State,
+            9 => Self::Info,
             _ => return None,
         })
     }
@@ -376,6 +388,12 @@ pub fn f32_payload(bytes: &[u8]) -> Result<&[f32], LayoutError> {
     f32s(bytes)
 }
 
+/// Views a raw `f64` payload (state).
+pub fn f64_payload(bytes: &[u8]) -> Result<&[f64], LayoutError> {
+    bytemuck::try_cast_slice(bytes)
+        .map_err(|e| LayoutError(format!("payload of {} bytes is not an aligned f64 array: {e:?}", bytes.len())))
+}
+
 /// Views a raw `f32` payload mutably.
 pub fn f32_payload_mut(bytes: &mut [u8]) -> Result<&mut [f32], LayoutError> {
     f32s_mut(bytes)
@@ -452,6 +470,15 @@ pub struct MetricsRequest {
     pub envs: Option<Vec<u32>>,
 }
 
+/// Info request: which envs (`None` = all).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InfoRequest {
+    /// Env indices within the session; `None` = all, in order.
+    #[serde(default)]
+    pub envs: Option<Vec<u32>>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -485,7 +512,7 @@ mod tests {
     #[test]
     fn fingerprint_and_codes() {
         assert_ne!(LAYOUT_FINGERPRINT, 0);
-        for k in 1..=7 {
+        for k in 1..=9 {
             assert_eq!(RequestKind::from_u32(k).unwrap() as u32, k);
         }
         assert_eq!(RequestKind::from_u32(99), None);
