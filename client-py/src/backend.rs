@@ -24,8 +24,8 @@ pub struct StepOut<'a> {
     pub applied: &'a mut [f32],
 }
 
-/// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s).
-pub const STATE_COLUMNS: [&str; 8] = ["t", "x", "y", "theta", "z_x", "z_y", "zd_x", "zd_y"];
+/// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
+pub use wmr_server::wire::STATE_COLUMNS;
 
 /// A batch of K environments.
 pub trait Backend: Send {
@@ -33,13 +33,15 @@ pub trait Backend: Send {
     fn obs_dim(&self) -> usize;
     /// The space spec (observation and action entries with names, units, bounds) as JSON.
     fn spec_json(&self) -> String;
-    /// Resets envs `indices` with `seeds` and options JSON; writes their obs (M x D) and returns
-    /// one info JSON object per env.
+    /// Resets envs `indices` with `seeds` and options JSON; writes their obs (M x D) and, when
+    /// `with_info`, returns one reset-info JSON object per env (else an empty list: the vector
+    /// env's autoreset does not need them, and for the server they cost a round trip).
     fn reset(
         &mut self,
         indices: &[u32],
         seeds: &[u64],
         options: &[Option<String>],
+        with_info: bool,
         obs: &mut [f32],
     ) -> Result<Vec<String>, Error>;
     /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.

@@ -20,10 +20,11 @@ fn default_server_name() -> String {
 }
 
 /// Runs `wmr-server` with `argv` (argv[0] is the program name) in this process and returns its
-/// exit code. The GIL is released while it runs.
+/// exit code (`serve` returns on SIGINT/SIGTERM after releasing its shared memory). The GIL is
+/// released while it runs, so Python threads (the parent watch of `wmr_gym.server`) go on.
 #[pyfunction]
-fn run_server(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
-    py.detach(|| remote::run_server(argv)).map_err(pyo3::exceptions::PyRuntimeError::new_err)
+fn run_server(py: Python<'_>, argv: Vec<String>) -> i32 {
+    py.detach(|| remote::run_server(argv))
 }
 
 #[pymodule]

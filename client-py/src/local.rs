@@ -2,7 +2,6 @@
 
 use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
 use wmr_envs::controller::ControllerKind;
-use wmr_envs::robot::virtual_point;
 use wmr_envs::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig};
 
 /// K environments in this process.
@@ -16,9 +15,8 @@ impl Local {
     /// K envs of the task configured by `config_json` (unknown keys are rejected by name).
     pub fn new(num_envs: usize, config_json: &str) -> Result<Self, Error> {
         let cfg = TaskConfig::from_json(config_json).map_err(Error::Request)?;
-        let mut spec = serde_json::to_value(space_spec(&cfg)).expect("spec serialises");
-        spec["config"] = serde_json::to_value(&cfg).expect("config serialises");
-        let spec = spec.to_string();
+        // the same spec the server serves, resolved config included
+        let spec = serde_json::to_string(&space_spec(&cfg)).expect("spec serialises");
         let env = PoseEnv::new(cfg).map_err(|e| Error::Request(e.to_string()))?;
         let obs_dim = env.obs_dim();
         Ok(Self { envs: vec![env; num_envs], spec, obs_dim })
@@ -32,28 +30,6 @@ fn mode_action(mode: u8, a: [f32; 2], i: usize) -> Result<Action, Error> {
         2 => Ok(Action::Baseline(ControllerKind::Stc)),
         m => Err(Error::Request(format!("env {i}: unknown step mode {m} (0 agent, 1 PI, 2 STC)"))),
     }
-}
-
-/// Reset info of an episode: what the Python layer needs to render and to check the physics.
-pub fn reset_info(env: &PoseEnv) -> String {
-    let ep = env.episode().expect("reset");
-    let p = ep.plant.pose;
-    let g = ep.plan.goal;
-    let d = ep.plant.disturbance.at(0.0);
-    serde_json::json!({
-        "start": [p.x, p.y, p.theta],
-        "goal": [g.x, g.y, g.theta],
-        "disturbance_at_start": d,
-        "disturbance_constant": ep.plant.disturbance.is_constant(),
-        "direction": ep.plan.direction.name(),
-        "trajectory": ep.plan.trajectory.label(),
-        "reference": ep.plan.mode.name(),
-        "l": ep.plan.l,
-        "tau": ep.plan.tau,
-        "control_period": ep.dt,
-        "episode_steps": ep.n,
-    })
-    .to_string()
 }
 
 impl Backend for Local {
@@ -71,6 +47,7 @@ impl Backend for Local {
         indices: &[u32],
         seeds: &[u64],
         options: &[Option<String>],
+        with_info: bool,
         obs: &mut [f32],
     ) -> Result<Vec<String>, Error> {
         let d = self.obs_dim;
@@ -79,7 +56,9 @@ impl Backend for Local {
             let opts = ResetOptions::from_json(options[j].as_deref().unwrap_or("")).map_err(Error::Request)?;
             let env = &mut self.envs[i as usize];
             env.reset(seeds[j], &opts, &mut obs[j * d..(j + 1) * d]).map_err(|e| Error::Request(e.to_string()))?;
-            infos.push(reset_info(env));
+            if with_info {
+                infos.push(serde_json::to_string(&env.episode_info()).expect("info serialises"));
+            }
         }
         Ok(infos)
     }
@@ -102,16 +81,10 @@ impl Backend for Local {
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let c = STATE_COLUMNS.len();
-        for (i, env) in self.envs.iter().enumerate() {
-            let row = &mut out[i * c..(i + 1) * c];
-            match env.episode() {
+        for (row, env) in out.chunks_exact_mut(c).zip(&self.envs) {
+            match env.state_row() {
+                Some(r) => row.copy_from_slice(&r),
                 None => row.fill(f64::NAN),
-                Some(ep) => {
-                    let p = ep.plant.pose;
-                    let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
-                    let (zd, _) = ep.reference();
-                    row.copy_from_slice(&[ep.t(), p.x, p.y, p.theta, z.x, z.y, zd.x, zd.y]);
-                }
             }
         }
         Ok(())

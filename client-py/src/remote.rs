@@ -1,26 +1,211 @@
 //! The server backend: a session on a `wmr-server serve` process over iceoryx2, through the
-//! server crate's own client (`wmr_server::client`) and wire types.
+//! server crate's own client (`wmr_server::client`) and wire types (nothing re-declared here).
 //!
-//! NOT YET CONNECTED: `wmr_server::client` is being written on the `server` branch; until it
-//! lands every open fails with `ServerUnavailable`, so only `Session.local` works.
+//! Waiting: every call runs with the GIL released (see `session.rs`); the client spins briefly,
+//! then blocks in 20 ms slices, calling the wait hook installed here between slices. The hook
+//! re-takes the GIL and runs `Python::check_signals`, so Ctrl-C (or any signal handler that
+//! raises) aborts the wait: the handler's exception is kept and re-raised by the session. The
+//! client checks the server's liveness every 200 ms while waiting, so a server that died is
+//! reported as `ServerDied` within ~0.25 s.
 
-use crate::backend::{Backend, Error};
+use crate::backend::{Backend, Error, StepOut};
+use pyo3::prelude::*;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use wmr_server::client::{Client, ClientError, SessionInfo, StepBuffers};
+use wmr_server::wire::Status;
 
-/// Opens a session of `num_envs` envs on server `name`.
-pub fn open(name: &str, _num_envs: usize, _config_json: &str, _timeout_s: f64) -> Result<Box<dyn Backend>, Error> {
-    Err(Error::Unavailable(format!("no wmr-gym server answers on '{name}' (this build has no server transport yet)")))
+pub use wmr_server::wire::PROTOCOL_VERSION;
+
+/// A session of K envs on a server.
+pub struct Remote {
+    client: Client,
+    session: Option<SessionInfo>,
+    spec: String,
+    /// The exception a signal handler raised during the last wait.
+    signal: Arc<Mutex<Option<PyErr>>>,
+    term: Vec<u8>,
+    trunc: Vec<u8>,
+    /// Set once the server is known to be gone: `close` then skips the (pointless) request.
+    dead: bool,
 }
 
-/// The per-user default server name.
+/// Maps a client error onto the Python exception kinds: a rejected request keeps the session
+/// usable; a server that vanished, timed out or broke the protocol ends it.
+fn map(e: ClientError) -> Error {
+    match e {
+        ClientError::Server { status: Status::VersionMismatch, .. } => Error::Unavailable(e.to_string()),
+        ClientError::Server { .. } => Error::Request(e.to_string()),
+        ClientError::NoServer { .. } => Error::Unavailable(e.to_string()),
+        ClientError::Interrupted(_) => Error::Interrupted,
+        ClientError::ServerGone(_)
+        | ClientError::Timeout { .. }
+        | ClientError::Transport(_)
+        | ClientError::Protocol(_) => Error::Died(e.to_string()),
+    }
+}
+
+/// Opens a session of `num_envs` envs on server `name`, waiting up to `timeout_s` for the
+/// server to appear. `config_json` is a `TaskConfig` JSON object (unknown keys are refused by
+/// name by the server).
+pub fn open(name: &str, num_envs: usize, config_json: &str, timeout_s: f64) -> Result<Box<dyn Backend>, Error> {
+    let config: serde_json::Value =
+        serde_json::from_str(config_json).map_err(|e| Error::Request(format!("invalid task config JSON: {e}")))?;
+    let mut client = Client::connect(name, Duration::from_secs_f64(timeout_s)).map_err(|e| match e {
+        // nothing was opened yet: whatever went wrong, there is no usable server on the name
+        ClientError::Transport(_)
+        | ClientError::Protocol(_)
+        | ClientError::ServerGone(_)
+        | ClientError::Timeout { .. } => {
+            Error::Unavailable(format!("cannot connect to the wmr-gym server '{name}': {e}"))
+        }
+        e => map(e),
+    })?;
+    let signal = Arc::new(Mutex::new(None));
+    let slot = signal.clone();
+    client.set_wait_hook(Some(Box::new(move || {
+        Python::attach(|py| py.check_signals()).map_err(|e| {
+            let m = e.to_string();
+            *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+            m
+        })
+    })));
+    let session = client.open(num_envs, config).map_err(map)?;
+    let spec = client.spec(&session).map_err(map)?;
+    let spec = serde_json::to_string(&spec).map_err(|e| Error::Died(format!("cannot encode the spec: {e}")))?;
+    Ok(Box::new(Remote {
+        client,
+        session: Some(session),
+        spec,
+        signal,
+        term: vec![0; num_envs],
+        trunc: vec![0; num_envs],
+        dead: false,
+    }))
+}
+
+impl Remote {
+    fn s(&self) -> Result<SessionInfo, Error> {
+        self.session.ok_or_else(|| Error::Request("the session is closed".into()))
+    }
+
+    /// Maps an error and remembers a dead server.
+    fn fail(&mut self, e: ClientError) -> Error {
+        let e = map(e);
+        if matches!(e, Error::Died(_)) {
+            self.dead = true;
+        }
+        e
+    }
+}
+
+impl Backend for Remote {
+    fn num_envs(&self) -> usize {
+        self.session.map_or(0, |s| s.n_envs)
+    }
+    fn obs_dim(&self) -> usize {
+        self.session.map_or(0, |s| s.obs_dim)
+    }
+    fn spec_json(&self) -> String {
+        self.spec.clone()
+    }
+    fn reset(
+        &mut self,
+        indices: &[u32],
+        seeds: &[u64],
+        options: &[Option<String>],
+        with_info: bool,
+        obs: &mut [f32],
+    ) -> Result<Vec<String>, Error> {
+        let s = self.s()?;
+        let opts = options
+            .iter()
+            .map(|o| match o {
+                None => Ok(serde_json::Value::Null),
+                Some(t) => {
+                    serde_json::from_str(t).map_err(|e| Error::Request(format!("invalid reset options JSON: {e}")))
+                }
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let opts = if opts.iter().all(serde_json::Value::is_null) { Vec::new() } else { opts };
+        let all = indices.len() == s.n_envs && indices.iter().enumerate().all(|(j, &i)| i as usize == j);
+        let envs = if all { None } else { Some(indices) };
+        if let Err(e) = self.client.reset(&s, envs, seeds, &opts, obs) {
+            return Err(self.fail(e));
+        }
+        if !with_info {
+            return Ok(Vec::new());
+        }
+        let infos = match self.client.info(&s, envs) {
+            Ok(v) => v,
+            Err(e) => return Err(self.fail(e)),
+        };
+        infos
+            .into_iter()
+            .map(|i| serde_json::to_string(&i).map_err(|e| Error::Died(format!("cannot encode reset info: {e}"))))
+            .collect()
+    }
+    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
+        let s = self.s()?;
+        let bufs = StepBuffers {
+            obs: out.obs,
+            reward: out.reward,
+            applied: out.applied,
+            terminated: &mut self.term,
+            truncated: &mut self.trunc,
+        };
+        if let Err(e) = self.client.step(&s, actions, modes, bufs) {
+            return Err(self.fail(e));
+        }
+        for (o, &b) in out.terminated.iter_mut().zip(&self.term) {
+            *o = b != 0;
+        }
+        for (o, &b) in out.truncated.iter_mut().zip(&self.trunc) {
+            *o = b != 0;
+        }
+        Ok(())
+    }
+    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error> {
+        let s = self.s()?;
+        let m = match self.client.metrics(&s, Some(&[index as u32])) {
+            Ok(m) => m,
+            Err(e) => return Err(self.fail(e)),
+        };
+        m.into_iter()
+            .next()
+            .flatten()
+            .map(|m| serde_json::to_string(&m).map_err(|e| Error::Died(format!("cannot encode metrics: {e}"))))
+            .transpose()
+    }
+    fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
+        let s = self.s()?;
+        self.client.state(&s, out).map_err(|e| self.fail(e))
+    }
+    fn close(&mut self) {
+        if let Some(s) = self.session.take() {
+            if !self.dead {
+                let _ = self.client.close(s);
+            }
+        }
+    }
+    fn take_signal(&mut self) -> Option<PyErr> {
+        self.signal.lock().unwrap_or_else(|p| p.into_inner()).take()
+    }
+}
+
+impl Drop for Remote {
+    fn drop(&mut self) {
+        self.close();
+    }
+}
+
+/// The per-user default server name (the server's own default, so both sides agree).
 pub fn default_name() -> String {
-    let user = std::env::var("USER").unwrap_or_else(|_| "user".into());
-    format!("wmr-gym-{user}")
+    wmr_server::ipc::default_server_name()
 }
 
-/// Protocol version spoken by this build.
-pub const PROTOCOL_VERSION: u32 = 0;
-
-/// Runs `wmr-server` with `argv` (argv[0] is the program name).
-pub fn run_server(_argv: Vec<String>) -> Result<i32, String> {
-    Err("this build has no server yet".into())
+/// Runs `wmr-server` with `argv` (argv[0] is the program name) in this process; returns its
+/// exit code.
+pub fn run_server(argv: Vec<String>) -> i32 {
+    wmr_server::cli::run_from(argv)
 }

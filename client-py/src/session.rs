@@ -106,13 +106,16 @@ impl Session {
     }
 
     /// Resets envs `indices` (u32, M) with `seeds` (u64, M) and per-env options JSON (or None).
-    /// Returns their observations (M, D) float32 and one reset-info JSON string per env.
+    /// Returns their observations (M, D) float32 and, with `with_info`, one reset-info JSON
+    /// string per env (else an empty list, which saves the server a round trip).
+    #[pyo3(signature = (indices, seeds, options, with_info = true))]
     fn reset<'py>(
         &self,
         py: Python<'py>,
         indices: PyReadonlyArray1<'py, u32>,
         seeds: PyReadonlyArray1<'py, u64>,
         options: Vec<Option<String>>,
+        with_info: bool,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Vec<String>)> {
         let idx = indices.as_slice()?.to_vec();
         let sd = seeds.as_slice()?.to_vec();
@@ -129,7 +132,7 @@ impl Session {
         }
         let d = self.obs_dim;
         let mut obs = vec![0f32; m * d];
-        let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, &mut obs))?;
+        let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, with_info, &mut obs))?;
         let obs = Array2::from_shape_vec((m, d), obs).expect("shape").into_pyarray(py);
         Ok((obs, infos))
     }
@@ -157,8 +160,17 @@ impl Session {
         if modes.shape() != [k] {
             return Err(request(format!("modes must have shape ({k},), got {:?}", modes.shape())));
         }
-        let a = actions.as_array().iter().copied().collect::<Vec<f32>>();
+        let a = match actions.as_slice() {
+            Ok(s) => s.to_vec(),
+            Err(_) => actions.as_array().iter().copied().collect::<Vec<f32>>(),
+        };
         let md = modes.as_slice()?.to_vec();
+        // Rejected here, before anything is sent, for both backends: the message names the env.
+        for (i, (&m, a)) in md.iter().zip(a.chunks_exact(2)).enumerate() {
+            if m == 0 && !(a[0].is_finite() && a[1].is_finite()) {
+                return Err(request(format!("action of env {i} is not finite: [{}, {}]", a[0], a[1])));
+            }
+        }
         let d = self.obs_dim;
         let (mut obs, mut rew) = (vec![0f32; k * d], vec![0f32; k]);
         let (mut term, mut trunc, mut app) = (vec![false; k], vec![false; k], vec![0f32; k * 2]);

@@ -37,6 +37,7 @@ class Session:
         indices: NDArray[np.uint32],
         seeds: NDArray[np.uint64],
         options: list[Optional[str]],
+        with_info: bool = True,
     ) -> tuple[NDArray[np.float32], list[str]]: ...
     def step(
         self, actions: NDArray[np.float32], modes: NDArray[np.uint8]
