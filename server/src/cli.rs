@@ -117,3 +117,15 @@ where
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::run_from;
+
+    #[test]
+    fn run_from_returns_exit_codes() {
+        assert_eq!(run_from(["wmr-server", "--version"]), 0);
+        assert_eq!(run_from(["wmr-server", "no-such-command"]), 2);
+        assert_eq!(run_from(["wmr-server", "serve", "--name", "bad/name"]), 2);
+    }
+}

@@ -22,7 +22,7 @@ use crate::wire::{
     RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView,
     LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
@@ -520,7 +520,12 @@ impl Client {
                         self.spin.blocked_for(start.elapsed());
                         break r;
                     }
-                    self.done.timed_wait(|_| {}, self.opts.slice).map_err(transport("wait for the answer"))?;
+                    match self.done.timed_wait(|_| {}, self.opts.slice) {
+                        // A signal cut the wait short (EINTR, e.g. Ctrl-C): not a failure; the
+                        // wait hook below decides whether it ends the call.
+                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                        Err(e) => return Err(transport("wait for the answer")(e)),
+                    }
                     if let Some(r) = pending.receive().map_err(transport("receive"))? {
                         self.spin.blocked_for(start.elapsed());
                         break r;

@@ -127,6 +127,14 @@ pub fn serve_until(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool)
     };
     let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
     let mut last_liveness = Instant::now();
+    // iceoryx2 installs its SIGINT/SIGTERM handlers on the first WaitSet call: make one before
+    // announcing readiness, so a signal sent right after `ready` also shuts down cleanly.
+    let r = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
+        .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
+    if matches!(r, WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) {
+        return Ok(Shutdown::Signal);
+    }
     ready();
 
     loop {

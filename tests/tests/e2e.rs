@@ -332,3 +332,52 @@ fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
         }
     }
 }
+
+#[test]
+fn state_info_and_the_resolved_config_are_served() {
+    use wmr_server::wire::STATE_COLUMNS;
+    let name = test_name("state");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(2, serde_json::json!({"tau": 2.0, "control_period": 0.1, "reward": {"heading": 3.0}})).unwrap();
+    // the spec carries the resolved config: given fields and the defaults of the rest
+    let spec = c.spec(&s).unwrap();
+    assert_eq!((spec.config.tau, spec.config.control_period), (2.0, 0.1));
+    assert_eq!(spec.config.reward.heading, 3.0);
+    assert_eq!(spec.config.reward.position, wmr_server::task::RewardWeights::default().position);
+    // before any reset: NaN state rows, no info
+    let c8 = STATE_COLUMNS.len();
+    let mut st = vec![0.0f64; 2 * c8];
+    c.state(&s, &mut st).unwrap();
+    assert!(st.iter().all(|v| v.is_nan()), "{st:?}");
+    assert_eq!(c.info(&s, None).unwrap(), vec![None, None]);
+    let mut obs = vec![0.0; 2 * s.obs_dim];
+    let opts = [
+        serde_json::json!({"start": [1.0, -2.0, 30.0], "goal": [0.5, 0.5, 90.0], "disturbance": [0.1, -0.2]}),
+        serde_json::Value::Null,
+    ];
+    c.reset(&s, None, &[3, 4], &opts, &mut obs).unwrap();
+    let info = c.info(&s, None).unwrap();
+    let i0 = info[0].as_ref().expect("info after reset");
+    assert_eq!(i0.start, [1.0, -2.0, 30f64.to_radians()]);
+    assert_eq!(i0.goal, [0.5, 0.5, 90f64.to_radians()]);
+    assert_eq!(i0.disturbance_at_start, [0.1, -0.2]);
+    assert_eq!((i0.tau, i0.control_period, i0.episode_steps), (2.0, 0.1, 20));
+    // the state at t = 0 is the start pose; one step later t is one control period on
+    c.state(&s, &mut st).unwrap();
+    assert_eq!(&st[..4], &[0.0, 1.0, -2.0, 30f64.to_radians()]);
+    let mut out = Out::new(&s);
+    c.step(&s, &[1.0, 0.0, 0.0, 0.0], &[0, 0], out.bufs()).unwrap();
+    c.state(&s, &mut st).unwrap();
+    assert!((st[0] - 0.1).abs() < 1e-12, "t = {}", st[0]);
+    assert_ne!(st[1], 1.0, "the robot moved");
+    assert!(st[c8..].iter().all(|v| v.is_finite()));
+    // selected envs, and a bad index named
+    let only1 = c.info(&s, Some(&[1])).unwrap();
+    assert_eq!(only1.len(), 1);
+    assert_eq!(only1[0], info[1]);
+    let e = c.info(&s, Some(&[2])).unwrap_err();
+    assert!(e.to_string().contains("out of range"), "{e}");
+    // the info is that of the reset, not of now
+    assert_eq!(c.info(&s, Some(&[0])).unwrap()[0].as_ref().unwrap().start, i0.start);
+}
