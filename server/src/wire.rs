@@ -510,6 +510,16 @@ mod tests {
     }
 
     #[test]
+    fn json_floats_round_trip_bit_exact() {
+        // metrics cross the wire as JSON; serde_json's default float parser is off by one ulp
+        // for these (seen on the paper suite), its float_roundtrip feature is exact
+        for x in [0.10014397440675117_f64, 0.10000008379682615, 1.3552527156068805e-20, f64::MIN_POSITIVE] {
+            let back: f64 = serde_json::from_str(&serde_json::to_string(&x).unwrap()).unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{x:e}");
+        }
+    }
+
+    #[test]
     fn fingerprint_and_codes() {
         assert_ne!(LAYOUT_FINGERPRINT, 0);
         for k in 1..=9 {
