@@ -1,7 +1,8 @@
 """Shared fixtures: which backend the env tests use.
 
-``WMR_TEST_BACKEND=server`` (default once the server transport is in the build) runs them
-through a real server started by the client; ``local`` steps the same Rust task in-process.
+By default (``WMR_TEST_BACKEND=server``) they run through a real server that the client
+starts itself, as a user's code would; ``WMR_TEST_BACKEND=local`` runs the same tests on the
+in-process debugging backend.
 """
 
 from __future__ import annotations
@@ -10,7 +11,11 @@ import os
 
 import pytest
 
-BACKEND = os.environ.get("WMR_TEST_BACKEND", "local")
+BACKEND = os.environ.get("WMR_TEST_BACKEND", "server")
+
+# A server name private to this test run, so the tests never attach to a server someone else
+# runs under the per-user default name (nor disturb it); child processes inherit it.
+os.environ["WMR_GYM_SERVER"] = f"pytest-{os.getpid()}"
 
 
 @pytest.fixture

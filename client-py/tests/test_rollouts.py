@@ -4,8 +4,6 @@ reference of eq. (1) integrated exactly (circular arcs under a zero-order hold).
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 import wmr_gym
 
 
@@ -65,8 +63,6 @@ def _arc(pose: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
 
 
 def test_numpy_reference_of_eq1_agrees(backend: str) -> None:
-    if backend != "local":
-        pytest.skip("the server does not serve the float64 state yet")
     v_max, w_max, d = 1.0, 3.0, (0.1, -0.1)
     env = wmr_gym.PoseRegulationEnv(backend=backend, v_max=v_max, w_max=w_max)
     try:

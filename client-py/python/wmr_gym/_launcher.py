@@ -1,7 +1,8 @@
 """Server lifecycle: attach to a running server, or start one for this process and stop it
 when the last session that needed it closes.
 
-A session first tries the configured name. If no server answers there, this module starts
+A session first tries the configured name (a quick probe: a live server answers at once). If
+no server answers there, this module starts
 ``python -m wmr_gym.server serve --name NAME`` with the current interpreter (the server's
 Rust code ships inside the package's native module), waits for its ``ready NAME VERSION``
 line, and counts the sessions that use it. The last :func:`release` stops it with SIGTERM
@@ -27,6 +28,9 @@ from .errors import ServerError
 START_TIMEOUT_S = 30.0
 #: Seconds a stopped server gets to exit after SIGTERM before it is killed.
 STOP_TIMEOUT_S = 5.0
+#: Seconds the first connection attempt waits for a server to appear before one is started:
+#: a running server is found at once, so this only bounds the cost of "none is running".
+PROBE_TIMEOUT_S = 0.02
 
 
 @dataclass
@@ -37,15 +41,21 @@ class _Spawned:
     process: subprocess.Popen[bytes]
     users: int = 0
     log: list[str] = field(default_factory=list)
+    drain: threading.Thread | None = None
 
 
 _lock = threading.Lock()
 _spawned: dict[str, _Spawned] = {}
 
 
+#: Environment variable naming the server to use when an env gets no ``server_name``.
+NAME_ENV = "WMR_GYM_SERVER"
+
+
 def default_name() -> str:
-    """The server name used when none is given: the server's own per-user default."""
-    return str(_core.default_server_name())
+    """The server name used when none is given: ``$WMR_GYM_SERVER`` if set, else the server's
+    own per-user default (``wmr-gym-u<uid>``)."""
+    return os.environ.get(NAME_ENV) or str(_core.default_server_name())
 
 
 def _read_ready(proc: subprocess.Popen[bytes], name: str) -> list[str]:
@@ -110,8 +120,9 @@ def _start(name: str, extra_args: list[str]) -> _Spawned:
     )
     log = _read_ready(proc, name)
     # Keep draining the pipe so a chatty server never blocks on a full pipe.
-    threading.Thread(target=_drain, args=(proc, log), daemon=True).start()
-    return _Spawned(name=name, process=proc, log=log)
+    drain = threading.Thread(target=_drain, args=(proc, log), daemon=True)
+    drain.start()
+    return _Spawned(name=name, process=proc, log=log, drain=drain)
 
 
 def _drain(proc: subprocess.Popen[bytes], log: list[str]) -> None:
@@ -130,25 +141,34 @@ def open_session(
     timeout_s: float = 1.0,
     spawn: bool = True,
     server_args: list[str] | None = None,
-) -> tuple[_core.Session, str | None]:
+) -> tuple[_core.Session, _Spawned | None]:
     """Opens a session of `num_envs` environments on server `name` (default: per-user name).
 
-    Returns the session and, when this module started (or reuses a server it started) for it,
-    the name to pass to :func:`release` when the session closes; ``None`` when the session is
-    on a server started by someone else. With ``spawn=False`` a missing server is an error.
+    Returns the session and, when it runs on a server this module started, that server's
+    lease to pass to :func:`release` when the session closes; ``None`` when the session is on
+    a server started by someone else (attached to, never stopped). With ``spawn=False`` a
+    missing server is an error after waiting `timeout_s` for one.
     """
     name = name or default_name()
     with _lock:
         own = _spawned.get(name)
         if own is not None and own.process.poll() is not None:
             del _spawned[name]  # it died (killed, crashed): forget it, a new one may start
+            _close_pipe(own)
             own = None
+        probe = timeout_s if (own is not None or not spawn) else min(timeout_s, PROBE_TIMEOUT_S)
         try:
-            session = _core.Session(name, num_envs, config_json, timeout_s)
+            session = _core.Session(name, num_envs, config_json, probe)
         except _core.ServerUnavailable:
             if not spawn or own is not None:
                 raise
-            own = _start(name, list(server_args or []))
+            try:
+                own = _start(name, list(server_args or []))
+            except ServerError as e:
+                if "already serving" not in str(e):
+                    raise
+                # another process started a server on the name meanwhile: attach to it
+                return _core.Session(name, num_envs, config_json, timeout_s), None
             _spawned[name] = own
             try:
                 session = _core.Session(name, num_envs, config_json, timeout_s)
@@ -160,21 +180,23 @@ def open_session(
         if own is None:
             return session, None
         own.users += 1
-        return session, name
+        return session, own
 
 
-def release(name: str | None) -> None:
-    """Drops one user of a server this module started; the last one stops it."""
-    if name is None:
+def release(lease: _Spawned | None) -> None:
+    """Drops one user of the server `lease` names; the last one stops it.
+
+    A lease of a server that died and was replaced does not count against the replacement.
+    """
+    if lease is None:
         return
     with _lock:
-        own = _spawned.get(name)
-        if own is None:
+        lease.users -= 1
+        if lease.users > 0:
             return
-        own.users -= 1
-        if own.users <= 0:
-            del _spawned[name]
-            _stop(own)
+        if _spawned.get(lease.name) is lease:
+            del _spawned[lease.name]
+    _stop(lease)
 
 
 def spawned_pid(name: str | None = None) -> int | None:
@@ -185,7 +207,7 @@ def spawned_pid(name: str | None = None) -> int | None:
 
 
 def _stop(own: _Spawned) -> None:
-    """SIGTERM, then SIGKILL after :data:`STOP_TIMEOUT_S`."""
+    """SIGTERM, then SIGKILL after :data:`STOP_TIMEOUT_S`; then closes its output pipe."""
     proc = own.process
     if proc.poll() is None:
         proc.terminate()
@@ -194,6 +216,15 @@ def _stop(own: _Spawned) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    _close_pipe(own)
+
+
+def _close_pipe(own: _Spawned) -> None:
+    """Lets the drain thread read the exited server's last lines, then closes the pipe."""
+    if own.drain is not None:
+        own.drain.join(1.0)
+    if own.process.stdout is not None:
+        own.process.stdout.close()
 
 
 @atexit.register
@@ -212,3 +243,4 @@ def _stop_all() -> None:
         except subprocess.TimeoutExpired:
             own.process.kill()
             own.process.wait()
+        _close_pipe(own)

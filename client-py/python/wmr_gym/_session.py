@@ -18,10 +18,9 @@ from numpy.typing import NDArray
 
 from . import _core, _launcher
 from .errors import RequestError
-from .modes import Mode
 
 
-def _close(session: _core.Session, lease: str | None) -> None:
+def _close(session: _core.Session, lease: _launcher._Spawned | None) -> None:
     """Closes the native session, then drops its server lease (in that order)."""
     try:
         session.close()
@@ -32,9 +31,11 @@ def _close(session: _core.Session, lease: str | None) -> None:
 class Session:
     """K environments served together; every call is one round trip for the whole batch.
 
-    ``backend="server"`` (default) talks to a wmr-gym server over shared memory, starting one
-    if none answers on `server_name`; ``backend="local"`` steps the same Rust task inside this
-    process (no IPC: for debugging, and to measure what the transport costs).
+    ``backend="server"`` (the default) talks to a wmr-gym server over shared memory, starting
+    one if none answers on `server_name` and stopping it when its last session closes.
+    ``backend="local"`` is an explicit opt-in that steps the same Rust task inside this
+    process, without a server: a debugging aid and a way to measure what the transport costs,
+    not the way the package is meant to be used.
     """
 
     def __init__(
@@ -51,7 +52,7 @@ class Session:
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
         self.num_envs = int(num_envs)
         config_json = json.dumps(config or {})
-        lease: str | None = None
+        lease: _launcher._Spawned | None = None
         if backend == "server":
             self._native, lease = _launcher.open_session(
                 server_name, self.num_envs, config_json, timeout_s=timeout_s, spawn=spawn_server
@@ -64,6 +65,7 @@ class Session:
         self.spec: dict[str, Any] = json.loads(self._native.spec_json)
         self.obs_dim = int(self._native.obs_dim)
         self._modes = np.zeros(self.num_envs, dtype=np.uint8)
+        self._shape = (self.num_envs, 2)
 
     @property
     def closed(self) -> bool:
@@ -79,13 +81,15 @@ class Session:
         indices: NDArray[np.uint32],
         seeds: NDArray[np.uint64],
         options: list[dict[str, Any] | None],
+        with_info: bool = True,
     ) -> tuple[NDArray[np.float32], list[dict[str, Any]]]:
         """Resets the environments `indices` with `seeds` and per-env `options`.
 
-        Returns their first observations (M, D) and the reset info of each (JSON from the server).
+        Returns their first observations (M, D) and, with `with_info`, the reset info of each
+        (start, goal, realised disturbance, plan; JSON from the server), else an empty list.
         """
         opts = [None if o is None else json.dumps(o) for o in options]
-        obs, infos = self._native.reset(indices, seeds, opts)
+        obs, infos = self._native.reset(indices, seeds, opts, with_info)
         return obs, [json.loads(s) for s in infos]
 
     def step(
@@ -100,11 +104,16 @@ class Session:
         """Steps all K environments: (obs, reward, terminated, truncated, applied_action).
 
         `actions` must be a real floating array of shape (K, 2), finite where the mode is
-        :attr:`Mode.AGENT`; `modes` picks, per env, the agent's action or a server-side baseline.
+        :attr:`Mode.AGENT` (the native module rejects NaN/infinity naming the env); `modes`
+        picks, per env, the agent's action or a server-side baseline.
         """
-        modes = self._modes if modes is None else modes
-        a = check_actions(actions, self.num_envs, modes)
-        return self._native.step(a, modes)
+        if (
+            type(actions) is not np.ndarray
+            or actions.dtype != _F32
+            or actions.shape != self._shape
+        ):
+            actions = check_actions(actions, self.num_envs)
+        return self._native.step(actions, self._modes if modes is None else modes)
 
     def metrics(self, index: int) -> dict[str, float] | None:
         """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them."""
@@ -116,21 +125,21 @@ class Session:
         return self._native.state()
 
 
-def check_actions(actions: Any, k: int, modes: NDArray[np.uint8]) -> NDArray[np.float32]:
-    """Validates a batch of actions and returns it as a contiguous float32 (K, 2) array.
+_F32 = np.dtype(np.float32)
 
-    Raises :class:`RequestError` naming the problem for a non-float dtype, a wrong shape, or a
-    NaN/infinite entry in an env driven by the agent (baseline envs ignore their action).
+
+def check_actions(actions: Any, k: int) -> NDArray[np.float32]:
+    """Validates a batch of actions and returns it as a float32 (K, 2) array.
+
+    The slow path of :meth:`Session.step`, for anything but a float32 (K, 2) ndarray: raises
+    :class:`RequestError` naming the problem for a non-float dtype or a wrong shape. Finiteness
+    is checked by the native module, which names the env.
     """
     arr = np.asarray(actions)
-    if not (np.issubdtype(arr.dtype, np.floating)):
+    if arr.dtype.kind != "f":
         raise RequestError(
             f"action dtype must be floating point (float32 preferred), got {arr.dtype}"
         )
     if arr.shape != (k, 2):
         raise RequestError(f"action shape must be {(k, 2)}, got {arr.shape}")
-    agent = modes == Mode.AGENT
-    if not np.isfinite(arr[agent]).all():
-        bad = [int(i) for i in np.flatnonzero(agent & ~np.isfinite(arr).all(axis=1))]
-        raise RequestError(f"action must be finite (NaN or infinity in env {bad})")
-    return np.ascontiguousarray(arr, dtype=np.float32)
+    return arr.astype(np.float32, copy=False)

@@ -79,7 +79,11 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
     ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
     ``reference``, ``include_reference``, ``reward``) and `reset_options` are merged under the
-    options of every reset.
+    options of every reset. The env runs on a wmr-gym server (`server_name`, default the
+    per-user name): one that answers there is attached to, else (with `spawn_server`) one is
+    started for this process and stopped when its last env closes. ``backend="local"`` instead
+    steps the same Rust task in this process, an explicit opt-in for debugging and for
+    measuring the transport; `timeout_s` bounds the wait for a server to appear.
 
     ## Version History
     * v0: initial release.
@@ -119,6 +123,7 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._renderer: Any = None
         self._done = True
         self._reset_info: dict[str, Any] = {}
+        self._agent = np.zeros(1, dtype=np.uint8)  # step mode of the agent's own actions
 
     @property
     def spec_table(self) -> list[dict[str, Any]]:
@@ -128,10 +133,18 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Starts an episode; the server seed is drawn from ``self.np_random``."""
+        """Starts an episode.
+
+        An explicit `seed` is the episode's server seed itself, so ``reset(seed=s)`` runs the
+        episode ``wmr-server baseline --seed s`` runs (same draws of start, goal, disturbance
+        and noise); without one the server seed is drawn from ``self.np_random``.
+        """
         super().reset(seed=seed)
         merged = {**self._default_options, **(options or {})}
-        server_seed = int(self.np_random.integers(0, _U63))
+        if seed is not None:
+            server_seed = int(seed) % 2**64
+        else:
+            server_seed = int(self.np_random.integers(0, _U63))
         obs, infos = self._session.reset(
             np.zeros(1, dtype=np.uint32),
             np.array([server_seed], dtype=np.uint64),
@@ -151,14 +164,17 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Applies `action` (or the baseline it stands for) over one control period."""
         if self._done:
             raise RequestError("step after the episode ended (or before reset): call reset()")
-        if isinstance(action, modes.BaselineAction):
+        if type(action) is np.ndarray and action.shape == (2,):
+            # the common case, kept lean: dtype and finiteness are checked further down
+            obs, rew, term, trunc, applied = self._session.step(action.reshape(1, 2), self._agent)
+        elif isinstance(action, modes.BaselineAction):
             batch, mode_arr = modes.split(action, 1)
+            obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
         else:
             a = np.asarray(action)
             if a.shape != (2,):
                 raise RequestError(f"action shape must be (2,), got {a.shape}")
-            batch, mode_arr = a[None, :], np.zeros(1, dtype=np.uint8)
-        obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+            obs, rew, term, trunc, applied = self._session.step(a.reshape(1, 2), self._agent)
         terminated, truncated = bool(term[0]), bool(trunc[0])
         info: dict[str, Any] = {"applied_action": applied[0]}
         if terminated or truncated:

@@ -56,9 +56,10 @@ class GoalPoseRegulationEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.f
             }
         )
         self.action_space = self.env.action_space
-        reward = spec.get("config", {}).get("reward", {})
-        self._w_pos = float(reward.get("position", 1.0))
-        self._w_head = float(reward.get("heading", 1.0))
+        # the weights of the session's resolved config as the server serves it (never restated)
+        reward = spec["config"]["reward"]
+        self._w_pos = float(reward["position"])
+        self._w_head = float(reward["heading"])
         self._dt_over_tau = float(spec["control_period"]) / float(spec["tau"])
 
     def _dict(self, obs: NDArray[np.float32]) -> dict[str, NDArray[np.float32]]:

@@ -18,10 +18,13 @@ _U63 = 2**63
 class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
 
-    Each ``step`` is one request for the whole batch. Autoreset is ``SAME_STEP`` (declared in
-    ``metadata["autoreset_mode"]``): an env whose episode ended is reset within the same call
-    (one more round trip, only then); its last observation is in ``infos["final_obs"]`` and its
-    final info (with ``metrics``) in ``infos["final_info"]``, masked by ``infos["_final_obs"]``.
+    Each ``step`` is one request for the whole batch. The server never resets an env by itself
+    (an env whose episode ended refuses to step), so the vector env does, as its declared
+    ``metadata["autoreset_mode"]`` (``SAME_STEP``) says: the envs that ended are reset within
+    the same call, in one more round trip for just those envs (only on steps where some
+    ended), so the next batch steps all of them again. The last observation of an ended env is
+    in ``infos["final_obs"]`` and its final info (with ``metrics``) in ``infos["final_info"]``,
+    masked by ``infos["_final_obs"]``.
     Episode seeds after the first reset come from each env's own generator, seeded from the
     reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
     `num_envs`.
@@ -71,7 +74,12 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         seed: int | list[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Resets every env; an int seed s seeds env i with s + i, a list seeds each env."""
+        """Resets every env; an int seed s seeds env i with s + i, a list seeds each env.
+
+        As for the single env, an explicit seed is that episode's server seed itself; later
+        episodes (autoreset) draw theirs from the env's generator, seeded with it.
+        """
+        explicit: dict[int, int] = {}
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
             if len(seeds) != self.num_envs:
@@ -79,10 +87,12 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
             for i, s in enumerate(seeds):
                 if s is not None:
                     self._rngs[i] = np.random.default_rng(s)
+                    explicit[i] = int(s) % 2**64
         merged = {**self._default_options, **(options or {})} or None
-        obs, infos = self._session.reset(
-            self._all, self._seeds(self._all), [merged] * self.num_envs
-        )
+        server_seeds = self._seeds(self._all)
+        for i, s in explicit.items():
+            server_seeds[i] = s
+        obs, infos = self._session.reset(self._all, server_seeds, [merged] * self.num_envs)
         return obs, self._batch_infos(infos, self._all)
 
     def step(
@@ -102,7 +112,9 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
                 final_obs[i] = obs[i].copy()
                 final_info[i] = {"metrics": self._session.metrics(int(i)), "applied_action": applied[i]}
             merged = {**self._default_options} or None
-            new_obs, _ = self._session.reset(done, self._seeds(done), [merged] * done.size)
+            new_obs, _ = self._session.reset(
+                done, self._seeds(done), [merged] * done.size, with_info=False
+            )
             obs[done] = new_obs
             mask = np.zeros(self.num_envs, dtype=bool)
             mask[done] = True
