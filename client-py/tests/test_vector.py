@@ -62,16 +62,3 @@ def test_sb3_vecenv_terminal_observation(backend: str) -> None:
     finally:
         venv.close()
 
-
-def test_explicit_seeds_are_the_episode_seeds(backend: str) -> None:
-    venv = wmr_gym.PoseRegulationVectorEnv(2, backend=backend, **SHORT)
-    env = wmr_gym.PoseRegulationEnv(backend=backend, **SHORT)
-    try:
-        vobs, _ = venv.reset(seed=5)  # env 1 gets seed 6
-        obs, _ = env.reset(seed=6)
-        other, _ = env.reset(seed=5)
-        assert np.array_equal(vobs[1], obs) and np.array_equal(vobs[0], other)
-        assert not np.array_equal(obs, other)
-    finally:
-        venv.close()
-        env.close()

@@ -133,18 +133,10 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Starts an episode.
-
-        An explicit `seed` is the episode's server seed itself, so ``reset(seed=s)`` runs the
-        episode ``wmr-server baseline --seed s`` runs (same draws of start, goal, disturbance
-        and noise); without one the server seed is drawn from ``self.np_random``.
-        """
+        """Starts an episode; the server seed is drawn from ``self.np_random``."""
         super().reset(seed=seed)
         merged = {**self._default_options, **(options or {})}
-        if seed is not None:
-            server_seed = int(seed) % 2**64
-        else:
-            server_seed = int(self.np_random.integers(0, _U63))
+        server_seed = int(self.np_random.integers(0, _U63))
         obs, infos = self._session.reset(
             np.zeros(1, dtype=np.uint32),
             np.array([server_seed], dtype=np.uint64),

@@ -74,12 +74,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         seed: int | list[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Resets every env; an int seed s seeds env i with s + i, a list seeds each env.
-
-        As for the single env, an explicit seed is that episode's server seed itself; later
-        episodes (autoreset) draw theirs from the env's generator, seeded with it.
-        """
-        explicit: dict[int, int] = {}
+        """Resets every env; an int seed s seeds env i with s + i, a list seeds each env."""
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
             if len(seeds) != self.num_envs:
@@ -87,12 +82,10 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
             for i, s in enumerate(seeds):
                 if s is not None:
                     self._rngs[i] = np.random.default_rng(s)
-                    explicit[i] = int(s) % 2**64
         merged = {**self._default_options, **(options or {})} or None
-        server_seeds = self._seeds(self._all)
-        for i, s in explicit.items():
-            server_seeds[i] = s
-        obs, infos = self._session.reset(self._all, server_seeds, [merged] * self.num_envs)
+        obs, infos = self._session.reset(
+            self._all, self._seeds(self._all), [merged] * self.num_envs
+        )
         return obs, self._batch_infos(infos, self._all)
 
     def step(
