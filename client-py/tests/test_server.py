@@ -115,8 +115,12 @@ def test_in_process_serve_shuts_down_cleanly_on_signals(sig: int) -> None:
 def test_run_server_cli_exit_codes() -> None:
     ok = subprocess.run([sys.executable, "-m", "wmr_gym.server", "--version"], capture_output=True)
     bad = subprocess.run([sys.executable, "-m", "wmr_gym.server", "nope"], capture_output=True)
+    name = subprocess.run(
+        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", "bad/name"], capture_output=True
+    )
     assert ok.returncode == 0 and b"wmr-server" in ok.stdout
     assert bad.returncode == 2 and b"nope" in bad.stderr
+    assert name.returncode == 2 and b"bad/name" in name.stderr
 
 
 def test_started_server_exits_when_its_parent_is_killed() -> None:
