@@ -61,3 +61,4 @@ def test_sb3_vecenv_terminal_observation(backend: str) -> None:
         assert np.allclose(obs[:, 4], 1.0)
     finally:
         venv.close()
+
