@@ -22,7 +22,7 @@ _UNIT = {"ns": 1e-3, "us": 1.0, "µs": 1.0, "μs": 1.0, "ms": 1e3, "s": 1e6}
 _TIME = r"([0-9]+(?:\.[0-9]+)?(?:e[-+]?[0-9]+)?)\s*(ns|us|µs|μs|ms|s)\b"
 _RATE = re.compile(r"([0-9]+(?:\.[0-9]+)?(?:e[-+]?[0-9]+)?)\s*(?:env[- ]?)?steps/s", re.I)
 KINDS = {
-    "round_trip": ("round trip", "round-trip", "roundtrip", "rtt"),
+    "round_trip": ("round trip", "round-trip", "roundtrip", "rtt", "bare iceoryx2 echo"),
     "in_process": ("in-process", "in process", "inprocess"),
 }
 
@@ -44,11 +44,15 @@ def parse(text: str) -> dict[str, dict]:
             if kind in found or not any(w in low for w in words):
                 continue
             m = re.search(r"p50\D{0,12}" + _TIME, low) or re.search(_TIME, low)
-            if not m:
-                continue
-            p50 = float(m.group(1)) * _UNIT[m.group(2)]
             r = _RATE.search(low)
-            rate = float(r.group(1)) if r else (1e6 / p50 if p50 > 0 else None)
+            if m:
+                p50 = float(m.group(1)) * _UNIT[m.group(2)]
+                rate = float(r.group(1)) if r else (1e6 / p50 if p50 > 0 else None)
+            elif r and float(r.group(1)) > 0:
+                rate = float(r.group(1))  # a batch rate only: the time per env-step is its inverse
+                p50 = 1e6 / rate
+            else:
+                continue
             found[kind] = {"p50_us": p50, "steps_per_s": rate, "line": line.strip()}
     return found
 

@@ -19,3 +19,16 @@ def test_reads_p50_in_any_unit_and_a_rate_when_given():
 
 def test_lines_without_a_time_are_not_floors():
     assert parse("round trip: see docs/wait-strategy.md\nnothing here\n") == {}
+
+
+def test_reads_the_real_bench_wording():
+    out = parse(
+        "wait strategy: adaptive spin up to 200 us, then block on iceoryx2 events\n"
+        "bare iceoryx2 echo, 1-env payload (9 B -> 58 B): p50 2.7 us  p99 7.0 us\n"
+        "bare iceoryx2 echo, 1024-env payload (9216 B -> 59392 B): p50 3.8 us  p99 8.6 us\n"
+        "server step, 1 env: p50 4.4 us  p99 12.7 us  (p50 = 1.64x bare echo; target <= 1.5x)\n"
+        "in-process step, 1024 envs (no IPC): 1.514e6 env-steps/s; IPC/in-process = 0.99x (target >= 0.6x)\n"
+    )
+    assert out["round_trip"]["p50_us"] == 2.7, "the first (one-env) echo is the floor"
+    assert out["in_process"]["steps_per_s"] == 1.514e6
+    assert abs(out["in_process"]["p50_us"] - 1e6 / 1.514e6) < 1e-12

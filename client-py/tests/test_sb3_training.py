@@ -14,10 +14,14 @@ from wmr_gym.sb3 import SB3VecEnv
 torch.set_num_threads(1)
 #: Short episodes near the goal so a few thousand steps are many episodes.
 TASK = {"tau": 5.0, "control_period": 0.1, "start_half_width": 1.5, "include_reference": False}
+#: The learning smoke test shapes more strongly (the default dense term is a time average, a
+#: few thousandths per step, which a 5000-step SAC run barely sees next to its entropy bonus).
+LEARN_TASK = {**TASK, "reward": {"position": 30.0, "heading": 30.0, "effort": 1.5, "terminal": 0.3333, "exit": 10.0}}
 
 
 def _final_error(policy: object, backend: str, episodes: int = 12) -> float:
-    env = wmr_gym.PoseRegulationEnv(backend=backend, **TASK)
+    env = wmr_gym.PoseRegulationEnv(backend=backend, **LEARN_TASK)
+    env.action_space.seed(0)  # the random baseline is reproducible too
     errs = []
     try:
         for ep in range(episodes):
@@ -45,9 +49,9 @@ def test_ppo_trains_on_the_vecenv(backend: str) -> None:
 
 
 def test_sac_learns_better_than_random(backend: str) -> None:
-    venv = SB3VecEnv(2, backend=backend, **TASK)
+    venv = SB3VecEnv(2, backend=backend, **LEARN_TASK)
     try:
-        model = SAC("MlpPolicy", venv, learning_starts=500, seed=0, device="cpu",
+        model = SAC("MlpPolicy", venv, learning_starts=500, seed=0, device="cpu", ent_coef="auto_0.001",
                     policy_kwargs={"net_arch": [64, 64]})
         model.learn(5000)
     finally:
