@@ -6,11 +6,13 @@ use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
 use wmr_envs::controller::{Controller, ControllerKind};
+use wmr_envs::metrics::RunMetrics;
 use wmr_envs::reference::ReferenceMode;
 use wmr_envs::scenario::{self, Scenario};
 use wmr_envs::sim::{run as run_scenario, RunOptions, RunOutcome};
 
-/// One run as printed by `--json`: the scenario, the plan chosen and the metrics.
+/// One run as printed by `--json`: the scenario, the plan chosen and the metrics (flattened,
+/// so every metric is a top-level field).
 #[derive(Debug, Clone, Serialize)]
 pub struct RunRecord {
     pub scenario: String,
@@ -19,20 +21,12 @@ pub struct RunRecord {
     pub direction: &'static str,
     pub trajectory: &'static str,
     pub escaped_axis: bool,
-    pub final_point_error_m: f64,
-    pub final_centre_error_m: f64,
-    pub final_orientation_error_deg: f64,
-    pub tracking_mse_m2: f64,
-    pub peak_v: f64,
-    pub peak_w: f64,
-    pub settled_v: f64,
-    pub settled_w: f64,
-    pub control_effort: f64,
+    #[serde(flatten)]
+    pub metrics: RunMetrics,
 }
 
 impl RunRecord {
     fn new(s: &Scenario, o: &RunOutcome) -> Self {
-        let m = &o.metrics;
         Self {
             scenario: s.name.clone(),
             controller: o.controller.name(),
@@ -40,24 +34,16 @@ impl RunRecord {
             direction: o.plan.direction.name(),
             trajectory: o.plan.trajectory.label(),
             escaped_axis: o.plan.escaped_axis,
-            final_point_error_m: m.final_point_error_m,
-            final_centre_error_m: m.final_centre_error_m,
-            final_orientation_error_deg: m.final_orientation_error_deg,
-            tracking_mse_m2: m.tracking_mse_m2,
-            peak_v: m.peak_v,
-            peak_w: m.peak_w,
-            settled_v: m.settled_v,
-            settled_w: m.settled_w,
-            control_effort: m.control_effort,
+            metrics: o.metrics,
         }
     }
 
     /// The position error the mode regulates: the virtual point (paper) or the centre (centre).
     pub fn goal_error_m(&self) -> f64 {
         if self.reference == ReferenceMode::Paper.name() {
-            self.final_point_error_m
+            self.metrics.final_point_error_m
         } else {
-            self.final_centre_error_m
+            self.metrics.final_centre_error_m
         }
     }
 }
@@ -227,14 +213,14 @@ fn print_table(out: &mut impl Write, records: &[RunRecord]) -> Result<()> {
             r.reference,
             r.direction,
             r.trajectory,
-            r.final_point_error_m * 100.0,
-            r.final_centre_error_m * 100.0,
-            r.final_orientation_error_deg,
-            r.tracking_mse_m2 * 1e4,
-            r.peak_v,
-            r.peak_w,
-            r.settled_v,
-            r.settled_w
+            r.metrics.final_point_error_m * 100.0,
+            r.metrics.final_centre_error_m * 100.0,
+            r.metrics.final_orientation_error_deg,
+            r.metrics.tracking_mse_m2 * 1e4,
+            r.metrics.peak_v,
+            r.metrics.peak_w,
+            r.metrics.settled_v,
+            r.metrics.settled_w
         )?;
     }
     Ok(())
@@ -252,16 +238,22 @@ fn print_summary(out: &mut impl Write, records: &[RunRecord], args: &BaselineArg
         let ok = g
             .iter()
             .filter(|r| {
-                r.goal_error_m() * 100.0 < args.tolerance_cm && r.final_orientation_error_deg.abs() < args.tolerance_deg
+                r.goal_error_m() * 100.0 < args.tolerance_cm
+                    && r.metrics.final_orientation_error_deg.abs() < args.tolerance_deg
             })
             .count();
-        let within_limits = g.iter().filter(|r| r.peak_v <= 1.0 && r.peak_w <= 3.0).count();
+        let within_limits = g.iter().filter(|r| r.metrics.peak_v <= 1.0 && r.metrics.peak_w <= 3.0).count();
         let finite = g
             .iter()
             .filter(|r| {
-                [r.final_point_error_m, r.final_centre_error_m, r.final_orientation_error_deg, r.tracking_mse_m2]
-                    .iter()
-                    .all(|v| v.is_finite())
+                [
+                    r.metrics.final_point_error_m,
+                    r.metrics.final_centre_error_m,
+                    r.metrics.final_orientation_error_deg,
+                    r.metrics.tracking_mse_m2,
+                ]
+                .iter()
+                .all(|v| v.is_finite())
             })
             .count();
         let what = if reference == "paper" { "virtual point" } else { "centre" };
