@@ -3,6 +3,8 @@ a modest SAC run beats random actions on mean final pose error (a smoke test, no
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import torch
 from stable_baselines3 import PPO, SAC, HerReplayBuffer
@@ -13,7 +15,9 @@ from wmr_gym.sb3 import SB3VecEnv
 
 torch.set_num_threads(1)
 #: Short episodes near the goal so a few thousand steps are many episodes.
-TASK = {"tau": 5.0, "control_period": 0.1, "start_half_width": 1.5, "include_reference": False}
+TASK = {"tau": 5.0, "control_period": 0.1, "start_half_width": 1.5, "include_reference": False,
+        # a server of this module's own, so no other test's env lifecycle can touch it mid-training
+        "server_name": f"pytest-sb3-{os.getpid()}"}
 #: The learning smoke test shapes more strongly (the default dense term is a time average, a
 #: few thousandths per step, which a 5000-step SAC run barely sees next to its entropy bonus).
 LEARN_TASK = {**TASK, "reward": {"position": 30.0, "heading": 30.0, "effort": 1.5, "terminal": 0.3333, "exit": 10.0}}
