@@ -93,25 +93,59 @@ struct Figures {
     cost: f64,
 }
 
+/// Midpoint samples of the path parameter u in (0, 1) and sqrt(u (1 - u)) at each (the shape of
+/// du/dt under the cosine law), computed once per plan instead of once per candidate.
+struct Grid {
+    h: f64,
+    u: Vec<f64>,
+    root: Vec<f64>,
+    /// Sample indices [`assess`] checks the limits at first.
+    probes: [usize; 3],
+}
+
+impl Grid {
+    fn new(samples: usize) -> Self {
+        let h = 1.0 / samples as f64;
+        let u: Vec<f64> = (0..samples).map(|k| (k as f64 + 0.5) * h).collect();
+        let root = u.iter().map(|&u| (u * (1.0 - u)).sqrt()).collect();
+        Self { h, u, root, probes: [samples / 2, samples / 4, 3 * samples / 4] }
+    }
+}
+
+/// True when the reference at `u` (with `root` = sqrt(u (1 - u))) breaks a limit [`assess`]
+/// checks: the same expressions, so it agrees with [`assess`] sample by sample.
+fn breaks_limits(path: &QuinticPath, u: f64, root: f64, limits: &PlanLimits) -> bool {
+    let (_, d1, d2) = path.at_u(u);
+    let s = d1.norm();
+    let kappa = (d1.x * d2.y - d1.y * d2.x) / (s * s * s).max(1e-300);
+    let v = s * (std::f64::consts::PI / path.law.horizon * root);
+    let w = (kappa * v).abs();
+    v > limits.v_max || w > limits.w_max || path.l * kappa.abs() > 0.5
+}
+
 /// Samples a candidate on a grid of the path parameter u; du/dt follows from the cosine law
 /// analytically, du/dt = (pi / T) sqrt(u (1 - u)), so limits are checked where they peak.
 ///
-/// `bound` is the cost of the best feasible candidate so far: sampling stops as soon as this
-/// one's partial cost (which only grows) exceeds it, since it can no longer win.
-fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits, bound: f64, samples: usize) -> Figures {
-    let n_samples = samples;
+/// `bound` is the cost to beat, finite only once a feasible rival is known: sampling stops as
+/// soon as this one's partial cost (which only grows) exceeds it, or it breaks a limit, since it
+/// can then no longer win (it comes back as infeasible with infinite cost).
+fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits, bound: f64, grid: &Grid) -> Figures {
     let horizon = path.law.horizon;
     let (mut length, mut bend, mut excess) = (0.0, 0.0, 0.0);
     let mut min_speed_u = f64::INFINITY;
     let mut peak_goal_curv: f64 = 0.0;
-    let h = 1.0 / n_samples as f64;
-    for k in 0..n_samples {
-        let u = (k as f64 + 0.5) * h;
+    let h = grid.h;
+    // limits tend to break mid-path, where du/dt peaks: probe there first, so most losing
+    // candidates cost a few samples instead of the whole grid
+    if bound.is_finite() && grid.probes.iter().any(|&k| breaks_limits(path, grid.u[k], grid.root[k], limits)) {
+        return Figures { feasible: false, excess: f64::INFINITY, cost: f64::INFINITY };
+    }
+    for (&u, &root) in grid.u.iter().zip(&grid.root) {
         let (_, d1, d2) = path.at_u(u);
         let s = d1.norm();
         min_speed_u = min_speed_u.min(s);
         let kappa = (d1.x * d2.y - d1.y * d2.x) / (s * s * s).max(1e-300);
-        let du = std::f64::consts::PI / horizon * (u * (1.0 - u)).sqrt();
+        let du = std::f64::consts::PI / horizon * root;
         length += s * h;
         bend += kappa * kappa * s * h * (0.25 + u * u);
         if u > 0.8 {
@@ -121,7 +155,8 @@ fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits, bound: f64, sampl
         let w = (kappa * v).abs();
         excess += (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
         excess += (path.l * kappa.abs() - 0.5).max(0.0);
-        if excess == 0.0 && length + path.l * scale * bend > bound {
+        // with a finite bound a feasible rival exists, so breaking a limit loses as surely
+        if bound.is_finite() && (excess > 0.0 || length + path.l * scale * bend > bound) {
             return Figures { feasible: false, excess: f64::INFINITY, cost: f64::INFINITY };
         }
     }
@@ -164,6 +199,44 @@ fn rank(a: &Figures, b: &Figures) -> std::cmp::Ordering {
     }
 }
 
+/// The [`FINE_CANDIDATES`] lowest costs of feasible coarse candidates so far, ascending.
+///
+/// Why: a candidate whose partial cost already exceeds the last of them cannot make the fine
+/// pass (feasible candidates rank first, and partial costs only grow), so the coarse pass stops
+/// sampling it early. The candidates that do make it, and their order, are exactly those of an
+/// exhaustive coarse pass, so plans are unchanged; only the work is less.
+#[derive(Default)]
+struct TopCosts {
+    costs: [f64; FINE_CANDIDATES],
+    len: usize,
+}
+
+impl TopCosts {
+    fn insert(&mut self, cost: f64) {
+        let n = self.len;
+        if n == FINE_CANDIDATES && cost >= self.costs[n - 1] {
+            return;
+        }
+        let mut i = n.min(FINE_CANDIDATES - 1);
+        while i > 0 && self.costs[i - 1] > cost {
+            self.costs[i] = self.costs[i - 1];
+            i -= 1;
+        }
+        self.costs[i] = cost;
+        self.len = (n + 1).min(FINE_CANDIDATES);
+    }
+
+    /// The partial-cost bound for a candidate whose turn costs `tc`: infinite until the list is
+    /// full; a relative margin keeps rounding from pruning a candidate that ties the last one.
+    fn bound(&self, tc: f64) -> f64 {
+        if self.len < FINE_CANDIDATES {
+            return f64::INFINITY;
+        }
+        let last = self.costs[FINE_CANDIDATES - 1];
+        last - tc + 1e-9 * (last.abs() + tc.abs() + 1.0)
+    }
+}
+
 /// Cost of turning on the spot first, in the units of path length.
 fn turn_cost(turn: Option<Turn>, dist: f64, tau: f64) -> f64 {
     turn.map_or(0.0, |t| 2.0 * dist * t.duration / tau)
@@ -199,8 +272,10 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
     let reach = dist.max(MIN_REACH);
     const GAINS: [f64; 6] = [0.2, 0.35, 0.55, 0.8, 1.1, 1.5];
     // coarse pass over every candidate, then a fine pass over the most promising ones
-    let mut coarse: Vec<(Option<Turn>, QuinticPath, Direction, Figures)> =
-        Vec::with_capacity(2 * 5 * GAINS.len() * GAINS.len());
+    let (coarse_grid, fine_grid) = (Grid::new(COARSE_SAMPLES), Grid::new(FINE_SAMPLES));
+    let mut coarse: Vec<(Option<Turn>, QuinticPath, Direction)> = Vec::with_capacity(2 * 5 * GAINS.len() * GAINS.len());
+    let mut heads_of: Vec<usize> = Vec::with_capacity(coarse.capacity());
+    let mut top = TopCosts::default();
     for dir in Direction::ALL {
         let axis0 = start.theta + dir.beta();
         let a1 = goal.theta + dir.beta();
@@ -227,22 +302,40 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
             for ga in GAINS {
                 for gb in GAINS {
                     let path = QuinticPath::new(p0, ga * reach * e0, p1, gb * reach * e1, l, law);
-                    let mut f = assess(&path, reach, limits, f64::INFINITY, COARSE_SAMPLES);
-                    f.cost += turn_cost(turn, dist, tau);
-                    coarse.push((turn, path, dir, f));
+                    coarse.push((turn, path, dir));
+                    heads_of.push(hi);
                 }
             }
         }
     }
-    coarse.sort_by(|a, b| rank(&a.3, &b.3));
+    // Assessed heading towards the goal first, so the bound tightens early; stored in grid order.
+    let mut figures = vec![Figures { feasible: false, excess: f64::INFINITY, cost: f64::INFINITY }; coarse.len()];
+    for hi in [1, 4, 2, 3, 0] {
+        for (i, (turn, path, _)) in coarse.iter().enumerate() {
+            if heads_of[i] != hi {
+                continue;
+            }
+            let tc = turn_cost(*turn, dist, tau);
+            let mut f = assess(path, reach, limits, top.bound(tc), &coarse_grid);
+            f.cost += tc;
+            if f.feasible {
+                top.insert(f.cost);
+            }
+            figures[i] = f;
+        }
+    }
+    // a stable sort of indices: the same order as sorting the candidates themselves
+    let mut order: Vec<usize> = (0..coarse.len()).collect();
+    order.sort_by(|&a, &b| rank(&figures[a], &figures[b]));
     let mut best: Option<(Option<Turn>, QuinticPath, Direction, Figures)> = None;
-    for (turn, path, dir, _) in coarse.into_iter().take(FINE_CANDIDATES) {
+    for &i in order.iter().take(FINE_CANDIDATES) {
+        let (turn, path, dir) = coarse[i];
         let tc = turn_cost(turn, dist, tau);
         let bound = match &best {
             Some((_, _, _, b)) if b.feasible => b.cost - tc,
             _ => f64::INFINITY,
         };
-        let mut f = assess(&path, reach, limits, bound, FINE_SAMPLES);
+        let mut f = assess(&path, reach, limits, bound, &fine_grid);
         f.cost += tc;
         if best.as_ref().is_none_or(|b| rank(&f, &b.3) == std::cmp::Ordering::Less) {
             best = Some((turn, path, dir, f));
