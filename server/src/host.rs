@@ -51,10 +51,14 @@ pub struct ServeOptions {
     pub spin: Duration,
     /// Interval of the dead-client check.
     pub liveness: Duration,
+    /// Threads that step large batches (see [`crate::session::PARALLEL_MIN_ENVS`]); 0 = one per
+    /// available core.
+    pub threads: usize,
 }
 
 impl ServeOptions {
-    /// Defaults for `name`: 4096 envs, 128 clients, 200 us spin, 250 ms liveness interval.
+    /// Defaults for `name`: 4096 envs, 128 clients, 200 us spin, 250 ms liveness interval, one
+    /// stepping thread per core.
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_string(),
@@ -62,6 +66,7 @@ impl ServeOptions {
             max_clients: 128,
             spin: Duration::from_micros(200),
             liveness: Duration::from_millis(250),
+            threads: 0,
         }
     }
 }
@@ -90,13 +95,30 @@ struct Host {
 /// Runs the server until SIGINT/SIGTERM; calls `ready` once it accepts requests.
 ///
 /// Fails with a message naming the server name when another server already serves it.
-pub fn serve(opts: &ServeOptions, ready: impl FnOnce()) -> anyhow::Result<Shutdown> {
+pub fn serve(opts: &ServeOptions, ready: impl FnOnce() + Send) -> anyhow::Result<Shutdown> {
     serve_until(opts, ready, &AtomicBool::new(false))
 }
 
 /// [`serve`] that also returns (with [`Shutdown::Stopped`]) once `stop` is set; it is looked at
 /// after every wake-up and at least every liveness interval. For in-process use (bench).
-pub fn serve_until(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> anyhow::Result<Shutdown> {
+pub fn serve_until(opts: &ServeOptions, ready: impl FnOnce() + Send, stop: &AtomicBool) -> anyhow::Result<Shutdown> {
+    // The request loop runs on a thread of the pool, so a large batch split with rayon runs
+    // its first part right here and the other thread joins in when it is awake: no hand-off
+    // and no wait for a wake-up when the batch is small or the other thread sleeps.
+    worker_pool(opts.threads)?.install(|| serve_loop(opts, ready, stop))
+}
+
+/// The rayon pool a server steps batches on: `threads` threads, or one per core for 0.
+pub fn worker_pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
+    let n = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .thread_name(|i| format!("wmr-step-{i}"))
+        .build()
+        .map_err(|e| anyhow!("cannot start {n} stepping threads: {e}"))
+}
+
+fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> anyhow::Result<Shutdown> {
     if opts.max_envs == 0 || opts.max_clients == 0 {
         bail!("--max-envs and --max-clients must be at least 1");
     }

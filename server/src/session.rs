@@ -9,6 +9,7 @@ use crate::wire::{
     f32_payload_mut, BaselineMode, InfoRequest, MetricsRequest, OpenReply, OpenRequest, ResetRequest, Status,
     StepLayout,
 };
+use rayon::prelude::*;
 use std::collections::HashMap;
 use wmr_envs::controller::ControllerKind;
 
@@ -64,6 +65,86 @@ pub struct Sessions {
     used_envs: usize,
     next_id: u64,
     map: HashMap<u64, Session>,
+}
+
+/// Batches of at least this many envs are stepped (and reset) in parallel: below it, handing
+/// work to another thread costs more than the envs do (~0.1-0.3 us each).
+pub const PARALLEL_MIN_ENVS: usize = 128;
+
+/// A contiguous range of a session's envs with their parts of a step request and response.
+struct Part<'a> {
+    /// Index of `slots[0]` in the session (for messages).
+    first: usize,
+    slots: &'a mut [Slot],
+    actions: &'a [f32],
+    modes: &'a [u8],
+    obs: &'a mut [f32],
+    reward: &'a mut [f32],
+    applied: &'a mut [f32],
+    terminated: &'a mut [u8],
+    truncated: &'a mut [u8],
+}
+
+impl<'a> Part<'a> {
+    /// Splits off the first `k` envs.
+    fn split(self, k: usize, d: usize) -> (Part<'a>, Part<'a>) {
+        let (s0, s1) = self.slots.split_at_mut(k);
+        let (a0, a1) = self.actions.split_at(2 * k);
+        let (m0, m1) = self.modes.split_at(k);
+        let (o0, o1) = self.obs.split_at_mut(d * k);
+        let (r0, r1) = self.reward.split_at_mut(k);
+        let (p0, p1) = self.applied.split_at_mut(2 * k);
+        let (t0, t1) = self.terminated.split_at_mut(k);
+        let (u0, u1) = self.truncated.split_at_mut(k);
+        let head = Part {
+            first: self.first,
+            slots: s0,
+            actions: a0,
+            modes: m0,
+            obs: o0,
+            reward: r0,
+            applied: p0,
+            terminated: t0,
+            truncated: u0,
+        };
+        let tail = Part {
+            first: self.first + k,
+            slots: s1,
+            actions: a1,
+            modes: m1,
+            obs: o1,
+            reward: r1,
+            applied: p1,
+            terminated: t1,
+            truncated: u1,
+        };
+        (head, tail)
+    }
+
+    /// Steps every env of the range in order; stops at the first failure.
+    fn step(self, d: usize) -> Handled<()> {
+        for (j, slot) in self.slots.iter_mut().enumerate() {
+            let i = self.first + j;
+            let action = match BaselineMode::from_u8(self.modes[j]) {
+                Some(BaselineMode::Pi) => Action::Baseline(ControllerKind::Pi),
+                Some(BaselineMode::Stc) => Action::Baseline(ControllerKind::Stc),
+                _ => Action::Agent([self.actions[2 * j], self.actions[2 * j + 1]]),
+            };
+            let o = slot.env.step(action, &mut self.obs[j * d..(j + 1) * d]).map_err(|e| {
+                slot.state = EnvState::Ended;
+                Failure::new(Status::Task, format!("step of env {i} failed: {e}"))
+            })?;
+            self.reward[j] = o.reward;
+            self.applied[2 * j] = o.applied[0];
+            self.applied[2 * j + 1] = o.applied[1];
+            self.terminated[j] = o.terminated as u8;
+            self.truncated[j] = o.truncated as u8;
+            if o.terminated || o.truncated {
+                slot.state = EnvState::Ended;
+            }
+        }
+        Ok(())
+    }
 }
 
 fn bad_json(what: &str, e: serde_json::Error) -> Failure {
@@ -192,7 +273,8 @@ impl Sessions {
     /// request order, as raw `f32` bytes, and the observation length.
     ///
     /// All options are parsed before any env is reset. An env whose reset fails in the task
-    /// (e.g. an unknown scenario) must be reset again before stepping.
+    /// (e.g. an unknown scenario) must be reset again before stepping; several envs are reset in
+    /// parallel on the current rayon pool, so the others of the batch are reset even then.
     pub fn reset(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<(Vec<u8>, usize)> {
         let req: ResetRequest = serde_json::from_slice(payload).map_err(|e| bad_json("reset", e))?;
         let s = self.session(owner, id)?;
@@ -228,16 +310,36 @@ impl Sessions {
         let mut out = vec![0u8; 4 * d * idx.len()];
         let obs = f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
         let default = ResetOptions::default();
-        for (j, &i) in idx.iter().enumerate() {
-            let o = opts.get(j).unwrap_or(&default);
-            let slot = &mut s.slots[i];
-            match slot.env.reset(req.seeds[j], o, &mut obs[j * d..(j + 1) * d]) {
-                Ok(()) => slot.state = EnvState::Running,
+        // disjoint borrows of the selected slots, in request order (indices are unique)
+        let mut all: Vec<Option<&mut Slot>> = s.slots.iter_mut().map(Some).collect();
+        let chosen: Vec<(usize, &mut Slot)> =
+            idx.iter().map(|&i| (i, all[i].take().expect("indices are unique"))).collect();
+        let reset_one = |(j, ((i, slot), o)): (usize, ((usize, &mut Slot), &mut [f32]))| {
+            let opt = opts.get(j).unwrap_or(&default);
+            match slot.env.reset(req.seeds[j], opt, o) {
+                Ok(()) => {
+                    slot.state = EnvState::Running;
+                    Ok(())
+                }
                 Err(e) => {
                     slot.state = EnvState::Fresh;
-                    return Err(Failure::new(Status::BadOption, format!("reset of env {i} refused: {e}")));
+                    Err(Failure::new(Status::BadOption, format!("reset of env {i} refused: {e}")))
                 }
             }
+        };
+        // resets plan a path (~0.1 ms each), so even a few are worth spreading over the pool
+        if chosen.len() < 2 || rayon::current_num_threads() < 2 {
+            chosen.into_iter().zip(obs.chunks_exact_mut(d)).enumerate().try_for_each(reset_one)?;
+        } else {
+            let results: Vec<Handled<()>> = chosen
+                .into_par_iter()
+                .zip(obs.par_chunks_exact_mut(d))
+                .enumerate()
+                .with_max_len(1)
+                .map(reset_one)
+                .collect();
+            // the first failure in request order; the other envs were reset
+            results.into_iter().collect::<Handled<()>>()?;
         }
         Ok((out, d))
     }
@@ -291,7 +393,8 @@ impl Sessions {
     }
 
     /// Steps every env of a checked request, writing the results in place into `response`
-    /// (laid out by `layout`). No allocation.
+    /// (laid out by `layout`). No allocation for batches below [`PARALLEL_MIN_ENVS`]; larger
+    /// batches are split across the threads of the current rayon pool.
     pub fn step(
         &mut self,
         owner: u128,
@@ -303,27 +406,33 @@ impl Sessions {
         let s = self.session(owner, id)?;
         let req = layout.request(request).map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
         let out = layout.response_mut(response).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
-        let d = layout.obs_dim;
-        for (i, slot) in s.slots.iter_mut().enumerate() {
-            let action = match BaselineMode::from_u8(req.modes[i]) {
-                Some(BaselineMode::Pi) => Action::Baseline(ControllerKind::Pi),
-                Some(BaselineMode::Stc) => Action::Baseline(ControllerKind::Stc),
-                _ => Action::Agent([req.actions[2 * i], req.actions[2 * i + 1]]),
-            };
-            let o = slot.env.step(action, &mut out.obs[i * d..(i + 1) * d]).map_err(|e| {
-                slot.state = EnvState::Ended;
-                Failure::new(Status::Task, format!("step of env {i} failed: {e}"))
-            })?;
-            out.reward[i] = o.reward;
-            out.applied[2 * i] = o.applied[0];
-            out.applied[2 * i + 1] = o.applied[1];
-            out.terminated[i] = o.terminated as u8;
-            out.truncated[i] = o.truncated as u8;
-            if o.terminated || o.truncated {
-                slot.state = EnvState::Ended;
-            }
+        let part = Part {
+            first: 0,
+            slots: &mut s.slots,
+            actions: req.actions,
+            modes: req.modes,
+            obs: out.obs,
+            reward: out.reward,
+            applied: out.applied,
+            terminated: out.terminated,
+            truncated: out.truncated,
+        };
+        let n = layout.n;
+        let threads = rayon::current_num_threads();
+        if n < PARALLEL_MIN_ENVS || threads < 2 {
+            return part.step(layout.obs_dim);
         }
-        Ok(())
+        let chunk = n.div_ceil(threads);
+        let mut parts = Vec::with_capacity(threads);
+        let mut rest = part;
+        while rest.slots.len() > chunk {
+            let (head, tail) = rest.split(chunk, layout.obs_dim);
+            parts.push(head);
+            rest = tail;
+        }
+        parts.push(rest);
+        // the first failure in env order, as a sequential loop would report
+        parts.into_par_iter().map(|p| p.step(layout.obs_dim)).collect::<Vec<_>>().into_iter().collect()
     }
 
     /// Metrics of finished episodes from a JSON [`MetricsRequest`], as a JSON array with `null`
@@ -378,6 +487,51 @@ mod tests {
 
     fn aligned(n: usize) -> Vec<u64> {
         vec![0u64; n.div_ceil(8)]
+    }
+
+    /// Opens, resets and steps a session of `n` envs on a pool of `threads`, with a baseline on
+    /// every third env; returns every reset and step payload.
+    fn run_on_pool(n: usize, threads: usize, steps: usize) -> Vec<Vec<u8>> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut t = Sessions::new(n);
+            let r = t.open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes()).unwrap();
+            let seeds: Vec<u64> = (0..n as u64).map(|i| 1000 + 7 * i).collect();
+            let reset = serde_json::to_vec(&serde_json::json!({ "seeds": seeds })).unwrap();
+            let mut out = vec![t.reset(1, r.session, &reset).unwrap().0];
+            let l = t.step_layout(1, r.session, n).unwrap();
+            let mut rq = aligned(l.request_len());
+            let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..l.request_len()];
+            let mut rs = aligned(l.response_len());
+            let sb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..l.response_len()];
+            for k in 0..steps {
+                let q = l.request_mut(rb).unwrap();
+                for i in 0..n {
+                    q.actions[2 * i] = ((i + k) % 7) as f32 / 3.0 - 1.0;
+                    q.actions[2 * i + 1] = ((i * k) % 5) as f32 / 2.0 - 1.0;
+                    q.modes[i] = if i % 3 == 2 { 1 + (i % 2) as u8 } else { 0 };
+                }
+                t.check_step(1, r.session, l, rb).unwrap();
+                t.step(1, r.session, l, rb, sb).unwrap();
+                out.push(sb.to_vec());
+            }
+            out
+        })
+    }
+
+    #[test]
+    fn parallel_batches_match_one_thread() {
+        let n = PARALLEL_MIN_ENVS + 37; // uneven parts
+        let one = run_on_pool(n, 1, 40);
+        let three = run_on_pool(n, 3, 40);
+        assert_eq!(one.len(), three.len());
+        for (k, (a, b)) in one.iter().zip(&three).enumerate() {
+            assert!(a == b, "payload {k} differs between 1 and 3 stepping threads");
+        }
+        // and the rewards are not all equal (the comparison has something to compare)
+        let l = StepLayout { n, obs_dim: 11 };
+        let rewards = l.response(&one[1]).unwrap().reward.to_vec();
+        assert!(rewards.iter().any(|&r| r != rewards[0]), "{rewards:?}");
     }
 
     #[test]

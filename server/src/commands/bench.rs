@@ -7,7 +7,7 @@
 //!    round-trip p50/p99 and its ratio to (1);
 //! 3. env-steps/s of 1024-env batched steps through the server, and of the same step done
 //!    in-process on [`crate::session::Sessions`] (validation + step, no IPC), and their
-//!    ratio.
+//!    ratio, and of the in-process step on one thread (what the stepping threads add).
 //!
 //! Run it optimised: `cargo run --release -p wmr-server -- bench`.
 
@@ -39,6 +39,9 @@ pub struct BenchArgs {
     /// Spin budget (microseconds) of server, echo and clients; 0 = block only.
     #[arg(long, default_value_t = 200)]
     pub spin_us: u64,
+    /// Stepping threads of the server and of the in-process reference; 0 = one per core.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 fn pct(sorted: &[Duration], p: f64) -> Duration {
@@ -209,7 +212,7 @@ fn step_rate(c: &mut Client, s: &SessionInfo, iters: usize) -> anyhow::Result<(f
     Ok(((iters * s.n_envs) as f64 / el, lat))
 }
 
-fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
+fn in_process_rate(n: usize, iters: usize, threads: usize) -> anyhow::Result<f64> {
     let mut t = Sessions::new(n);
     let open = t.open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes()).map_err(|f| anyhow!(f.message))?;
     let seeds: Vec<u64> = (0..n as u64).collect();
@@ -220,23 +223,27 @@ fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
     let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
     let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
     let resp = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..layout.response_len()];
-    let start = Instant::now();
-    for k in 0..iters {
-        {
-            let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
-            for (i, a) in r.actions.iter_mut().enumerate() {
-                *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
+    // on a pool like the server's, so the rate is what the server's threads reach without IPC
+    let pool = host::worker_pool(threads)?;
+    pool.install(|| -> anyhow::Result<f64> {
+        let start = Instant::now();
+        for k in 0..iters {
+            {
+                let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
+                for (i, a) in r.actions.iter_mut().enumerate() {
+                    *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
+                }
+            }
+            t.step_layout(1, open.session, n).map_err(|f| anyhow!(f.message))?;
+            t.check_step(1, open.session, layout, req).map_err(|f| anyhow!(f.message))?;
+            t.step(1, open.session, layout, req, resp).map_err(|f| anyhow!(f.message))?;
+            let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
+            if ended {
+                t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
             }
         }
-        t.step_layout(1, open.session, n).map_err(|f| anyhow!(f.message))?;
-        t.check_step(1, open.session, layout, req).map_err(|f| anyhow!(f.message))?;
-        t.step(1, open.session, layout, req, resp).map_err(|f| anyhow!(f.message))?;
-        let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
-        if ended {
-            t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
-        }
-    }
-    Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
+        Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
+    })
 }
 
 /// Runs `bench`.
@@ -282,7 +289,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = std::sync::mpsc::channel();
     let srv = {
-        let opts = ServeOptions { spin, max_envs: a.batch + 16, ..ServeOptions::new(&name) };
+        let opts = ServeOptions { spin, max_envs: a.batch + 16, threads: a.threads, ..ServeOptions::new(&name) };
         let st = stop.clone();
         std::thread::spawn(move || {
             host::serve_until(
@@ -307,7 +314,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     drop(c);
     stop.store(true, Ordering::Relaxed);
     srv.join().map_err(|_| anyhow!("server thread panicked"))??;
-    let inproc = in_process_rate(a.batch, a.batch_iters)?;
+    let inproc = in_process_rate(a.batch, a.batch_iters, a.threads)?;
 
     println!("wait strategy: adaptive spin up to {} us, then block on iceoryx2 events", a.spin_us);
     println!(
@@ -343,6 +350,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         a.batch,
         inproc,
         ipc_rate / inproc
+    );
+    let one_thread = in_process_rate(a.batch, a.batch_iters, 1)?;
+    println!(
+        "in-process step, {} envs, one thread: {:.3e} env-steps/s; the server's threads step {:.2}x faster",
+        a.batch,
+        one_thread,
+        inproc / one_thread
     );
     Ok(())
 }

@@ -29,6 +29,9 @@ pub struct ServeArgs {
     /// Interval (milliseconds) of the check that reclaims the slots of vanished clients.
     #[arg(long, default_value_t = 250)]
     pub liveness_ms: u64,
+    /// Threads that step batches of 128 envs or more in parallel [default: one per core].
+    #[arg(long, default_value_t = 0, hide_default_value = true)]
+    pub threads: usize,
 }
 
 /// Runs `serve`.
@@ -39,6 +42,7 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
         max_clients: a.max_clients,
         spin: Duration::from_micros(a.spin_us),
         liveness: Duration::from_millis(a.liveness_ms.max(1)),
+        threads: a.threads,
         ..ServeOptions::new(&name)
     };
     let how = host::serve(&opts, || {
