@@ -46,8 +46,9 @@ pub trait Backend: Send {
     ) -> Result<Vec<String>, Error>;
     /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
-    /// Metrics JSON of env `index`'s finished episode.
-    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error>;
+    /// Metrics of the finished episodes of envs `indices` (checked in range), as one JSON
+    /// array with `null` for an env whose episode runs: one round trip for any number of envs.
+    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.

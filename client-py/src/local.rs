@@ -76,8 +76,9 @@ impl Backend for Local {
         }
         Ok(())
     }
-    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error> {
-        Ok(self.envs[index].episode_metrics().map(|m| serde_json::to_string(m).expect("metrics serialise")))
+    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
+        let m: Vec<_> = indices.iter().map(|&i| self.envs[i as usize].episode_metrics()).collect();
+        Ok(serde_json::to_string(&m).expect("metrics serialise"))
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let c = STATE_COLUMNS.len();

@@ -165,17 +165,13 @@ impl Backend for Remote {
         }
         Ok(())
     }
-    fn metrics(&mut self, index: usize) -> Result<Option<String>, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
         let s = self.s()?;
-        let m = match self.client.metrics(&s, Some(&[index as u32])) {
+        let m = match self.client.metrics(&s, Some(indices)) {
             Ok(m) => m,
             Err(e) => return Err(self.fail(e)),
         };
-        m.into_iter()
-            .next()
-            .flatten()
-            .map(|m| serde_json::to_string(&m).map_err(|e| Error::Died(format!("cannot encode metrics: {e}"))))
-            .transpose()
+        serde_json::to_string(&m).map_err(|e| Error::Died(format!("cannot encode metrics: {e}")))
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let s = self.s()?;

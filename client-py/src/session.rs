@@ -198,7 +198,20 @@ impl Session {
         if index >= self.num_envs {
             return Err(request(format!("env index {index} out of range (num_envs {})", self.num_envs)));
         }
-        without_gil(py, &self.backend, |b| b.metrics(index))
+        let all = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
+        let mut v: Vec<Option<serde_json::Value>> =
+            serde_json::from_str(&all).map_err(|e| request(format!("bad metrics reply: {e}")))?;
+        Ok(v.pop().flatten().map(|m| m.to_string()))
+    }
+
+    /// Metrics of the last finished episodes of envs `indices` (u32, M) in one round trip, as
+    /// a JSON array of M objects (`null` for an env whose episode runs).
+    fn metrics_many(&self, py: Python<'_>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<String> {
+        let idx = indices.as_slice()?.to_vec();
+        if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
+            return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
+        }
+        without_gil(py, &self.backend, |b| b.metrics(&idx))
     }
 
     /// True state of every env, float64 (K, len(STATE_COLUMNS)), world frame, SI units.

@@ -120,6 +120,10 @@ class Session:
         s = self._native.metrics(index)
         return None if s is None else json.loads(s)
 
+    def metrics_many(self, indices: NDArray[np.uint32]) -> list[dict[str, Any] | None]:
+        """Metrics of the envs `indices`' last finished episodes, in one round trip."""
+        return json.loads(self._native.metrics_many(indices))
+
     def state(self) -> NDArray[np.float64]:
         """True state of every env in float64, columns as ``spec["state"]`` names them."""
         return self._native.state()

@@ -101,9 +101,9 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         if done.size:
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
-            for i in done:
+            for i, m in zip(done, self._session.metrics_many(done)):
                 final_obs[i] = obs[i].copy()
-                final_info[i] = {"metrics": self._session.metrics(int(i)), "applied_action": applied[i]}
+                final_info[i] = {"metrics": m, "applied_action": applied[i]}
             merged = {**self._default_options} or None
             new_obs, _ = self._session.reset(
                 done, self._seeds(done), [merged] * done.size, with_info=False
