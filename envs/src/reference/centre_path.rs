@@ -185,7 +185,7 @@ pub enum CentrePlan {
 }
 
 /// Samples per candidate in the coarse pass, and in the fine pass over the best few.
-const COARSE_SAMPLES: usize = 24;
+const COARSE_SAMPLES: usize = 16;
 const FINE_SAMPLES: usize = 128;
 const FINE_CANDIDATES: usize = 8;
 
