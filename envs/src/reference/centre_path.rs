@@ -324,9 +324,14 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
             figures[i] = f;
         }
     }
-    // a stable sort of indices: the same order as sorting the candidates themselves
+    // the best few in the order a stable sort of the candidates would give (ties by index)
     let mut order: Vec<usize> = (0..coarse.len()).collect();
-    order.sort_by(|&a, &b| rank(&figures[a], &figures[b]));
+    let by_rank = |a: &usize, b: &usize| rank(&figures[*a], &figures[*b]).then(a.cmp(b));
+    if order.len() > FINE_CANDIDATES {
+        order.select_nth_unstable_by(FINE_CANDIDATES - 1, by_rank);
+        order.truncate(FINE_CANDIDATES);
+    }
+    order.sort_unstable_by(by_rank);
     let mut best: Option<(Option<Turn>, QuinticPath, Direction, Figures)> = None;
     for &i in order.iter().take(FINE_CANDIDATES) {
         let (turn, path, dir) = coarse[i];
