@@ -168,6 +168,19 @@ pub fn open_event<S: Service>(node: &Node<S>, name: &ServiceName) -> anyhow::Res
     node.service_builder(name).event().open().map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
 }
 
+/// iceoryx2's global config with one expired-connection buffer per port instead of 128.
+///
+/// Why: every poll that finds nothing scans all of them, and a spinning waiter polls all the
+/// time (a measured empty server receive: ~1,100 instructions with 128, ~240 with 1). They only
+/// keep the unread messages of peers that disconnected, which nobody here reads: a vanished
+/// client's requests are dropped anyway and a client whose server died is told so.
+fn node_config() -> Config {
+    let mut cfg = Config::global_config().clone();
+    cfg.defaults.request_response.client_expired_connection_buffer = 1;
+    cfg.defaults.request_response.server_expired_connection_buffer = 1;
+    cfg
+}
+
 /// Creates a node with the given name; creating a node also removes stale resources of dead
 /// nodes.
 ///
@@ -178,6 +191,7 @@ pub fn create_node<S: Service>(name: &str) -> anyhow::Result<Node<S>> {
     let node_name = NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
+        .config(&node_config())
         .create::<S>()
         .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))
         .context("iceoryx2 node")?;
