@@ -20,6 +20,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 from . import _core
 from .errors import ServerError
@@ -98,6 +99,15 @@ def _read_ready(proc: subprocess.Popen[bytes], name: str) -> list[str]:
     return lines
 
 
+#: The server gets a process group of its own, so Ctrl-C in a terminal goes to the client only
+#: (which then stops it). Not a session of its own: with the kernel's autogroup scheduling a new
+#: session is a separate CPU group, and a client spinning on its answer then takes a core from
+#: the server's stepping threads instead of yielding it (a 1024-env step took ~2x as long).
+_OWN_PROCESS_GROUP: dict[str, Any] = (
+    {"process_group": 0} if sys.version_info >= (3, 11) else {"preexec_fn": os.setpgrp}
+)
+
+
 def _start(name: str, extra_args: list[str]) -> _Spawned:
     """Starts a server on `name` as a child of this process and waits until it is ready."""
     cmd = [
@@ -116,7 +126,7 @@ def _start(name: str, extra_args: list[str]) -> _Spawned:
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
-        start_new_session=True,  # Ctrl-C in a terminal goes to the client, which then stops it
+        **_OWN_PROCESS_GROUP,
     )
     log = _read_ready(proc, name)
     # Keep draining the pipe so a chatty server never blocks on a full pipe.
