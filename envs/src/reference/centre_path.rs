@@ -153,7 +153,10 @@ fn assess(path: &QuinticPath, scale: f64, limits: &PlanLimits, bound: f64, grid:
         }
         let v = s * du;
         let w = (kappa * v).abs();
-        excess += (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
+        // only a broken limit adds (and divides): adding the zero terms would change nothing
+        if v > limits.v_max || w > limits.w_max {
+            excess += (v - limits.v_max).max(0.0) / limits.v_max + (w - limits.w_max).max(0.0) / limits.w_max;
+        }
         excess += (path.l * kappa.abs() - 0.5).max(0.0);
         // with a finite bound a feasible rival exists, so breaking a limit loses as surely
         if bound.is_finite() && (excess > 0.0 || length + path.l * scale * bend > bound) {
