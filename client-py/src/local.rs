@@ -82,7 +82,7 @@ impl Backend for Local {
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let c = STATE_COLUMNS.len();
-        for (row, env) in out.chunks_exact_mut(c).zip(&self.envs) {
+        for (row, env) in out.chunks_exact_mut(c).zip(&mut self.envs) {
             match env.state_row() {
                 Some(r) => row.copy_from_slice(&r),
                 None => row.fill(f64::NAN),

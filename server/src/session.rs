@@ -67,8 +67,9 @@ pub struct Sessions {
     map: HashMap<u64, Session>,
 }
 
-/// Batches of at least this many envs are stepped (and reset) in parallel: below it, handing
-/// work to another thread costs more than the envs do (~0.1-0.3 us each).
+/// Batches of at least this many envs are stepped in parallel: below it, handing work to
+/// another thread costs more than the envs do (~0.1 us each), unless several of them must plan
+/// their episode first (see `PoseEnv::reset`).
 pub const PARALLEL_MIN_ENVS: usize = 128;
 
 /// A contiguous range of a session's envs with their parts of a step request and response.
@@ -145,6 +146,12 @@ impl<'a> Part<'a> {
         }
         Ok(())
     }
+}
+
+/// Disjoint mutable borrows of `slots[i]` for each `i` of `idx` (unique, in range), in order.
+fn chosen_slots<'a>(slots: &'a mut [Slot], idx: &[usize]) -> Vec<(usize, &'a mut Slot)> {
+    let mut all: Vec<Option<&mut Slot>> = slots.iter_mut().map(Some).collect();
+    idx.iter().map(|&i| (i, all[i].take().expect("indices are unique"))).collect()
 }
 
 fn bad_json(what: &str, e: serde_json::Error) -> Failure {
@@ -310,10 +317,7 @@ impl Sessions {
         let mut out = vec![0u8; 4 * d * idx.len()];
         let obs = f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
         let default = ResetOptions::default();
-        // disjoint borrows of the selected slots, in request order (indices are unique)
-        let mut all: Vec<Option<&mut Slot>> = s.slots.iter_mut().map(Some).collect();
-        let chosen: Vec<(usize, &mut Slot)> =
-            idx.iter().map(|&i| (i, all[i].take().expect("indices are unique"))).collect();
+        let chosen = chosen_slots(&mut s.slots, &idx);
         let reset_one = |(j, ((i, slot), o)): (usize, ((usize, &mut Slot), &mut [f32]))| {
             let opt = opts.get(j).unwrap_or(&default);
             match slot.env.reset(req.seeds[j], opt, o) {
@@ -327,7 +331,7 @@ impl Sessions {
                 }
             }
         };
-        // resets plan a path (~0.1 ms each), so even a few are worth spreading over the pool
+        // an eager reset plans a path (~0.07 ms), so even a few are worth spreading over the pool
         if chosen.len() < 2 || rayon::current_num_threads() < 2 {
             chosen.into_iter().zip(obs.chunks_exact_mut(d)).enumerate().try_for_each(reset_one)?;
         } else {
@@ -419,10 +423,14 @@ impl Sessions {
         };
         let n = layout.n;
         let threads = rayon::current_num_threads();
-        if n < PARALLEL_MIN_ENVS || threads < 2 {
+        // envs reset since the last step plan first (~0.07 ms each): worth spreading even in a
+        // small batch
+        let plans = if n < PARALLEL_MIN_ENVS { part.slots.iter().filter(|s| s.env.plan_pending()).count() } else { 0 };
+        if threads < 2 || (n < PARALLEL_MIN_ENVS && plans < 2) {
             return part.step(layout.obs_dim);
         }
-        let chunk = n.div_ceil(threads);
+        // a few parts per thread, so that threads that drew the planning envs get help
+        let chunk = n.div_ceil(4 * threads);
         let mut parts = Vec::with_capacity(threads);
         let mut rest = part;
         while rest.slots.len() > chunk {
@@ -457,12 +465,13 @@ impl Sessions {
         let s = self.session(owner, id)?;
         let c = STATE_COLUMNS.len();
         let mut out = vec![0f64; c * s.slots.len()];
-        for (row, slot) in out.chunks_exact_mut(c).zip(&s.slots) {
+        // in parallel: envs whose planning was deferred plan now
+        out.par_chunks_exact_mut(c).zip(s.slots.par_iter_mut()).with_max_len(16).for_each(|(row, slot)| {
             match slot.env.state_row() {
                 Some(r) => row.copy_from_slice(&r),
                 None => row.fill(f64::NAN),
             }
-        }
+        });
         Ok(bytemuck::cast_slice(&out).to_vec())
     }
 
@@ -476,7 +485,12 @@ impl Sessions {
         };
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, req.envs, "info")?;
-        let v: Vec<_> = idx.iter().map(|&i| s.slots[i].env.episode_info()).collect();
+        // in parallel: envs whose planning was deferred plan now
+        let v: Vec<_> = chosen_slots(&mut s.slots, &idx)
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|(_, slot)| slot.env.episode_info())
+            .collect();
         serde_json::to_vec(&v).map_err(|e| Failure::new(Status::Internal, format!("cannot encode info: {e}")))
     }
 }

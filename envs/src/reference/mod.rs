@@ -142,6 +142,23 @@ impl Plan {
     }
 }
 
+/// The checks [`plan`] makes of its inputs; past them, a centre-mode plan always succeeds.
+pub fn check_inputs(start: &Pose, goal: &Pose, tau: f64, l: f64) -> Result<(), PlanError> {
+    if !start.is_finite() {
+        return Err(PlanError::NotFinite("start pose"));
+    }
+    if !goal.is_finite() {
+        return Err(PlanError::NotFinite("goal pose"));
+    }
+    if !(tau.is_finite() && tau > 0.0) {
+        return Err(PlanError::BadHorizon(tau));
+    }
+    if !(l.is_finite() && l > 0.0) {
+        return Err(PlanError::BadOffset(l));
+    }
+    Ok(())
+}
+
 /// Plans a reference from `start` to `goal` over `tau` with virtual point offset `l`.
 ///
 /// In `paper` mode the virtual point is driven to the goal *position* (z^f = goal, as in the
@@ -155,18 +172,7 @@ pub fn plan(
     mode: ReferenceMode,
     limits: &PlanLimits,
 ) -> Result<Plan, PlanError> {
-    if !start.is_finite() {
-        return Err(PlanError::NotFinite("start pose"));
-    }
-    if !goal.is_finite() {
-        return Err(PlanError::NotFinite("goal pose"));
-    }
-    if !(tau.is_finite() && tau > 0.0) {
-        return Err(PlanError::BadHorizon(tau));
-    }
-    if !(l.is_finite() && l > 0.0) {
-        return Err(PlanError::BadOffset(l));
-    }
+    check_inputs(start, goal, tau, l)?;
     let theta_f = crate::angle::wrap_2pi(goal.theta);
     match mode {
         ReferenceMode::Paper => {

@@ -25,7 +25,7 @@ pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 use crate::controller::{ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains};
 use crate::episode::Episode;
 use crate::metrics::RunMetrics;
-use crate::reference::{PlanError, PlanLimits};
+use crate::reference::{PlanError, PlanLimits, ReferenceMode};
 use crate::robot::Pose;
 use crate::scenario::{self, Scenario};
 use rand::{Rng, SeedableRng};
@@ -141,12 +141,22 @@ pub struct EpisodeInfo {
     pub episode_steps: usize,
 }
 
+/// A reset whose planning waits for the first step (see [`PoseEnv::reset`]).
+#[derive(Debug, Clone)]
+struct Deferred {
+    scenario: Scenario,
+    mode: ReferenceMode,
+    seed: u64,
+}
+
 /// One environment of the task.
 #[derive(Debug, Clone)]
 pub struct PoseEnv {
     cfg: TaskConfig,
     obs_dim: usize,
     episode: Option<Episode>,
+    /// Set between a reset that deferred its planning and the first use of the episode.
+    deferred: Option<Deferred>,
     pi: Controller,
     stc: Controller,
     applied: [f64; 2],
@@ -170,6 +180,7 @@ impl PoseEnv {
             stc: Controller::Stc(StcController::new(StcGains::default(), limits)),
             cfg,
             episode: None,
+            deferred: None,
             applied: [0.0; 2],
             goal_sc: (0.0, 1.0),
             ended: false,
@@ -189,9 +200,25 @@ impl PoseEnv {
         &self.cfg
     }
 
-    /// The current episode, if reset.
-    pub fn episode(&self) -> Option<&Episode> {
+    /// The current episode, if reset (planned now if the reset deferred it).
+    pub fn episode(&mut self) -> Option<&Episode> {
+        self.plan_deferred();
         self.episode.as_ref()
+    }
+
+    /// True between a reset that deferred its planning (see [`Self::reset`]) and the first
+    /// step, which then plans first.
+    pub fn plan_pending(&self) -> bool {
+        self.deferred.is_some()
+    }
+
+    /// Builds the episode of a reset that deferred its planning; no-op otherwise.
+    fn plan_deferred(&mut self) {
+        if let Some(d) = self.deferred.take() {
+            let ep = Episode::new(&d.scenario, d.mode, &PlanLimits::default(), d.seed)
+                .expect("centre-mode planning of checked inputs cannot fail");
+            self.episode = Some(ep);
+        }
     }
 
     /// The scenario an episode with this seed and these options runs.
@@ -245,22 +272,37 @@ impl PoseEnv {
     }
 
     /// Starts an episode and writes its first observation.
+    ///
+    /// In the centre reference mode without sensor noise the first observation does not depend
+    /// on the plan (the reference starts at rest on the robot's own virtual point, so its
+    /// entries are 0), and planning (~0.07 ms, far more than a step) waits for the first step.
+    /// Why: a server steps a batch on several threads, so the plans of the envs that reset
+    /// between two batch steps are then made in parallel with the other envs' steps instead of
+    /// one by one in the reset request. The episode is the same either way.
     pub fn reset(&mut self, seed: u64, opts: &ResetOptions, obs: &mut [f32]) -> Result<(), TaskError> {
         self.check_buffer(obs)?;
         let s = self.scenario_for(seed, opts)?;
         let mode = opts.reference.unwrap_or(self.cfg.reference);
-        let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
-        self.goal_sc = ep.plan.goal.theta.sin_cos();
-        self.start = Some(ep.plant.pose);
-        self.episode = Some(ep);
         self.pi.reset();
         self.stc.reset();
         self.applied = [0.0; 2];
         self.ended = false;
         self.left_arena = false;
         self.metrics = None;
-        let ep = self.episode.as_ref().expect("just set");
+        self.goal_sc = s.goal.theta.sin_cos();
+        self.start = Some(s.start);
+        if mode == ReferenceMode::Centre && s.noise.is_zero() {
+            crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
+            self.episode = None;
+            self.write_first_obs(obs, &s);
+            self.deferred = Some(Deferred { scenario: s, mode, seed });
+            return Ok(());
+        }
+        self.deferred = None;
+        self.episode = None;
+        let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
         let heading = (ep.measured.theta - ep.plan.goal.theta).sin_cos();
+        self.episode = Some(ep);
         self.write_obs(obs, heading);
         Ok(())
     }
@@ -268,6 +310,7 @@ impl PoseEnv {
     /// Applies one control period and writes the next observation.
     pub fn step(&mut self, action: Action, obs: &mut [f32]) -> Result<StepOutcome, TaskError> {
         self.check_buffer(obs)?;
+        self.plan_deferred();
         if self.episode.is_none() {
             return Err(TaskError::NotReset);
         }
@@ -312,7 +355,8 @@ impl PoseEnv {
     }
 
     /// What the last reset drew and planned (None before the first reset).
-    pub fn episode_info(&self) -> Option<EpisodeInfo> {
+    pub fn episode_info(&mut self) -> Option<EpisodeInfo> {
+        self.plan_deferred();
         let ep = self.episode.as_ref()?;
         let p = self.start?;
         let g = ep.plan.goal;
@@ -332,7 +376,8 @@ impl PoseEnv {
     }
 
     /// True state now, columns [`STATE_COLUMNS`], f64 (None before the first reset).
-    pub fn state_row(&self) -> Option<[f64; 8]> {
+    pub fn state_row(&mut self) -> Option<[f64; 8]> {
+        self.plan_deferred();
         let ep = self.episode.as_ref()?;
         let p = ep.plant.pose;
         let z = ep.point();
@@ -350,6 +395,28 @@ impl PoseEnv {
             return Err(TaskError::BadBuffer { got: obs.len(), expected: self.obs_dim });
         }
         Ok(())
+    }
+
+    /// Writes the first observation of a deferred reset, from the scenario alone: what
+    /// [`Self::write_obs`] writes at t = 0 for an exact measurement, with the reference entries
+    /// at their planned values, 0 (z^d(0) is the robot's own virtual point, dz^d(0) = 0).
+    fn write_first_obs(&self, obs: &mut [f32], s: &Scenario) {
+        let (m, g) = (s.start, s.goal);
+        let (sn, c) = self.goal_sc;
+        let pb = f64::from(spec::position_bound(&self.cfg));
+        let (dx, dy) = (m.x - g.x, m.y - g.y);
+        let (xg, yg) = (c * dx + sn * dy, -sn * dx + c * dy);
+        let heading = (m.theta - g.theta).sin_cos();
+        obs[0] = xg.clamp(-pb, pb) as f32;
+        obs[1] = yg.clamp(-pb, pb) as f32;
+        obs[2] = heading.1 as f32;
+        obs[3] = heading.0 as f32;
+        obs[4] = 1.0;
+        obs[5] = 0.0;
+        obs[6] = 0.0;
+        if self.cfg.include_reference {
+            obs[7..11].fill(0.0);
+        }
     }
 
     /// Writes the observation of the measured pose; `heading` is sin/cos of its heading error.

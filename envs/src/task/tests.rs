@@ -124,3 +124,45 @@ fn random_episodes_follow_the_documented_ranges() {
         assert_eq!(s.dt, 0.05);
     }
 }
+
+#[test]
+fn deferred_planning_gives_the_observation_and_episode_of_planning_at_reset() {
+    let opts = ResetOptions::default();
+    for seed in 0..20 {
+        let (mut e, mut obs) = env(TaskConfig::default());
+        e.reset(seed, &opts, &mut obs).unwrap();
+        assert!(e.plan_pending(), "centre mode without noise defers planning");
+        // what the planned episode writes at t = 0
+        let ep = e.episode().unwrap();
+        let heading = (ep.measured.theta - ep.plan.goal.theta).sin_cos();
+        let mut planned = vec![0.0; obs.len()];
+        e.write_obs(&mut planned, heading);
+        assert_eq!(obs[..7], planned[..7], "seed {seed}");
+        for (a, b) in obs[7..].iter().zip(&planned[7..]) {
+            assert!((a - b).abs() < 1e-9, "seed {seed}: reference entry {a} vs planned {b}");
+        }
+        // planning before the first step (as info or state requests do) changes nothing after
+        let (mut lazy, mut lazy_obs) = env(TaskConfig::default());
+        lazy.reset(seed, &opts, &mut lazy_obs).unwrap();
+        for k in 0..50 {
+            let a = Action::Agent([(k as f32 * 0.3).sin(), 0.5]);
+            let r1 = e.step(a, &mut obs).unwrap();
+            let r2 = lazy.step(a, &mut lazy_obs).unwrap();
+            assert_eq!(r1, r2);
+            assert_eq!(obs, lazy_obs, "seed {seed} step {k}");
+        }
+        assert!(!lazy.plan_pending());
+    }
+    // with sensor noise the first observation needs the plan's direction: planned at reset
+    let cfg = TaskConfig {
+        noise: crate::disturbance::PoseNoise { position_std: 0.01, heading_std: 0.01 },
+        ..TaskConfig::default()
+    };
+    let (mut e, mut obs) = env(cfg);
+    e.reset(1, &opts, &mut obs).unwrap();
+    assert!(!e.plan_pending());
+    let paper = ResetOptions { reference: Some(crate::reference::ReferenceMode::Paper), ..Default::default() };
+    let (mut e, mut obs) = env(TaskConfig::default());
+    e.reset(1, &paper, &mut obs).unwrap();
+    assert!(!e.plan_pending(), "paper-mode planning can fail, so it stays at reset");
+}
