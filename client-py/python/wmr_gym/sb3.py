@@ -66,9 +66,8 @@ class SB3VecEnv(VecEnv):
             actions = np.asarray(actions)
         obs, rew, term, trunc, vinfo = self.venv.step(actions)
         dones = term | trunc
-        infos: list[dict[str, Any]] = [
-            {"applied_action": vinfo["applied_action"][i]} for i in range(self.num_envs)
-        ]
+        # SB3 wants one dict per env; iterating the rows is the cheapest way to build them
+        infos: list[dict[str, Any]] = [{"applied_action": a} for a in vinfo["applied_action"]]
         if "final_obs" in vinfo:
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = vinfo["final_obs"][i]
