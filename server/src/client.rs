@@ -534,6 +534,12 @@ impl Client {
                         h().map_err(ClientError::Interrupted)?;
                     }
                     if !pending.is_connected() {
+                        // The server also disconnects a request right after answering it: an
+                        // answer that came since the look above is not a dead server.
+                        if let Some(r) = pending.receive().map_err(transport("receive"))? {
+                            self.spin.blocked_for(start.elapsed());
+                            break r;
+                        }
                         return Err(ClientError::ServerGone(self.name.clone()));
                     }
                     if last_liveness.elapsed() >= self.opts.liveness_every {

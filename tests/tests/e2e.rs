@@ -272,6 +272,36 @@ fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
 }
 
 #[test]
+fn an_answer_that_comes_while_the_client_is_blocked_is_not_a_dead_server() {
+    // The server disconnects a request right after answering it. A client that blocked (slow
+    // answer) and looked for the answer just before that must not take it for a dead server:
+    // a wait hook that sleeps between the client's look and its connection check lets a slow
+    // step (64 envs planning their episode first, some ms) be answered exactly in that gap.
+    let name = test_name("lateanswer");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let opts = wmr_server::client::ConnectOptions {
+        spin: Duration::ZERO,
+        slice: Duration::from_micros(100),
+        ..Default::default()
+    };
+    let mut c = Client::connect_with(&name, opts).unwrap();
+    c.set_wait_hook(Some(Box::new(|| {
+        std::thread::sleep(Duration::from_millis(50));
+        Ok(())
+    })));
+    let s = c.open(64, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; 64 * s.obs_dim];
+    for round in 0..3 {
+        let seeds: Vec<u64> = (0..64).map(|i| 100 * round + i).collect();
+        c.reset(&s, None, &seeds, &[], &mut obs).unwrap();
+        let mut out = Out::new(&s);
+        let r = c.step(&s, &vec![0.1; 128], &[0; 64], out.bufs());
+        assert!(r.is_ok(), "round {round}: {r:?}");
+        assert!(out.obs.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
 fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
     use std::collections::HashMap;
     let out = std::process::Command::new(wmr_e2e::server_binary())
