@@ -4,8 +4,12 @@
 
 use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
 use crate::errors::{err, request, Kind};
-use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
+use numpy::{
+    Element, IntoPyArray, PyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use std::sync::Mutex;
 
@@ -78,6 +82,62 @@ impl Session {
     }
 }
 
+/// `arg` as a NumPy array of element `T` and dimension `D`, else a TypeError naming what was
+/// expected and what came. A plain cast, no borrow bookkeeping: the step methods only copy a
+/// few values out of their inputs, with the GIL held, right away.
+fn typed<'a, 'py, T: Element, D: Dimension>(
+    arg: &'a Bound<'py, PyAny>,
+    name: &str,
+    want: &str,
+) -> PyResult<&'a Bound<'py, PyArray<T, D>>> {
+    arg.cast::<PyArray<T, D>>().map_err(|_| {
+        let got = match arg.cast::<PyUntypedArray>() {
+            Ok(a) => format!("an array of dtype {} with {} dimension(s)", a.dtype(), a.ndim()),
+            Err(_) => format!("a {}", arg.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())),
+        };
+        PyTypeError::new_err(format!("{name} must be a {want} ndarray, got {got}"))
+    })
+}
+
+/// Step inputs of a batch: on the stack up to [`Inputs::INLINE`] envs, else on the heap.
+enum Inputs {
+    Inline([f32; 2 * Inputs::INLINE], [u8; Inputs::INLINE], usize),
+    Heap(Vec<f32>, Vec<u8>),
+}
+
+impl Inputs {
+    const INLINE: usize = 8;
+
+    fn new(k: usize) -> Self {
+        if k <= Self::INLINE {
+            Inputs::Inline([0.0; 2 * Self::INLINE], [0; Self::INLINE], k)
+        } else {
+            Inputs::Heap(vec![0.0; 2 * k], vec![0; k])
+        }
+    }
+
+    /// Actions (2 K) and modes (K).
+    fn slices(&mut self) -> (&mut [f32], &mut [u8]) {
+        match self {
+            Inputs::Inline(a, m, k) => (&mut a[..2 * *k], &mut m[..*k]),
+            Inputs::Heap(a, m) => (a, m),
+        }
+    }
+}
+
+impl Session {
+    /// Rejects non-finite agent actions (before anything is sent, for both backends: the
+    /// message names the env), then steps with the GIL released.
+    fn step_checked(&self, py: Python<'_>, a: &[f32], md: &[u8], out: StepOut<'_>) -> PyResult<()> {
+        for (i, (&m, a)) in md.iter().zip(a.chunks_exact(2)).enumerate() {
+            if m == 0 && !(a[0].is_finite() && a[1].is_finite()) {
+                return Err(request(format!("action of env {i} is not finite: [{}, {}]", a[0], a[1])));
+            }
+        }
+        without_gil(py, &self.backend, |b| b.step(a, md, out))
+    }
+}
+
 #[pymethods]
 impl Session {
     /// Opens a session of `num_envs` environments on the server `name`.
@@ -144,8 +204,8 @@ impl Session {
     fn step<'py>(
         &self,
         py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f32>,
-        modes: PyReadonlyArray1<'py, u8>,
+        actions: &Bound<'py, PyAny>,
+        modes: &Bound<'py, PyAny>,
     ) -> PyResult<(
         Bound<'py, PyArray2<f32>>,
         Bound<'py, PyArray1<f32>>,
@@ -154,43 +214,85 @@ impl Session {
         Bound<'py, PyArray2<f32>>,
     )> {
         let k = self.num_envs;
+        let actions = typed::<f32, Ix2>(actions, "actions", "float32 (K, 2)")?;
+        let modes = typed::<u8, Ix1>(modes, "modes", "uint8 (K,)")?;
         if actions.shape() != [k, 2] {
             return Err(request(format!("actions must have shape ({k}, 2), got {:?}", actions.shape())));
         }
         if modes.shape() != [k] {
             return Err(request(format!("modes must have shape ({k},), got {:?}", modes.shape())));
         }
-        let a = match actions.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => actions.as_array().iter().copied().collect::<Vec<f32>>(),
-        };
-        let md = modes.as_slice()?.to_vec();
-        // Rejected here, before anything is sent, for both backends: the message names the env.
-        for (i, (&m, a)) in md.iter().zip(a.chunks_exact(2)).enumerate() {
-            if m == 0 && !(a[0].is_finite() && a[1].is_finite()) {
-                return Err(request(format!("action of env {i} is not finite: [{}, {}]", a[0], a[1])));
-            }
+        // Copied while the GIL is held (another thread may write the arrays once it is
+        // released); small batches stay on the stack.
+        let mut inputs = Inputs::new(k);
+        let (a, md) = inputs.slices();
+        // SAFETY: read with the GIL held and copied at once.
+        match unsafe { actions.as_slice() } {
+            Ok(s) => a.copy_from_slice(s),
+            Err(_) => a.iter_mut().zip(actions.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
+        }
+        match unsafe { modes.as_slice() } {
+            Ok(s) => md.copy_from_slice(s),
+            Err(_) => md.iter_mut().zip(modes.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
         }
         let d = self.obs_dim;
-        let (mut obs, mut rew) = (vec![0f32; k * d], vec![0f32; k]);
-        let (mut term, mut trunc, mut app) = (vec![false; k], vec![false; k], vec![0f32; k * 2]);
-        without_gil(py, &self.backend, |b| {
-            let out = StepOut {
-                obs: &mut obs,
+        // The results go straight into fresh NumPy arrays: nobody else sees them before they
+        // are returned, so writing them with the GIL released is safe.
+        let obs = PyArray2::<f32>::zeros(py, [k, d], false);
+        let rew = PyArray1::<f32>::zeros(py, k, false);
+        let term = PyArray1::<bool>::zeros(py, k, false);
+        let trunc = PyArray1::<bool>::zeros(py, k, false);
+        let app = PyArray2::<f32>::zeros(py, [k, 2], false);
+        // SAFETY: the arrays were just created, are contiguous and not shared with anyone.
+        let out = unsafe {
+            StepOut {
+                obs: obs.as_slice_mut().expect("contiguous"),
+                reward: rew.as_slice_mut().expect("contiguous"),
+                terminated: term.as_slice_mut().expect("contiguous"),
+                truncated: trunc.as_slice_mut().expect("contiguous"),
+                applied: app.as_slice_mut().expect("contiguous"),
+            }
+        };
+        self.step_checked(py, a, md, out)?;
+        Ok((obs, rew, term, trunc, app))
+    }
+
+    /// The single env's step (the session must have one env): `action` float32 (2,), `mode`
+    /// 0 agent, 1 PI, 2 STC. Returns (obs (D,), reward, terminated, truncated, applied (2,)),
+    /// the scalars as Python float and bools: what `Env.step` returns, without the batch
+    /// arrays and their indexing.
+    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (action, mode = 0))]
+    fn step1<'py>(
+        &self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+        mode: u8,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyArray1<f32>>)> {
+        if self.num_envs != 1 {
+            return Err(request(format!("step1 needs a session of 1 env, this one has {}", self.num_envs)));
+        }
+        let action = typed::<f32, Ix1>(action, "action", "float32 (2,)")?;
+        if action.shape() != [2] {
+            return Err(request(format!("action must have shape (2,), got {:?}", action.shape())));
+        }
+        // Two values copied with the GIL held (no borrow bookkeeping needed for that).
+        let a = [action.get_owned([0]).expect("shape"), action.get_owned([1]).expect("shape")];
+        let obs = PyArray1::<f32>::zeros(py, self.obs_dim, false);
+        let app = PyArray1::<f32>::zeros(py, 2, false);
+        let (mut rew, mut term, mut trunc) = ([0f32], [false], [false]);
+        // SAFETY: as in `step`, fresh arrays nobody else sees yet.
+        let out = unsafe {
+            StepOut {
+                obs: obs.as_slice_mut().expect("contiguous"),
                 reward: &mut rew,
                 terminated: &mut term,
                 truncated: &mut trunc,
-                applied: &mut app,
-            };
-            b.step(&a, &md, out)
-        })?;
-        Ok((
-            Array2::from_shape_vec((k, d), obs).expect("shape").into_pyarray(py),
-            Array1::from_vec(rew).into_pyarray(py),
-            Array1::from_vec(term).into_pyarray(py),
-            Array1::from_vec(trunc).into_pyarray(py),
-            Array2::from_shape_vec((k, 2), app).expect("shape").into_pyarray(py),
-        ))
+                applied: app.as_slice_mut().expect("contiguous"),
+            }
+        };
+        self.step_checked(py, &a, &[mode], out)?;
+        Ok((obs, f64::from(rew[0]), term[0], trunc[0], app))
     }
 
     /// Metrics JSON of env `index`'s last finished episode, or None while it runs.

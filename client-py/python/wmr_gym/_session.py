@@ -66,6 +66,12 @@ class Session:
         self.obs_dim = int(self._native.obs_dim)
         self._modes = np.zeros(self.num_envs, dtype=np.uint8)
         self._shape = (self.num_envs, 2)
+        #: The one-env fast path of a session of 1 env (the single env's step): the native
+        #: ``step1(action float32 (2,), mode=0) -> (obs (D,), reward float, terminated bool,
+        #: truncated bool, applied (2,))``, bound once. It checks the shape and finiteness
+        #: itself; callers pass it float32 ndarrays only (anything else goes through
+        #: :meth:`step`, which converts or refuses by name).
+        self.step1 = self._native.step1
 
     @property
     def closed(self) -> bool:

@@ -13,6 +13,7 @@ from ._session import Session
 from .errors import RequestError
 
 _U63 = 2**63
+_F32 = np.dtype(np.float32)
 
 
 class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -156,19 +157,13 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Applies `action` (or the baseline it stands for) over one control period."""
         if self._done:
             raise RequestError("step after the episode ended (or before reset): call reset()")
-        if type(action) is np.ndarray and action.shape == (2,):
-            # the common case, kept lean: dtype and finiteness are checked further down
-            obs, rew, term, trunc, applied = self._session.step(action.reshape(1, 2), self._agent)
-        elif isinstance(action, modes.BaselineAction):
-            batch, mode_arr = modes.split(action, 1)
-            obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+        if type(action) is np.ndarray and action.dtype is _F32 and action.shape == (2,):
+            # the common case, kept lean: one native call returning what step returns;
+            # finiteness is checked there (naming the problem)
+            obs, reward, terminated, truncated, applied = self._session.step1(action)
         else:
-            a = np.asarray(action)
-            if a.shape != (2,):
-                raise RequestError(f"action shape must be (2,), got {a.shape}")
-            obs, rew, term, trunc, applied = self._session.step(a.reshape(1, 2), self._agent)
-        terminated, truncated = bool(term[0]), bool(trunc[0])
-        info: dict[str, Any] = {"applied_action": applied[0]}
+            obs, reward, terminated, truncated, applied = self._step_other(action)
+        info: dict[str, Any] = {"applied_action": applied}
         if terminated or truncated:
             self._done = True
             info["metrics"] = self._session.metrics(0)
@@ -176,7 +171,22 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer.add(self._session.state()[0])
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(rew[0]), terminated, truncated, info
+        return obs, reward, terminated, truncated, info
+
+    def _step_other(
+        self, action: Any
+    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32]]:
+        """Every action but a float32 (2,) ndarray: a baseline, another dtype (converted or
+        refused by name by the session), another shape (refused)."""
+        if isinstance(action, modes.BaselineAction):
+            batch, mode_arr = modes.split(action, 1)
+            obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+        else:
+            a = np.asarray(action)
+            if a.shape != (2,):
+                raise RequestError(f"action shape must be (2,), got {a.shape}")
+            obs, rew, term, trunc, applied = self._session.step(a.reshape(1, 2), self._agent)
+        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), applied[0]
 
     def state(self) -> dict[str, float]:
         """True state in float64 (``t``, ``x``, ``y``, ``theta``, virtual point ``z_*`` and

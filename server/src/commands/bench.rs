@@ -46,6 +46,10 @@ fn pct(sorted: &[Duration], p: f64) -> Duration {
     sorted[i.min(sorted.len() - 1)]
 }
 
+fn l1_ns(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e9
+}
+
 fn us(d: Duration) -> f64 {
     d.as_secs_f64() * 1e6
 }
@@ -239,6 +243,39 @@ fn in_process_rate(n: usize, iters: usize) -> anyhow::Result<f64> {
     Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
 }
 
+/// Per-step latency of a one-env step done in-process on [`Sessions`] (header checks,
+/// validation and the env step, as the server does them; no IPC): what the server adds to a
+/// bare echo for the env work itself.
+fn in_process_latency_1(iters: usize) -> anyhow::Result<Lat> {
+    let mut t = Sessions::new(1);
+    let open = t.open(1, br#"{"n_envs": 1}"#).map_err(|f| anyhow!(f.message))?;
+    let reset = br#"{"seeds": [0]}"#;
+    t.reset(1, open.session, reset).map_err(|f| anyhow!(f.message))?;
+    let layout = StepLayout { n: 1, obs_dim: open.obs_dim };
+    let mut rq = vec![0u64; layout.request_len().div_ceil(8)];
+    let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
+    let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
+    let resp = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..layout.response_len()];
+    let mut lat = Vec::with_capacity(iters);
+    for k in 0..iters {
+        {
+            let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
+            r.actions[0] = (k % 5) as f32 * 0.2 - 0.4;
+            r.actions[1] = ((k + 1) % 5) as f32 * 0.2 - 0.4;
+        }
+        let t0 = Instant::now();
+        let l = t.step_layout(1, open.session, 1).map_err(|f| anyhow!(f.message))?;
+        t.check_step(1, open.session, l, req).map_err(|f| anyhow!(f.message))?;
+        t.step(1, open.session, l, req, resp).map_err(|f| anyhow!(f.message))?;
+        lat.push(t0.elapsed());
+        let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
+        if ended {
+            t.reset(1, open.session, reset).map_err(|f| anyhow!(f.message))?;
+        }
+    }
+    Ok(latency(lat))
+}
+
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let spin = Duration::from_micros(a.spin_us);
@@ -308,17 +345,18 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     stop.store(true, Ordering::Relaxed);
     srv.join().map_err(|_| anyhow!("server thread panicked"))??;
     let inproc = in_process_rate(a.batch, a.batch_iters)?;
+    let inproc1 = in_process_latency_1(a.iters)?;
 
     println!("wait strategy: adaptive spin up to {} us, then block on iceoryx2 events", a.spin_us);
     println!(
-        "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.1} us  p99 {:.1} us",
+        "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",
         one.request_len(),
         one.response_len(),
         us(e1.p50),
         us(e1.p99)
     );
     println!(
-        "bare iceoryx2 echo, {}-env payload ({} B -> {} B): p50 {:.1} us  p99 {:.1} us",
+        "bare iceoryx2 echo, {}-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",
         a.batch,
         big.request_len(),
         big.response_len(),
@@ -326,13 +364,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         us(eb.p99)
     );
     println!(
-        "server step, 1 env: p50 {:.1} us  p99 {:.1} us  (p50 = {:.2}x bare echo; target <= 1.5x)",
+        "server step, 1 env: p50 {:.2} us  p99 {:.1} us  (p50 = {:.2}x bare echo; target <= 1.5x)",
         us(l1.p50),
         us(l1.p99),
         us(l1.p50) / us(e1.p50)
     );
     println!(
-        "server step, {} envs: p50 {:.1} us  p99 {:.1} us  -> {:.3e} env-steps/s",
+        "server step, {} envs: p50 {:.2} us  p99 {:.1} us  -> {:.3e} env-steps/s",
         a.batch,
         us(lb.p50),
         us(lb.p99),
@@ -344,5 +382,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         inproc,
         ipc_rate / inproc
     );
+    // after the 1024-env line: benchmarks/floors.py takes the first in-process line it finds
+    println!("in-process step, 1 env (no IPC): p50 {:.0} ns  p99 {:.0} ns", l1_ns(inproc1.p50), l1_ns(inproc1.p99));
     Ok(())
 }
