@@ -119,7 +119,7 @@ impl Default for ConnectOptions {
             request_timeout: None,
             slice: Duration::from_millis(20),
             liveness_every: Duration::from_millis(200),
-            spin: Duration::from_micros(200),
+            spin: Duration::from_micros(1000),
             protocol: PROTOCOL_VERSION,
             fingerprint: LAYOUT_FINGERPRINT,
         }

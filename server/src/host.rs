@@ -57,14 +57,14 @@ pub struct ServeOptions {
 }
 
 impl ServeOptions {
-    /// Defaults for `name`: 4096 envs, 128 clients, 200 us spin, 250 ms liveness interval, one
+    /// Defaults for `name`: 4096 envs, 128 clients, 1 ms spin, 250 ms liveness interval, one
     /// stepping thread per core.
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_string(),
             max_envs: 4096,
             max_clients: 128,
-            spin: Duration::from_micros(200),
+            spin: Duration::from_micros(1000),
             liveness: Duration::from_millis(250),
             threads: 0,
         }

@@ -37,7 +37,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1024)]
     pub batch: usize,
     /// Spin budget (microseconds) of server, echo and clients; 0 = block only.
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 1000)]
     pub spin_us: u64,
     /// Stepping threads of the server and of the in-process reference; 0 = one per core.
     #[arg(long, default_value_t = 0)]

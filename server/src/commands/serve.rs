@@ -24,7 +24,7 @@ pub struct ServeArgs {
     pub max_clients: usize,
     /// Longest adaptive spin (microseconds) for the next request before blocking; 0 = always
     /// block (lowest CPU, ~60-90 us more latency per step).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 1000)]
     pub spin_us: u64,
     /// Interval (milliseconds) of the check that reclaims the slots of vanished clients.
     #[arg(long, default_value_t = 250)]

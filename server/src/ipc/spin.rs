@@ -25,13 +25,15 @@ pub struct AdaptiveSpin {
     budget: Duration,
     min: Duration,
     max: Duration,
+    /// How long the last spin that ran out lasted.
+    spun: Duration,
 }
 
 impl AdaptiveSpin {
     /// A budget between `min` and `max`, starting at `max`. `max == 0` disables spinning.
     pub fn new(min: Duration, max: Duration) -> Self {
         let min = min.min(max);
-        Self { budget: max, min, max }
+        Self { budget: max, min, max, spun: Duration::ZERO }
     }
 
     /// The current budget.
@@ -52,6 +54,7 @@ impl AdaptiveSpin {
                 return Some(v);
             }
             if start.elapsed() >= self.budget {
+                self.spun = self.budget;
                 self.budget = (self.budget / 2).max(self.min);
                 return None;
             }
@@ -59,10 +62,11 @@ impl AdaptiveSpin {
         }
     }
 
-    /// Tells the budget how long the waiter blocked after its spin ran out: a message that came
-    /// soon after means spinning a little longer would have caught it.
+    /// Tells the budget how long the waiter blocked after its spin ran out: when a spin of
+    /// `max` would have caught the message, spin that long again. A peer slower than `max` keeps
+    /// the budget shrinking, so it is not spun for in vain on every message.
     pub fn blocked_for(&mut self, waited: Duration) {
-        if waited < self.max {
+        if self.spun + waited < self.max {
             self.budget = self.max;
         }
     }
@@ -88,6 +92,11 @@ mod tests {
         assert_eq!(s.budget(), Duration::from_micros(10));
         s.blocked_for(Duration::from_micros(5));
         assert_eq!(s.budget(), max);
+        // a peer a little slower than max: spinning max would not have caught it, keep shrinking
+        assert_eq!(s.spin(|| None::<()>), None);
+        assert_eq!(s.budget(), max / 2);
+        s.blocked_for(max / 4);
+        assert_eq!(s.budget(), max / 2);
         let mut off = AdaptiveSpin::new(Duration::ZERO, Duration::ZERO);
         assert_eq!(off.spin(|| Some(1)), None);
     }
