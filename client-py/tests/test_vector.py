@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.vector import AutoresetMode
 
 import wmr_gym
@@ -27,6 +28,12 @@ def test_make_vec_is_native_and_autoresets_same_step(backend: str) -> None:
         assert np.allclose(info["final_obs"][0][4], 0.0)  # time to go 0 at tau
         assert np.allclose(obs[:, 4], 1.0)  # reset observations
         assert info["final_info"][1]["metrics"]["steps"] == 10
+        # each env gets its own metrics (fetched together): the final centre error is the
+        # distance of its own final observation's position
+        for i in range(3):
+            m = info["final_info"][i]["metrics"]
+            dist = float(np.hypot(info["final_obs"][i][0], info["final_obs"][i][1]))
+            assert m["final_centre_error_m"] == pytest.approx(dist, rel=1e-5, abs=1e-6), i
     finally:
         venv.close()
 
