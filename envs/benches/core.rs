@@ -40,6 +40,7 @@ fn main() {
     let mut per_step = Vec::new();
     for seed in 0..7 {
         env.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
+        env.episode(); // plan now, outside the timing (reset defers it to the first step)
         let t = Instant::now();
         let mut n = 0;
         loop {
@@ -77,13 +78,20 @@ fn main() {
         let ns = median(per_step);
         println!("task env step in a batch of {n} (one thread): {ns:.0} ns/env-step = {:.2e} env-steps/s", 1e9 / ns);
     }
-    let mut resets = Vec::new();
+    let (mut resets, mut plans) = (Vec::new(), Vec::new());
     for seed in 0..50 {
         let t = Instant::now();
         env.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
         resets.push(t.elapsed().as_secs_f64() * 1e6);
+        let t = Instant::now();
+        std::hint::black_box(env.episode());
+        plans.push(t.elapsed().as_secs_f64() * 1e6);
     }
-    println!("task env reset (centre-mode planning): {:.0} us (median of 50)", median(resets));
+    println!(
+        "task env reset: {:.1} us, then its centre-mode planning (deferred to the first step): {:.0} us (medians of 50)",
+        median(resets),
+        median(plans)
+    );
     let mut suite_ms = Vec::new();
     for _ in 0..5 {
         let t = Instant::now();
