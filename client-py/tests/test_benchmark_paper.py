@@ -32,7 +32,7 @@ COMPARED = (
 
 #: The backend of the env tests (see conftest.py); read here because module-scoped fixtures
 #: cannot use the function-scoped ``backend`` fixture.
-BACKEND = os.environ.get("WMR_TEST_BACKEND", "server")
+BACKEND = os.environ.get("WMR_TEST_BACKEND", "local")
 
 
 @pytest.fixture(scope="module")

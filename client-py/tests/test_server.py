@@ -225,13 +225,25 @@ def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
     assert pid is not None
     env.reset(seed=0)
     os.kill(pid, signal.SIGSTOP)  # alive but silent: the step waits for ever
-    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    stop = threading.Event()
+
+    def interrupt() -> None:
+        # Ctrl-C once; if the step has not raised 10 s later, wake the server, so a lost
+        # interrupt fails the test (the step returns) instead of hanging the suite
+        if stop.wait(0.3):
+            return
+        os.kill(os.getpid(), signal.SIGINT)
+        if not stop.wait(10.0):
+            os.kill(pid, signal.SIGCONT)
+
+    t = threading.Thread(target=interrupt, daemon=True)
     try:
-        timer.start()
+        t.start()
         with pytest.raises(KeyboardInterrupt):
             env.step(ZERO)
     finally:
-        timer.cancel()
+        stop.set()
+        t.join()
         os.kill(pid, signal.SIGCONT)
         env.close()
 
