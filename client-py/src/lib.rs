@@ -10,6 +10,7 @@ mod errors;
 mod local;
 mod remote;
 mod session;
+mod signals;
 
 use pyo3::prelude::*;
 

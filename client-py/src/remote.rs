@@ -51,6 +51,7 @@ fn map(e: ClientError) -> Error {
 pub fn open(name: &str, num_envs: usize, config_json: &str, timeout_s: f64) -> Result<Box<dyn Backend>, Error> {
     let config: serde_json::Value =
         serde_json::from_str(config_json).map_err(|e| Error::Request(format!("invalid task config JSON: {e}")))?;
+    crate::signals::keep_host_handlers();
     let mut client = Client::connect(name, Duration::from_secs_f64(timeout_s)).map_err(|e| match e {
         // nothing was opened yet: whatever went wrong, there is no usable server on the name
         ClientError::Transport(_)
