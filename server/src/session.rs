@@ -431,7 +431,7 @@ impl Sessions {
         }
         // a few parts per thread, so that threads that drew the planning envs get help
         let chunk = n.div_ceil(4 * threads);
-        let mut parts = Vec::with_capacity(threads);
+        let mut parts = Vec::with_capacity(n.div_ceil(chunk));
         let mut rest = part;
         while rest.slots.len() > chunk {
             let (head, tail) = rest.split(chunk, layout.obs_dim);
