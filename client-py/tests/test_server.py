@@ -218,6 +218,23 @@ def test_a_second_client_keeps_working_while_another_errs() -> None:
     assert np.array_equal(disturbed, alone)
 
 
+def _wait_stopped(pid: int, timeout_s: float = 5.0) -> None:
+    """Waits until every thread of process `pid` is stopped (state T in /proc)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        states = []
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            try:
+                with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                    states.append(f.read().rsplit(")", 1)[1].split()[0])
+            except FileNotFoundError:
+                continue
+        if states and all(st in ("T", "t") for st in states):
+            return
+        time.sleep(0.001)
+    raise AssertionError(f"process {pid} did not stop within {timeout_s} s")
+
+
 def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
     name = _private("sigint")
     env = wmr_gym.PoseRegulationEnv(server_name=name)
@@ -225,6 +242,7 @@ def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
     assert pid is not None
     env.reset(seed=0)
     os.kill(pid, signal.SIGSTOP)  # alive but silent: the step waits for ever
+    _wait_stopped(pid)  # kill() returns before the stop: a busy machine could answer first
     stop = threading.Event()
 
     def interrupt() -> None:
