@@ -218,52 +218,63 @@ def test_a_second_client_keeps_working_while_another_errs() -> None:
     assert np.array_equal(disturbed, alone)
 
 
-def _wait_stopped(pid: int, timeout_s: float = 5.0) -> None:
-    """Waits until every thread of process `pid` is stopped (state T in /proc)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        states = []
-        for tid in os.listdir(f"/proc/{pid}/task"):
-            try:
-                with open(f"/proc/{pid}/task/{tid}/stat") as f:
-                    states.append(f.read().rsplit(")", 1)[1].split()[0])
-            except FileNotFoundError:
-                continue
-        if states and all(st in ("T", "t") for st in states):
-            return
-        time.sleep(0.001)
-    raise AssertionError(f"process {pid} did not stop within {timeout_s} s")
+#: Run in a fresh interpreter by the Ctrl-C test: a server is stopped (alive but silent), a
+#: step waits on it, and a SIGINT must end the wait with KeyboardInterrupt.
+_CTRL_C_SCRIPT = """
+import os, signal, sys, threading, time
+import numpy as np
+import wmr_gym
+from wmr_gym import _launcher
+
+name = sys.argv[1]
+env = wmr_gym.PoseRegulationEnv(server_name=name)
+pid = _launcher.spawned_pid(name)
+env.reset(seed=0)
+os.kill(pid, signal.SIGSTOP)
+# kill() returns before the stop: wait until every server thread is stopped
+deadline = time.monotonic() + 5.0
+while time.monotonic() < deadline:
+    states = []
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                states.append(f.read().rsplit(")", 1)[1].split()[0])
+        except FileNotFoundError:
+            pass
+    if states and all(st in ("T", "t") for st in states):
+        break
+    time.sleep(0.001)
+else:
+    sys.exit("the server did not stop")
+
+def interrupt():
+    time.sleep(0.3)
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(10.0)  # a lost interrupt: wake the server so the step returns, not hangs
+    os.kill(pid, signal.SIGCONT)
+
+threading.Thread(target=interrupt, daemon=True).start()
+try:
+    env.step(np.zeros(2, dtype=np.float32))
+    print("the step returned: no KeyboardInterrupt")
+except KeyboardInterrupt:
+    print("KeyboardInterrupt")
+finally:
+    os.kill(pid, signal.SIGCONT)
+    env.close()
+"""
 
 
 def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
-    name = _private("sigint")
-    env = wmr_gym.PoseRegulationEnv(server_name=name)
-    pid = _launcher.spawned_pid(name)
-    assert pid is not None
-    env.reset(seed=0)
-    os.kill(pid, signal.SIGSTOP)  # alive but silent: the step waits for ever
-    _wait_stopped(pid)  # kill() returns before the stop: a busy machine could answer first
-    stop = threading.Event()
-
-    def interrupt() -> None:
-        # Ctrl-C once; if the step has not raised 10 s later, wake the server, so a lost
-        # interrupt fails the test (the step returns) instead of hanging the suite
-        if stop.wait(0.3):
-            return
-        os.kill(os.getpid(), signal.SIGINT)
-        if not stop.wait(10.0):
-            os.kill(pid, signal.SIGCONT)
-
-    t = threading.Thread(target=interrupt, daemon=True)
-    try:
-        t.start()
-        with pytest.raises(KeyboardInterrupt):
-            env.step(ZERO)
-    finally:
-        stop.set()
-        t.join()
-        os.kill(pid, signal.SIGCONT)
-        env.close()
+    # In a fresh interpreter: signal dispositions are process-wide, and this suite's earlier
+    # tests (torch, SB3, many servers) share the pytest process.
+    r = subprocess.run(
+        [sys.executable, "-c", _CTRL_C_SCRIPT, _private("sigint")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.stdout.strip().splitlines()[-1:] == ["KeyboardInterrupt"], (r.returncode, r.stdout, r.stderr)
 
 
 def test_vector_nan_names_the_env() -> None:
