@@ -226,6 +226,9 @@ import numpy as np
 import wmr_gym
 from wmr_gym import _launcher
 
+# Python only installs its Ctrl-C handler when SIGINT is not ignored at start, and a shell
+# starts background jobs (nohup, CI runners) with SIGINT ignored: install it, as a terminal has
+signal.signal(signal.SIGINT, signal.default_int_handler)
 name = sys.argv[1]
 env = wmr_gym.PoseRegulationEnv(server_name=name)
 pid = _launcher.spawned_pid(name)
@@ -266,8 +269,8 @@ finally:
 
 
 def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
-    # In a fresh interpreter: signal dispositions are process-wide, and this suite's earlier
-    # tests (torch, SB3, many servers) share the pytest process.
+    # In a fresh interpreter whose SIGINT handler is Python's own, whatever the test runner
+    # inherited (signal dispositions are process-wide).
     r = subprocess.run(
         [sys.executable, "-c", _CTRL_C_SCRIPT, _private("sigint")],
         capture_output=True,
