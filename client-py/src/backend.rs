@@ -21,6 +21,8 @@ pub struct StepOut<'a> {
     pub reward: &'a mut [f32],
     pub terminated: &'a mut [bool],
     pub truncated: &'a mut [bool],
+    /// The pose after the step is within the success tolerance (`info["is_success"]`).
+    pub success: &'a mut [bool],
     pub applied: &'a mut [f32],
 }
 

@@ -71,6 +71,7 @@ impl Backend for Local {
             out.reward[i] = o.reward;
             out.terminated[i] = o.terminated;
             out.truncated[i] = o.truncated;
+            out.success[i] = o.success;
             out.applied[2 * i] = o.applied[0];
             out.applied[2 * i + 1] = o.applied[1];
         }

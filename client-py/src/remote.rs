@@ -26,6 +26,7 @@ pub struct Remote {
     signal: Arc<Mutex<Option<PyErr>>>,
     term: Vec<u8>,
     trunc: Vec<u8>,
+    succ: Vec<u8>,
     /// Set once the server is known to be gone: `close` then skips the (pointless) request.
     dead: bool,
 }
@@ -81,6 +82,7 @@ pub fn open(name: &str, num_envs: usize, config_json: &str, timeout_s: f64) -> R
         signal,
         term: vec![0; num_envs],
         trunc: vec![0; num_envs],
+        succ: vec![0; num_envs],
         dead: false,
     }))
 }
@@ -154,6 +156,7 @@ impl Backend for Remote {
             applied: out.applied,
             terminated: &mut self.term,
             truncated: &mut self.trunc,
+            success: &mut self.succ,
         };
         if let Err(e) = self.client.step(&s, actions, modes, bufs) {
             return Err(self.fail(e));
@@ -162,6 +165,9 @@ impl Backend for Remote {
             *o = b != 0;
         }
         for (o, &b) in out.truncated.iter_mut().zip(&self.trunc) {
+            *o = b != 0;
+        }
+        for (o, &b) in out.success.iter_mut().zip(&self.succ) {
             *o = b != 0;
         }
         Ok(())

@@ -199,7 +199,7 @@ impl Session {
 
     /// Steps all K envs: `actions` float32 (K, 2), `modes` uint8 (K,) (0 agent, 1 PI, 2 STC).
     /// Returns fresh arrays (obs (K, D), reward (K,), terminated (K,), truncated (K,),
-    /// applied (K, 2)).
+    /// applied (K, 2), success (K,)), success being `info["is_success"]`.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &self,
@@ -212,6 +212,7 @@ impl Session {
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<bool>>,
     )> {
         let k = self.num_envs;
         let actions = typed::<f32, Ix2>(actions, "actions", "float32 (K, 2)")?;
@@ -243,6 +244,7 @@ impl Session {
         let term = PyArray1::<bool>::zeros(py, k, false);
         let trunc = PyArray1::<bool>::zeros(py, k, false);
         let app = PyArray2::<f32>::zeros(py, [k, 2], false);
+        let succ = PyArray1::<bool>::zeros(py, k, false);
         // SAFETY: the arrays were just created, are contiguous and not shared with anyone.
         let out = unsafe {
             StepOut {
@@ -251,14 +253,16 @@ impl Session {
                 terminated: term.as_slice_mut().expect("contiguous"),
                 truncated: trunc.as_slice_mut().expect("contiguous"),
                 applied: app.as_slice_mut().expect("contiguous"),
+                success: succ.as_slice_mut().expect("contiguous"),
             }
         };
         self.step_checked(py, a, md, out)?;
-        Ok((obs, rew, term, trunc, app))
+        Ok((obs, rew, term, trunc, app, succ))
     }
 
     /// The single env's step (the session must have one env): `action` float32 (2,), `mode`
-    /// 0 agent, 1 PI, 2 STC. Returns (obs (D,), reward, terminated, truncated, applied (2,)),
+    /// 0 agent, 1 PI, 2 STC. Returns (obs (D,), reward, terminated, truncated, applied (2,),
+    /// success),
     /// the scalars as Python float and bools: what `Env.step` returns, without the batch
     /// arrays and their indexing.
     #[allow(clippy::type_complexity)]
@@ -268,7 +272,7 @@ impl Session {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
         mode: u8,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyArray1<f32>>)> {
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyArray1<f32>>, bool)> {
         if self.num_envs != 1 {
             return Err(request(format!("step1 needs a session of 1 env, this one has {}", self.num_envs)));
         }
@@ -280,7 +284,7 @@ impl Session {
         let a = [action.get_owned([0]).expect("shape"), action.get_owned([1]).expect("shape")];
         let obs = PyArray1::<f32>::zeros(py, self.obs_dim, false);
         let app = PyArray1::<f32>::zeros(py, 2, false);
-        let (mut rew, mut term, mut trunc) = ([0f32], [false], [false]);
+        let (mut rew, mut term, mut trunc, mut succ) = ([0f32], [false], [false], [false]);
         // SAFETY: as in `step`, fresh arrays nobody else sees yet.
         let out = unsafe {
             StepOut {
@@ -289,10 +293,11 @@ impl Session {
                 terminated: &mut term,
                 truncated: &mut trunc,
                 applied: app.as_slice_mut().expect("contiguous"),
+                success: &mut succ,
             }
         };
         self.step_checked(py, &a, &[mode], out)?;
-        Ok((obs, f64::from(rew[0]), term[0], trunc[0], app))
+        Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0]))
     }
 
     /// Metrics JSON of env `index`'s last finished episode, or None while it runs.

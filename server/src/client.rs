@@ -150,6 +150,8 @@ pub struct StepBuffers<'a> {
     pub terminated: &'a mut [u8],
     /// `n_envs` truncated flags (0/1).
     pub truncated: &'a mut [u8],
+    /// `n_envs` success flags (0/1).
+    pub success: &'a mut [u8],
 }
 
 /// A connection to one server.
@@ -367,6 +369,7 @@ impl Client {
             || out.applied.len() != 2 * n
             || out.terminated.len() != n
             || out.truncated.len() != n
+            || out.success.len() != n
         {
             return Err(ClientError::Protocol(format!(
                 "step output buffers do not match {n} envs of obs_dim {}",
@@ -385,6 +388,7 @@ impl Client {
                 out.applied.copy_from_slice(r.applied);
                 out.terminated.copy_from_slice(r.terminated);
                 out.truncated.copy_from_slice(r.truncated);
+                out.success.copy_from_slice(r.success);
             },
         )
     }

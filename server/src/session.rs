@@ -84,6 +84,7 @@ struct Part<'a> {
     applied: &'a mut [f32],
     terminated: &'a mut [u8],
     truncated: &'a mut [u8],
+    success: &'a mut [u8],
 }
 
 impl<'a> Part<'a> {
@@ -97,6 +98,7 @@ impl<'a> Part<'a> {
         let (p0, p1) = self.applied.split_at_mut(2 * k);
         let (t0, t1) = self.terminated.split_at_mut(k);
         let (u0, u1) = self.truncated.split_at_mut(k);
+        let (c0, c1) = self.success.split_at_mut(k);
         let head = Part {
             first: self.first,
             slots: s0,
@@ -107,6 +109,7 @@ impl<'a> Part<'a> {
             applied: p0,
             terminated: t0,
             truncated: u0,
+            success: c0,
         };
         let tail = Part {
             first: self.first + k,
@@ -118,6 +121,7 @@ impl<'a> Part<'a> {
             applied: p1,
             terminated: t1,
             truncated: u1,
+            success: c1,
         };
         (head, tail)
     }
@@ -140,6 +144,7 @@ impl<'a> Part<'a> {
             self.applied[2 * j + 1] = o.applied[1];
             self.terminated[j] = o.terminated as u8;
             self.truncated[j] = o.truncated as u8;
+            self.success[j] = o.success as u8;
             if o.terminated || o.truncated {
                 slot.state = EnvState::Ended;
             }
@@ -420,6 +425,7 @@ impl Sessions {
             applied: out.applied,
             terminated: out.terminated,
             truncated: out.truncated,
+            success: out.success,
         };
         let n = layout.n;
         let threads = rayon::current_num_threads();

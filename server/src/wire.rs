@@ -26,7 +26,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
 pub use crate::task::STATE_COLUMNS;
@@ -207,9 +207,10 @@ pub const LAYOUT_FINGERPRINT: u64 = {
         offset_of!(ResponseHeader, obs_dim) as u64,
         PAYLOAD_ALIGN as u64,
         // Step layout rules: request regions (actions f32 x2, modes u8), response regions
-        // (obs f32 x d, reward f32, applied f32 x2, terminated u8, truncated u8), in order.
+        // (obs f32 x d, reward f32, applied f32 x2, terminated u8, truncated u8, success u8), in
+        // order.
         0x5354_4550_5245_5131, // "STEPREQ1"
-        0x5354_4550_5253_5031, // "STEPRSP1"
+        0x5354_4550_5253_5032, // "STEPRSP2"
     ])
 };
 
@@ -241,7 +242,7 @@ impl BaselineMode {
 ///
 /// Request: `actions: [f32; 2n]` at 0, `modes: [u8; n]` at `8n`.
 /// Response: `obs: [f32; n*obs_dim]` at 0, `reward: [f32; n]`, `applied: [f32; 2n]`,
-/// `terminated: [u8; n]`, `truncated: [u8; n]`, contiguous in that order.
+/// `terminated: [u8; n]`, `truncated: [u8; n]`, `success: [u8; n]`, contiguous in that order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StepLayout {
     /// Number of envs in the batch.
@@ -281,6 +282,8 @@ pub struct StepResponseView<'a> {
     pub terminated: &'a [u8],
     /// 1 when the episode was truncated at this step.
     pub truncated: &'a [u8],
+    /// 1 when the pose after the step is within the success tolerance (`info["is_success"]`).
+    pub success: &'a [u8],
 }
 
 /// Mutable view of a step response payload, for the server to fill in place.
@@ -296,6 +299,8 @@ pub struct StepResponseMut<'a> {
     pub terminated: &'a mut [u8],
     /// 1 when the episode was truncated at this step.
     pub truncated: &'a mut [u8],
+    /// 1 when the pose after the step is within the success tolerance.
+    pub success: &'a mut [u8],
 }
 
 /// Why a payload could not be viewed with a layout.
@@ -329,7 +334,7 @@ impl StepLayout {
 
     /// Bytes of a step response.
     pub fn response_len(&self) -> usize {
-        4 * self.n * self.obs_dim + 14 * self.n
+        4 * self.n * self.obs_dim + 15 * self.n
     }
 
     fn check(&self, what: &str, got: usize, want: usize) -> Result<(), LayoutError> {
@@ -361,8 +366,16 @@ impl StepLayout {
         let (obs, rest) = bytes.split_at(4 * n * self.obs_dim);
         let (reward, rest) = rest.split_at(4 * n);
         let (applied, rest) = rest.split_at(8 * n);
-        let (terminated, truncated) = rest.split_at(n);
-        Ok(StepResponseView { obs: f32s(obs)?, reward: f32s(reward)?, applied: f32s(applied)?, terminated, truncated })
+        let (terminated, rest) = rest.split_at(n);
+        let (truncated, success) = rest.split_at(n);
+        Ok(StepResponseView {
+            obs: f32s(obs)?,
+            reward: f32s(reward)?,
+            applied: f32s(applied)?,
+            terminated,
+            truncated,
+            success,
+        })
     }
 
     /// Views a step response payload mutably.
@@ -372,13 +385,15 @@ impl StepLayout {
         let (obs, rest) = bytes.split_at_mut(4 * n * self.obs_dim);
         let (reward, rest) = rest.split_at_mut(4 * n);
         let (applied, rest) = rest.split_at_mut(8 * n);
-        let (terminated, truncated) = rest.split_at_mut(n);
+        let (terminated, rest) = rest.split_at_mut(n);
+        let (truncated, success) = rest.split_at_mut(n);
         Ok(StepResponseMut {
             obs: f32s_mut(obs)?,
             reward: f32s_mut(reward)?,
             applied: f32s_mut(applied)?,
             terminated,
             truncated,
+            success,
         })
     }
 }
@@ -497,10 +512,11 @@ mod tests {
             m.applied[5] = 0.25;
             m.terminated[1] = 1;
             m.truncated[2] = 1;
+            m.success[0] = 1;
         }
         let v = l.response(bytes).unwrap();
         assert_eq!((v.obs[20], v.reward[2], v.applied[5]), (1.5, -2.0, 0.25));
-        assert_eq!((v.terminated, v.truncated), (&[0, 1, 0][..], &[0, 0, 1][..]));
+        assert_eq!((v.terminated, v.truncated, v.success), (&[0, 1, 0][..], &[0, 0, 1][..], &[1, 0, 0][..]));
         let e = l.response(&bytes[..10]).unwrap_err();
         assert!(e.0.contains("10 bytes"), "{e}");
         let mut rq = vec![0u64; l.request_len().div_ceil(8)];

@@ -13,6 +13,7 @@ struct Out {
     applied: Vec<f32>,
     terminated: Vec<u8>,
     truncated: Vec<u8>,
+    success: Vec<u8>,
 }
 
 impl Out {
@@ -23,6 +24,7 @@ impl Out {
             applied: vec![0.0; 2 * s.n_envs],
             terminated: vec![0; s.n_envs],
             truncated: vec![0; s.n_envs],
+            success: vec![0; s.n_envs],
         }
     }
     fn bufs(&mut self) -> StepBuffers<'_> {
@@ -32,6 +34,7 @@ impl Out {
             applied: &mut self.applied,
             terminated: &mut self.terminated,
             truncated: &mut self.truncated,
+            success: &mut self.success,
         }
     }
 }

@@ -68,7 +68,7 @@ class Session:
         self._shape = (self.num_envs, 2)
         #: The one-env fast path of a session of 1 env (the single env's step): the native
         #: ``step1(action float32 (2,), mode=0) -> (obs (D,), reward float, terminated bool,
-        #: truncated bool, applied (2,))``, bound once. It checks the shape and finiteness
+        #: truncated bool, applied (2,), success bool)``, bound once. It checks the shape and finiteness
         #: itself; callers pass it float32 ndarrays only (anything else goes through
         #: :meth:`step`, which converts or refuses by name).
         self.step1 = self._native.step1
@@ -106,8 +106,10 @@ class Session:
         NDArray[np.bool_],
         NDArray[np.bool_],
         NDArray[np.float32],
+        NDArray[np.bool_],
     ]:
-        """Steps all K environments: (obs, reward, terminated, truncated, applied_action).
+        """Steps all K environments: (obs, reward, terminated, truncated, applied_action,
+        success), success being each env's ``info["is_success"]``.
 
         `actions` must be a real floating array of shape (K, 2), finite where the mode is
         :attr:`Mode.AGENT` (the native module rejects NaN/infinity naming the env); `modes`

@@ -160,10 +160,10 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if type(action) is np.ndarray and action.dtype is _F32 and action.shape == (2,):
             # the common case, kept lean: one native call returning what step returns;
             # finiteness is checked there (naming the problem)
-            obs, reward, terminated, truncated, applied = self._session.step1(action)
+            obs, reward, terminated, truncated, applied, success = self._session.step1(action)
         else:
-            obs, reward, terminated, truncated, applied = self._step_other(action)
-        info: dict[str, Any] = {"applied_action": applied}
+            obs, reward, terminated, truncated, applied, success = self._step_other(action)
+        info: dict[str, Any] = {"applied_action": applied, "is_success": success}
         if terminated or truncated:
             self._done = True
             info["metrics"] = self._session.metrics(0)
@@ -175,18 +175,18 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _step_other(
         self, action: Any
-    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32]]:
+    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32], bool]:
         """Every action but a float32 (2,) ndarray: a baseline, another dtype (converted or
         refused by name by the session), another shape (refused)."""
         if isinstance(action, modes.BaselineAction):
             batch, mode_arr = modes.split(action, 1)
-            obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
+            obs, rew, term, trunc, applied, succ = self._session.step(batch, mode_arr)
         else:
             a = np.asarray(action)
             if a.shape != (2,):
                 raise RequestError(f"action shape must be (2,), got {a.shape}")
-            obs, rew, term, trunc, applied = self._session.step(a.reshape(1, 2), self._agent)
-        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), applied[0]
+            obs, rew, term, trunc, applied, succ = self._session.step(a.reshape(1, 2), self._agent)
+        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), applied[0], bool(succ[0])
 
     def state(self) -> dict[str, float]:
         """True state in float64 (``t``, ``x``, ``y``, ``theta``, virtual point ``z_*`` and

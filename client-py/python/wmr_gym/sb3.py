@@ -67,7 +67,9 @@ class SB3VecEnv(VecEnv):
         obs, rew, term, trunc, vinfo = self.venv.step(actions)
         dones = term | trunc
         # SB3 wants one dict per env; iterating the rows is the cheapest way to build them
-        infos: list[dict[str, Any]] = [{"applied_action": a} for a in vinfo["applied_action"]]
+        infos: list[dict[str, Any]] = [
+            {"applied_action": a, "is_success": s} for a, s in zip(vinfo["applied_action"], vinfo["is_success"].tolist())
+        ]
         if "final_obs" in vinfo:
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = vinfo["final_obs"][i]

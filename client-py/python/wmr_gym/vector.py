@@ -95,15 +95,21 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
     ]:
         """Steps all envs in one round trip, then resets those whose episode ended."""
         batch, mode_arr = modes.split(actions, self.num_envs)
-        obs, rew, term, trunc, applied = self._session.step(batch, mode_arr)
-        infos: dict[str, Any] = {"applied_action": applied, "_applied_action": np.ones(self.num_envs, bool)}
+        obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
+        every = np.ones(self.num_envs, bool)
+        infos: dict[str, Any] = {
+            "applied_action": applied,
+            "_applied_action": every,
+            "is_success": success,
+            "_is_success": every.copy(),
+        }
         done = np.flatnonzero(term | trunc).astype(np.uint32)
         if done.size:
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
             for i, m in zip(done, self._session.metrics_many(done)):
                 final_obs[i] = obs[i].copy()
-                final_info[i] = {"metrics": m, "applied_action": applied[i]}
+                final_info[i] = {"metrics": m, "applied_action": applied[i], "is_success": bool(success[i])}
             merged = {**self._default_options} or None
             new_obs, _ = self._session.reset(
                 done, self._seeds(done), [merged] * done.size, with_info=False

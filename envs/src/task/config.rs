@@ -1,28 +1,74 @@
 //! Per-session configuration of the pose-regulation task, with documented defaults.
 
+use crate::controller::ControllerKind;
 use crate::disturbance::{DisturbanceModel, PoseNoise};
 use crate::reference::ReferenceMode;
 use serde::{Deserialize, Serialize};
 
-/// Weights of the reward (see `reward.rs` for the formula).
+/// Which reward the task pays (see `reward.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardForm {
+    /// Potential-based shaping of the pose error, success bonus, effort and exit penalties.
+    #[default]
+    Shaped,
+    /// A function of the reached and the desired pose alone, as Hindsight Experience Replay
+    /// needs it: `-distance * (p + heading * h) + success * 1{within tolerance}`.
+    Goal,
+}
+
+/// Weights of the reward (see `reward.rs` for the formula): potential-based shaping of the pose
+/// error, a bonus for each step within the success tolerance, and an effort penalty.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardWeights {
-    /// Per metre of centre distance to the goal, per unit of normalised time.
-    pub position: f64,
-    /// Per unit of (1 - cos heading error), per unit of normalised time.
+    /// The reward's form: `shaped` (default) or `goal` (the goal env's, for HER).
+    pub form: RewardForm,
+    /// The `goal` form's weight per metre of pose distance per step.
+    pub distance: f64,
+    /// Scale of the shaping term `gamma * phi(s') - phi(s)`, per metre of potential.
+    pub shaping: f64,
+    /// Metres of potential per unit of heading distance |(cos e, sin e) - (1, 0)| (~|e| in rad).
     pub heading: f64,
-    /// Per unit of |a|^2 (normalised action), per unit of normalised time.
+    /// Discount of the shaping term: 1 makes the return compare across policies, the learner's
+    /// gamma makes the shaping exactly policy-invariant (Ng, Harada, Russell 1999).
+    pub gamma: f64,
+    /// Paid on every step that ends within the success tolerance.
+    pub success: f64,
+    /// Per unit of |a|^2 (normalised command applied) per step.
     pub effort: f64,
-    /// Multiplies the pose-error term once more at the final step (t = tau or leaving the arena).
-    pub terminal: f64,
-    /// Extra penalty for leaving the arena.
+    /// Penalty on the step that leaves the arena.
     pub exit: f64,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        Self { position: 1.0, heading: 1.0, effort: 0.05, terminal: 10.0, exit: 10.0 }
+        Self {
+            form: RewardForm::Shaped,
+            distance: 0.1,
+            shaping: 10.0,
+            heading: 0.5,
+            gamma: 1.0,
+            success: 1.0,
+            effort: 0.01,
+            exit: 10.0,
+        }
+    }
+}
+
+/// When a pose counts as reached: `info["is_success"]` and the success bonus of the reward.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SuccessTolerance {
+    /// Largest distance of the robot centre to the goal position, m.
+    pub position_m: f64,
+    /// Largest |heading error|, degrees.
+    pub heading_deg: f64,
+}
+
+impl Default for SuccessTolerance {
+    fn default() -> Self {
+        Self { position_m: 0.05, heading_deg: 5.0 }
     }
 }
 
@@ -56,6 +102,14 @@ pub struct TaskConfig {
     /// Append the baseline reference (z^d - z and dz^d, goal frame) to the observation.
     pub include_reference: bool,
     pub reward: RewardWeights,
+    /// Tolerance of `is_success` and of the reward's success bonus.
+    pub success: SuccessTolerance,
+    /// Residual control: the action is a correction added to this baseline's command (None:
+    /// the action is the command itself).
+    pub residual: Option<ControllerKind>,
+    /// Largest residual correction, as a fraction of (v_max, w_max): the applied command is
+    /// clip(baseline + residual_scale * a * (v_max, w_max)).
+    pub residual_scale: f64,
 }
 
 impl Default for TaskConfig {
@@ -74,6 +128,9 @@ impl Default for TaskConfig {
             reference: ReferenceMode::Centre,
             include_reference: true,
             reward: RewardWeights::default(),
+            success: SuccessTolerance::default(),
+            residual: None,
+            residual_scale: 0.2,
         }
     }
 }
@@ -104,8 +161,21 @@ impl TaskConfig {
             return Err("config 'control_period' must be <= tau".into());
         }
         let r = &self.reward;
-        if ![r.position, r.heading, r.effort, r.terminal, r.exit].iter().all(|v| v.is_finite()) {
+        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit].iter().all(|v| v.is_finite()) {
             return Err("config 'reward' weights must be finite".into());
+        }
+        if !(r.gamma.is_finite() && (0.0..=1.0).contains(&r.gamma)) {
+            return Err(format!("config 'reward.gamma' must be in [0, 1] (got {})", r.gamma));
+        }
+        let t = &self.success;
+        if !(t.position_m.is_finite() && t.position_m >= 0.0) {
+            return Err(format!("config 'success.position_m' must be finite and >= 0 (got {})", t.position_m));
+        }
+        if !(t.heading_deg.is_finite() && (0.0..=180.0).contains(&t.heading_deg)) {
+            return Err(format!("config 'success.heading_deg' must be in [0, 180] (got {})", t.heading_deg));
+        }
+        if !(self.residual_scale.is_finite() && self.residual_scale > 0.0 && self.residual_scale <= 2.0) {
+            return Err(format!("config 'residual_scale' must be in (0, 2] (got {})", self.residual_scale));
         }
         self.disturbance.validate().map_err(|e| format!("config 'disturbance': {e}"))?;
         self.noise.validate().map_err(|e| format!("config 'noise': {e}"))

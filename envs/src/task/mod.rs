@@ -3,9 +3,9 @@
 //!
 //! | | |
 //! |---|---|
-//! | Action | `Box(-1, 1, (2,), float32)`: (v / v_max, w / w_max); clipped to [-1, 1]; the disturbance adds after saturation, as in (1) |
-//! | Observation | `Box(float32)`, entries in [`spec::space_spec`]: goal-frame pose, heading error as cos/sin, time to go, applied velocities, optionally the baseline reference |
-//! | Reward | see [`reward`]: dense pose-error and effort shaping, terminal pose-error term |
+//! | Action | `Box(-1, 1, (2,), float32)`: (v / v_max, w / w_max), clipped to [-1, 1]; with `residual`, a correction of at most `residual_scale` added to the PI or STC command; the disturbance adds after saturation, as in (1) |
+//! | Observation | `Box(float32)`, entries in [`spec::space_spec`]: goal-frame pose, heading error as cos/sin, time to go, applied and measured (odometry) velocities, optionally the baseline reference |
+//! | Reward | see [`reward`]: potential-based shaping of the pose error, a bonus per step within the success tolerance, an effort penalty |
 //! | Start | seeded: start uniform in goal + [-h, h]^2 with any heading, goal heading uniform in [0, 2pi), disturbance from the configured model; reset options fix any of them |
 //! | Termination | t = tau (time to go is observed), or the centre leaves the arena disc; `truncated` is left to wrappers |
 //!
@@ -18,7 +18,7 @@ pub mod options;
 pub mod reward;
 pub mod spec;
 
-pub use config::{RewardWeights, TaskConfig};
+pub use config::{RewardForm, RewardWeights, SuccessTolerance, TaskConfig};
 pub use options::{DisturbanceOption, ResetOptions};
 pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 
@@ -27,6 +27,8 @@ use crate::episode::Episode;
 use crate::metrics::RunMetrics;
 use crate::reference::{PlanError, PlanLimits, ReferenceMode};
 use crate::robot::Pose;
+use reward::GoalPose;
+use spec::index as ix;
 use crate::scenario::{self, Scenario};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,6 +52,8 @@ pub struct StepOutcome {
     pub truncated: bool,
     /// The command applied, normalised like the action.
     pub applied: [f32; 2],
+    /// The true pose after the step is within the success tolerance (`info["is_success"]`).
+    pub success: bool,
 }
 
 /// Why a reset or step was refused.
@@ -160,8 +164,14 @@ pub struct PoseEnv {
     pi: Controller,
     stc: Controller,
     applied: [f64; 2],
+    /// (v, w) measured over the last step from two measured poses (odometry), m/s and rad/s.
+    measured_velocity: [f64; 2],
     /// sin and cos of the goal heading, fixed per episode (the goal frame of the observation).
     goal_sc: (f64, f64),
+    /// The true pose in the goal frame at the current instant (the reward's `s`).
+    pose_now: GoalPose,
+    /// The heading tolerance as a heading distance (see `reward::heading_tolerance`).
+    heading_tol: f32,
     ended: bool,
     left_arena: bool,
     metrics: Option<EpisodeMetrics>,
@@ -178,11 +188,14 @@ impl PoseEnv {
             obs_dim: space_spec(&cfg).observation.len(),
             pi: Controller::Pi(PiController::new(PiGains::default(), limits)),
             stc: Controller::Stc(StcController::new(StcGains::default(), limits)),
+            heading_tol: reward::heading_tolerance(&cfg.success),
             cfg,
             episode: None,
             deferred: None,
             applied: [0.0; 2],
+            measured_velocity: [0.0; 2],
             goal_sc: (0.0, 1.0),
+            pose_now: reward::ORIGIN,
             ended: false,
             left_arena: false,
             metrics: None,
@@ -286,24 +299,26 @@ impl PoseEnv {
         self.pi.reset();
         self.stc.reset();
         self.applied = [0.0; 2];
+        self.measured_velocity = [0.0; 2];
         self.ended = false;
         self.left_arena = false;
         self.metrics = None;
         self.goal_sc = s.goal.theta.sin_cos();
         self.start = Some(s.start);
+        self.pose_now = self.goal_frame(&s.start, &s.goal);
         if mode == ReferenceMode::Centre && s.noise.is_zero() {
             crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
             self.episode = None;
-            self.write_first_obs(obs, &s);
+            self.write_first_obs(obs, self.pose_now);
             self.deferred = Some(Deferred { scenario: s, mode, seed });
             return Ok(());
         }
         self.deferred = None;
         self.episode = None;
         let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
-        let heading = (ep.measured.theta - ep.plan.goal.theta).sin_cos();
+        let measured = self.goal_frame(&ep.measured, &ep.plan.goal);
         self.episode = Some(ep);
-        self.write_obs(obs, heading);
+        self.write_obs(obs, measured);
         Ok(())
     }
 
@@ -326,32 +341,45 @@ impl PoseEnv {
                         return Err(TaskError::NonFiniteAction { index, value });
                     }
                 }
-                (f64::from(a[0]).clamp(-1.0, 1.0) * v_max, f64::from(a[1]).clamp(-1.0, 1.0) * w_max)
+                let (a0, a1) = (f64::from(a[0]).clamp(-1.0, 1.0), f64::from(a[1]).clamp(-1.0, 1.0));
+                match self.cfg.residual {
+                    None => (a0 * v_max, a1 * w_max),
+                    Some(kind) => {
+                        let c = if kind == ControllerKind::Pi { &mut self.pi } else { &mut self.stc };
+                        let (bv, bw) = ep.baseline_command(c);
+                        let k = self.cfg.residual_scale;
+                        ((bv + k * a0 * v_max).clamp(-v_max, v_max), (bw + k * a1 * w_max).clamp(-w_max, w_max))
+                    }
+                }
             }
             Action::Baseline(ControllerKind::Pi) => ep.baseline_command(&mut self.pi),
             Action::Baseline(ControllerKind::Stc) => ep.baseline_command(&mut self.stc),
         };
         let a = [v / v_max, w / w_max];
+        let before = ep.measured;
         ep.advance(v, w);
         self.applied = a;
+        self.measured_velocity = odometry(&before, &ep.measured, ep.dt);
         let pose = ep.plant.pose;
         let goal = ep.plan.goal;
-        let dist = (pose.position() - goal.position()).norm();
-        let heading = (pose.theta - goal.theta).sin_cos(); // of the true pose (reward)
-        let left = dist > self.cfg.arena_radius;
+        let left = (pose.position() - goal.position()).norm() > self.cfg.arena_radius;
         let terminated = ep.done() || left;
-        let mut r = reward::dense(&self.cfg.reward, dist, heading.1, a, ep.dt, ep.plan.tau);
         if terminated {
-            r += reward::terminal(&self.cfg.reward, dist, heading.1, left);
             let m = ep.metrics().unwrap_or_else(|| ep.metrics_now());
             self.metrics = Some(EpisodeMetrics::new(&m, ep, left));
             self.ended = true;
             self.left_arena = left;
         }
-        let measured_heading =
-            if ep.exact_measurement() { heading } else { (ep.measured.theta - goal.theta).sin_cos() };
-        self.write_obs(obs, measured_heading);
-        Ok(StepOutcome { reward: r as f32, terminated, truncated: false, applied: [a[0] as f32, a[1] as f32] })
+        let exact = ep.exact_measurement();
+        let measured = ep.measured;
+        let (prev, now) = (self.pose_now, self.goal_frame(&pose, &goal));
+        self.pose_now = now;
+        let success = reward::within(&now, &reward::ORIGIN, &self.cfg.success, self.heading_tol);
+        let applied = [a[0] as f32, a[1] as f32];
+        let r = reward::step_reward(&self.cfg.reward, &prev, &now, success, applied, left);
+        let seen = if exact { now } else { self.goal_frame(&measured, &goal) };
+        self.write_obs(obs, seen);
+        Ok(StepOutcome { reward: r, terminated, truncated: false, applied, success })
     }
 
     /// What the last reset drew and planned (None before the first reset).
@@ -397,57 +425,68 @@ impl PoseEnv {
         Ok(())
     }
 
-    /// Writes the first observation of a deferred reset, from the scenario alone: what
+    /// `pose` in the goal frame of the episode as the observation holds it: `[x, y, cos e, sin
+    /// e]`, positions clipped to the observation bound.
+    fn goal_frame(&self, pose: &Pose, goal: &Pose) -> GoalPose {
+        let (s, c) = self.goal_sc;
+        let pb = f64::from(spec::position_bound(&self.cfg));
+        let (dx, dy) = (pose.x - goal.x, pose.y - goal.y);
+        let (xg, yg) = (c * dx + s * dy, -s * dx + c * dy);
+        let (se, ce) = (pose.theta - goal.theta).sin_cos();
+        [xg.clamp(-pb, pb) as f32, yg.clamp(-pb, pb) as f32, ce as f32, se as f32]
+    }
+
+    /// Writes the first observation of a deferred reset, from the start pose alone: what
     /// [`Self::write_obs`] writes at t = 0 for an exact measurement, with the reference entries
     /// at their planned values, 0 (z^d(0) is the robot's own virtual point, dz^d(0) = 0).
-    fn write_first_obs(&self, obs: &mut [f32], s: &Scenario) {
-        let (m, g) = (s.start, s.goal);
-        let (sn, c) = self.goal_sc;
-        let pb = f64::from(spec::position_bound(&self.cfg));
-        let (dx, dy) = (m.x - g.x, m.y - g.y);
-        let (xg, yg) = (c * dx + sn * dy, -sn * dx + c * dy);
-        let heading = (m.theta - g.theta).sin_cos();
-        obs[0] = xg.clamp(-pb, pb) as f32;
-        obs[1] = yg.clamp(-pb, pb) as f32;
-        obs[2] = heading.1 as f32;
-        obs[3] = heading.0 as f32;
-        obs[4] = 1.0;
-        obs[5] = 0.0;
-        obs[6] = 0.0;
+    fn write_first_obs(&self, obs: &mut [f32], pose: GoalPose) {
+        obs[..4].copy_from_slice(&pose);
+        obs[ix::TIME_TO_GO] = 1.0;
+        obs[ix::V_APPLIED..ix::BASE_LEN].fill(0.0);
         if self.cfg.include_reference {
-            obs[7..11].fill(0.0);
+            obs[ix::REFERENCE..ix::REFERENCE + 4].fill(0.0);
         }
     }
 
-    /// Writes the observation of the measured pose; `heading` is sin/cos of its heading error.
-    fn write_obs(&self, obs: &mut [f32], heading: (f64, f64)) {
+    /// Writes the observation of the measured pose, `pose` (in the goal frame).
+    fn write_obs(&self, obs: &mut [f32], pose: GoalPose) {
         let ep = self.episode.as_ref().expect("reset");
-        let m = ep.measured;
-        let g = ep.plan.goal;
         let (s, c) = self.goal_sc;
         let to_goal = |dx: f64, dy: f64| (c * dx + s * dy, -s * dx + c * dy);
         let pb = f64::from(spec::position_bound(&self.cfg));
-        let (xg, yg) = to_goal(m.x - g.x, m.y - g.y);
         let ttg = ((ep.plan.tau - ep.t()) / ep.plan.tau).clamp(0.0, 1.0);
-        obs[0] = xg.clamp(-pb, pb) as f32;
-        obs[1] = yg.clamp(-pb, pb) as f32;
-        obs[2] = heading.1 as f32;
-        obs[3] = heading.0 as f32;
-        obs[4] = ttg as f32;
-        obs[5] = self.applied[0].clamp(-1.0, 1.0) as f32;
-        obs[6] = self.applied[1].clamp(-1.0, 1.0) as f32;
+        let ob = f64::from(spec::ODOMETRY_BOUND);
+        obs[..4].copy_from_slice(&pose);
+        obs[ix::TIME_TO_GO] = ttg as f32;
+        obs[ix::V_APPLIED] = self.applied[0].clamp(-1.0, 1.0) as f32;
+        obs[ix::W_APPLIED] = self.applied[1].clamp(-1.0, 1.0) as f32;
+        obs[ix::V_MEASURED] = (self.measured_velocity[0] / self.cfg.v_max).clamp(-ob, ob) as f32;
+        obs[ix::W_MEASURED] = (self.measured_velocity[1] / self.cfg.w_max).clamp(-ob, ob) as f32;
         if self.cfg.include_reference {
             let (zd, dzd) = ep.reference();
             let z = ep.measured_point();
             let (rx, ry) = to_goal(zd.x - z.x, zd.y - z.y);
             let (vx, vy) = to_goal(dzd.x, dzd.y);
             let vb = f64::from(spec::REF_SPEED_BOUND);
-            obs[7] = rx.clamp(-pb, pb) as f32;
-            obs[8] = ry.clamp(-pb, pb) as f32;
-            obs[9] = vx.clamp(-vb, vb) as f32;
-            obs[10] = vy.clamp(-vb, vb) as f32;
+            let r = ix::REFERENCE;
+            obs[r] = rx.clamp(-pb, pb) as f32;
+            obs[r + 1] = ry.clamp(-pb, pb) as f32;
+            obs[r + 2] = vx.clamp(-vb, vb) as f32;
+            obs[r + 3] = vy.clamp(-vb, vb) as f32;
         }
     }
+}
+
+/// The body velocity (v, w) that moves `from` to `to` in `dt` along a circular arc: the exact
+/// inverse of the zero-order-hold solution of (1) (`robot::integrate_arc`), so for a constant
+/// disturbance it is the command plus d exactly; from measured poses it is what odometry sees.
+pub fn odometry(from: &Pose, to: &Pose, dt: f64) -> [f64; 2] {
+    let dth = to.theta - from.theta;
+    let half = 0.5 * dth;
+    let sinc = if half.abs() < 1e-4 { 1.0 - half * half / 6.0 } else { half.sin() / half };
+    let (sm, cm) = (from.theta + half).sin_cos();
+    let along = (to.x - from.x) * cm + (to.y - from.y) * sm; // chord along the mean heading, (1)
+    [along / (dt * sinc), dth / dt]
 }
 
 #[cfg(test)]

@@ -27,10 +27,40 @@ pub struct SpaceSpec {
     /// and limits from the server instead of restating them.
     #[serde(default)]
     pub config: TaskConfig,
+    /// The success tolerance on the heading as the reward compares it: the heading distance
+    /// `|(cos e, sin e) - (1, 0)|` of an error of `success.heading_deg` (see `reward.rs`).
+    #[serde(default)]
+    pub success_heading_distance: f32,
 }
 
 /// Clip bound for speeds of the reference in the observation, m/s.
 pub const REF_SPEED_BOUND: f32 = 10.0;
+
+/// Clip bound of the measured (odometry) velocities in the observation, in units of v_max and
+/// w_max: room for the command and a disturbance as large again.
+pub const ODOMETRY_BOUND: f32 = 2.0;
+
+/// Indices of the observation entries (the names are those of [`space_spec`]).
+pub mod index {
+    /// Robot centre in the goal frame, m.
+    pub const X_GOAL: usize = 0;
+    pub const Y_GOAL: usize = 1;
+    /// cos and sin of the heading error.
+    pub const COS_HEADING: usize = 2;
+    pub const SIN_HEADING: usize = 3;
+    /// (tau - t) / tau.
+    pub const TIME_TO_GO: usize = 4;
+    /// Command applied over the last step / limits.
+    pub const V_APPLIED: usize = 5;
+    pub const W_APPLIED: usize = 6;
+    /// Velocity measured over the last step (odometry) / limits.
+    pub const V_MEASURED: usize = 7;
+    pub const W_MEASURED: usize = 8;
+    /// First of the four reference entries (with `include_reference`).
+    pub const REFERENCE: usize = 9;
+    /// Entries without the reference.
+    pub const BASE_LEN: usize = 9;
+}
 
 fn entry(name: &str, unit: &str, low: f32, high: f32, description: &str) -> SpaceEntry {
     SpaceEntry { name: name.into(), unit: unit.into(), low, high, description: description.into() }
@@ -52,6 +82,20 @@ pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
         entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"),
         entry("v_applied", "1", -1.0, 1.0, "translational velocity applied over the last step / v_max"),
         entry("w_applied", "1", -1.0, 1.0, "rotational velocity applied over the last step / w_max"),
+        entry(
+            "v_measured",
+            "1",
+            -ODOMETRY_BOUND,
+            ODOMETRY_BOUND,
+            "translational velocity measured over the last step (odometry, v + d1) / v_max",
+        ),
+        entry(
+            "w_measured",
+            "1",
+            -ODOMETRY_BOUND,
+            ODOMETRY_BOUND,
+            "rotational velocity measured over the last step (odometry, w + d2) / w_max",
+        ),
     ];
     if cfg.include_reference {
         observation.extend([
@@ -72,5 +116,6 @@ pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
         control_period: cfg.control_period,
         tau: cfg.tau,
         config: cfg.clone(),
+        success_heading_distance: super::reward::heading_tolerance(&cfg.success),
     }
 }

@@ -134,11 +134,12 @@ fn deferred_planning_gives_the_observation_and_episode_of_planning_at_reset() {
         assert!(e.plan_pending(), "centre mode without noise defers planning");
         // what the planned episode writes at t = 0
         let ep = e.episode().unwrap();
-        let heading = (ep.measured.theta - ep.plan.goal.theta).sin_cos();
+        let (measured, goal) = (ep.measured, ep.plan.goal);
         let mut planned = vec![0.0; obs.len()];
-        e.write_obs(&mut planned, heading);
-        assert_eq!(obs[..7], planned[..7], "seed {seed}");
-        for (a, b) in obs[7..].iter().zip(&planned[7..]) {
+        e.write_obs(&mut planned, e.goal_frame(&measured, &goal));
+        let n = spec::index::BASE_LEN;
+        assert_eq!(obs[..n], planned[..n], "seed {seed}");
+        for (a, b) in obs[n..].iter().zip(&planned[n..]) {
             assert!((a - b).abs() < 1e-9, "seed {seed}: reference entry {a} vs planned {b}");
         }
         // planning before the first step (as info or state requests do) changes nothing after
@@ -165,4 +166,112 @@ fn deferred_planning_gives_the_observation_and_episode_of_planning_at_reset() {
     let (mut e, mut obs) = env(TaskConfig::default());
     e.reset(1, &paper, &mut obs).unwrap();
     assert!(!e.plan_pending(), "paper-mode planning can fail, so it stays at reset");
+}
+
+#[test]
+fn odometry_shows_the_constant_disturbance_exactly() {
+    use spec::index as ix;
+    let cfg = TaskConfig::default();
+    let (v_max, w_max) = (cfg.v_max, cfg.w_max);
+    let (mut e, mut obs) = env(cfg);
+    let d = [0.07, -0.12];
+    let opts = ResetOptions { disturbance: Some(DisturbanceOption::Constant(d)), ..Default::default() };
+    e.reset(5, &opts, &mut obs).unwrap();
+    assert_eq!(obs[ix::V_MEASURED..=ix::W_MEASURED], [0.0, 0.0], "at rest before the first step");
+    for k in 0..40 {
+        let a = [(k as f32 * 0.2).sin(), (k as f32 * 0.13).cos()];
+        e.step(Action::Agent(a), &mut obs).unwrap();
+        let dv = f64::from(obs[ix::V_MEASURED] - obs[ix::V_APPLIED]) * v_max;
+        let dw = f64::from(obs[ix::W_MEASURED] - obs[ix::W_APPLIED]) * w_max;
+        assert!((dv - d[0]).abs() < 1e-5 && (dw - d[1]).abs() < 1e-5, "step {k}: ({dv}, {dw}) vs {d:?}");
+    }
+}
+
+#[test]
+fn residual_mode_with_zero_action_is_the_baseline() {
+    for kind in [ControllerKind::Pi, ControllerKind::Stc] {
+        let (mut base, mut ob) = env(TaskConfig::default());
+        let (mut res, mut or) = env(TaskConfig { residual: Some(kind), ..TaskConfig::default() });
+        base.reset(11, &ResetOptions::default(), &mut ob).unwrap();
+        res.reset(11, &ResetOptions::default(), &mut or).unwrap();
+        loop {
+            let a = base.step(Action::Baseline(kind), &mut ob).unwrap();
+            let b = res.step(Action::Agent([0.0, 0.0]), &mut or).unwrap();
+            assert_eq!(a, b);
+            assert_eq!(ob, or);
+            if a.terminated {
+                break;
+            }
+        }
+        assert_eq!(base.episode_metrics(), res.episode_metrics());
+        assert!(base.episode_metrics().unwrap().final_centre_error_m < 0.01, "{kind:?} reaches the goal");
+    }
+    // a correction changes the command by at most residual_scale of the limits
+    let cfg = TaskConfig { residual: Some(ControllerKind::Stc), residual_scale: 0.1, ..TaskConfig::default() };
+    let (mut base, mut ob) = env(TaskConfig::default());
+    let (mut res, mut or) = env(cfg);
+    base.reset(3, &ResetOptions::default(), &mut ob).unwrap();
+    res.reset(3, &ResetOptions::default(), &mut or).unwrap();
+    let a = base.step(Action::Baseline(ControllerKind::Stc), &mut ob).unwrap();
+    let b = res.step(Action::Agent([1.0, -1.0]), &mut or).unwrap();
+    let (dv, dw) = (b.applied[0] - a.applied[0], b.applied[1] - a.applied[1]);
+    assert!(dv <= 0.1 + 1e-6 && dw >= -0.1 - 1e-6 && (dv > 0.0 || a.applied[0] == 1.0), "{a:?} {b:?}");
+}
+
+#[test]
+fn success_flags_the_true_pose_within_tolerance_and_the_bonus_pays_for_it() {
+    let (mut e, mut obs) = env(TaskConfig::default());
+    e.reset(2, &ResetOptions::default(), &mut obs).unwrap();
+    let mut last = None;
+    let mut bonus_steps = 0;
+    loop {
+        let o = e.step(Action::Baseline(ControllerKind::Stc), &mut obs).unwrap();
+        bonus_steps += usize::from(o.success);
+        let expect = {
+            let m = [obs[0], obs[1], obs[2], obs[3]];
+            reward::within(&m, &reward::ORIGIN, &SuccessTolerance::default(), e.heading_tol)
+        };
+        assert_eq!(o.success, expect, "is_success is the observed (exact) pose within 5 cm / 5 deg");
+        if o.terminated {
+            last = Some(o);
+            break;
+        }
+    }
+    let m = e.episode_metrics().unwrap();
+    assert!(last.unwrap().success && m.final_centre_error_m < 0.05 && m.final_orientation_error_deg.abs() < 5.0);
+    assert!(bonus_steps >= 1 && bonus_steps < 600, "{bonus_steps}");
+    // a tighter tolerance than the final error is not a success
+    let tight = TaskConfig {
+        success: SuccessTolerance { position_m: 1e-9, heading_deg: 1e-9 },
+        ..TaskConfig::default()
+    };
+    let (mut e, mut obs) = env(tight);
+    e.reset(2, &ResetOptions::default(), &mut obs).unwrap();
+    loop {
+        let o = e.step(Action::Baseline(ControllerKind::Stc), &mut obs).unwrap();
+        assert!(!o.success);
+        if o.terminated {
+            break;
+        }
+    }
+}
+
+#[test]
+fn the_shaping_term_telescopes_to_the_change_of_potential() {
+    let w = RewardWeights { gamma: 1.0, success: 0.0, effort: 0.0, exit: 0.0, ..RewardWeights::default() };
+    let (mut e, mut obs) = env(TaskConfig { reward: w, ..TaskConfig::default() });
+    e.reset(9, &ResetOptions::default(), &mut obs).unwrap();
+    let first = [obs[0], obs[1], obs[2], obs[3]];
+    let mut total = 0.0f64;
+    loop {
+        let o = e.step(Action::Agent([0.6, 0.2]), &mut obs).unwrap();
+        total += f64::from(o.reward);
+        if o.terminated {
+            break;
+        }
+    }
+    let last = [obs[0], obs[1], obs[2], obs[3]];
+    let expect = w.shaping
+        * f64::from(reward::potential(&w, &last, &reward::ORIGIN) - reward::potential(&w, &first, &reward::ORIGIN));
+    assert!((total - expect).abs() < 1e-3 * expect.abs().max(1.0), "{total} vs {expect}");
 }
