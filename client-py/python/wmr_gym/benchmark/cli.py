@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import WmrError
-from .policies import BUILTIN, resolve_all
+from .policies import BUILTIN, assign_control_periods, resolve_all
 from .run import run_benchmark, write_outputs
 from .suites import SUITE_NAMES, build_suite, expand
 
@@ -39,7 +39,10 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--policy", action="append", metavar="NAME|PATH",
-        help=f"policy, repeatable: {', '.join(BUILTIN)}, a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)",
+        help=(
+            f"policy, repeatable: {', '.join(BUILTIN)}, pretrained:NAME (a model shipped in wmr_gym.pretrained), "
+            "a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)"
+        ),
     )
     p.add_argument("--episodes", type=int, default=100, help="episodes of each random-start suite (paper: always 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of starts, goals, disturbance draws and random actions")
@@ -50,7 +53,13 @@ def parser() -> argparse.ArgumentParser:
         "--reference", choices=["paper", "centre"], default=None,
         help="baseline reference (default: paper for the paper suite, centre for the others)",
     )
-    p.add_argument("--control-period", type=float, default=None, help="control period, s (default: the paper's 0.005)")
+    p.add_argument(
+        "--control-period", type=float, default=None,
+        help=(
+            "control period of every policy, s (default: the paper's 0.005 for the baselines, and for "
+            "each model the period of its training record; required for a model without a record)"
+        ),
+    )
     p.add_argument("--tau", type=float, default=None, help="horizon tau, s (default: the paper's 30)")
     p.add_argument("--start-half-width", type=float, default=5.0, help="random starts in [-h, h]^2, m")
     p.add_argument("--num-envs", type=int, default=64, help="episodes stepped together per server round trip")
@@ -77,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             for n in expand(args.suite or ["paper"])
         ]
         policies = resolve_all(args.policy or ["pi", "stc"], seed=args.seed)
+        assign_control_periods(policies, args.control_period)
     except ValueError as e:
         print(f"wmr-benchmark: {e}", file=sys.stderr)
         return 2
@@ -100,10 +110,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _warn_config(name: str, meta: dict, suites: list) -> None:
-    """Notes on stderr where a model's training config differs from a suite's run definition."""
+    """Notes on stderr where a model's training horizon differs from a suite's (the suite's tau
+    is the task; a model's control period, reference and config are its own, see policies)."""
     cfg = meta.get("config") or {}
     for s in suites:
-        for key, value in (("control_period", s.control_period), ("tau", s.tau), ("reference", s.reference)):
+        for key, value in (("tau", s.tau),):
             trained = cfg.get(key)
             if trained is not None and trained != value:
                 print(f"note: {name} was trained with {key}={trained}, suite {s.name} runs {key}={value}", file=sys.stderr)

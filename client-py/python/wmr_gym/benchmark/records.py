@@ -54,6 +54,7 @@ COLUMNS = (
     "success",
     "success_point",
     *METRICS,
+    "return",
     "options",
 )
 
@@ -61,7 +62,9 @@ COLUMNS = (
 def make_record(
     suite: str, policy: str, r: EpisodeResult, tolerance_cm: float, tolerance_deg: float
 ) -> dict[str, Any]:
-    """The flat record of one episode; success is centre error < tol_cm and |orientation| < tol_deg."""
+    """The flat record of one episode; success is centre error < tol_cm and |orientation| < tol_deg
+    (the same tolerances for every policy, whatever the env's own ``is_success`` tolerance), and
+    ``return`` the sum of the rewards the env served (the reward of the policy's session config)."""
     info, m = r.reset_info, r.metrics
     start, goal = info["start"], info["goal"]
     d = info["disturbance_at_start"]
@@ -91,6 +94,7 @@ def make_record(
     }
     for k in METRICS:
         rec[k] = float(m[k])
+    rec["return"] = float(r.episode_return)
     rec["options"] = json.dumps(r.episode.options, sort_keys=True, separators=(",", ":"))
     return rec
 
@@ -165,6 +169,7 @@ SUMMARY_FIELDS = (
     ("effort", "control_effort", 1.0, False),
     ("peak_v", "peak_v", 1.0, False),
     ("peak_w", "peak_w", 1.0, False),
+    ("return", "return", 1.0, False),
 )
 
 

@@ -1,4 +1,9 @@
-"""A whole benchmark: every policy on every suite, then the table, the files and the plots."""
+"""A whole benchmark: every policy on every suite, then the table, the files and the plots.
+
+Each policy runs a suite in its own session config (:meth:`Policy.session_config`: the suite's
+for the baselines, a model's training config at its control period), on the suite's episodes;
+policies with the same config share one vector env.
+"""
 
 from __future__ import annotations
 
@@ -68,7 +73,10 @@ class Benchmark:
                 }
                 for s in self.suites
             ],
-            "policies": [{"name": p.name, "kind": p.kind, "source": p.source} for p in self.policies],
+            "policies": [
+                {"name": p.name, "kind": p.kind, "source": p.source, "control_period_s": p.control_period}
+                for p in self.policies
+            ],
         }
 
     def report(self) -> str:
@@ -107,26 +115,34 @@ def run_benchmark(
     from tqdm import tqdm
 
     bench = Benchmark(suites, policies, tolerance_cm, tolerance_deg, seed)
-    total = sum(s.total_steps for s in suites) * len(policies)
+    configs = {(s.name, p.name): p.session_config({"v_max": V_MAX, "w_max": W_MAX, **s.config}) for s in suites for p in policies}
+    total = sum(_steps(s, configs[(s.name, p.name)]) for s in suites for p in policies)
     bar = tqdm(total=total, unit="step", unit_scale=True, delay=1.0, disable=not progress, dynamic_ncols=True)
     # Every env stays open until the end, so a server started for the first keeps serving.
     with bar, contextlib.ExitStack() as envs:
         for s in suites:
             k = max(1, min(num_envs, len(s.episodes)))
-            venv = EpisodeVectorEnv(
-                k, backend=backend, server_name=server_name, v_max=V_MAX, w_max=W_MAX, **s.config
-            )
-            envs.callback(venv.close)
+            venvs: dict[str, EpisodeVectorEnv] = {}
             for p in policies:
+                config = configs[(s.name, p.name)]
+                key = json.dumps(config, sort_keys=True)
+                if key not in venvs:
+                    venvs[key] = EpisodeVectorEnv(k, backend=backend, server_name=server_name, **config)
+                    envs.callback(venvs[key].close)
                 bar.set_description(f"{s.name}/{p.name}")
                 res = run_policy(
-                    p, s, venv, v_max=V_MAX, w_max=W_MAX,
+                    p, s, venvs[key], v_max=float(config["v_max"]), w_max=float(config["w_max"]),
                     trace_episodes=max(trace_episodes, len(s.episodes) if s.name == "paper" else 0),
                     on_steps=bar.update,
                 )
                 bench.results[(s.name, p.name)] = res
                 bench.records.extend(rec.make_record(s.name, p.name, r, tolerance_cm, tolerance_deg) for r in res)
     return bench
+
+
+def _steps(suite: Suite, config: dict[str, Any]) -> int:
+    """Env steps of `suite` at the control period of `config` (sizes the progress bar)."""
+    return len(suite.episodes) * max(1, round(suite.tau / float(config["control_period"])))
 
 
 def write_outputs(bench: Benchmark, out: Path, *, plots: bool = True) -> list[Path]:

@@ -5,12 +5,15 @@ stepped together, one server round trip per step for the whole batch (plus one p
 the true state when the batch is traced). Baselines stay server-side: their ``predict``
 returns a :class:`~wmr_gym.modes.BaselineAction` the env turns into the PI/STC step mode.
 Metrics are the ``info["final_info"][i]["metrics"]`` the env reports at episode end, i.e.
-exactly what ``wmr-server baseline`` computes for the same run.
+exactly what ``wmr-server baseline`` computes for the same run; the return is the sum of the
+rewards the env served over the episode (so it is the reward of the session's config).
+A policy may change some options of every episode (a model runs at the control period it was
+trained at, see :meth:`Policy.options`); the results then hold the episodes as they ran.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -35,6 +38,8 @@ class EpisodeResult:
     #: (steps, len(TRACE_COLUMNS)) float64: the state at t_k and the command held over
     #: [t_k, t_k + dt], k = 0 .. steps - 1 (world frame, m, rad, m/s, rad/s); None if untraced.
     trace: NDArray[np.float64] | None = None
+    #: Sum of the rewards the env served over the episode.
+    episode_return: float = 0.0
 
 
 class EpisodeVectorEnv(PoseRegulationVectorEnv):
@@ -85,10 +90,12 @@ def run_policy(
     episodes done at each step (for a progress bar). `v_max`/`w_max` turn the applied,
     normalised command back into m/s and rad/s for traces.
     """
-    policy.check(venv.single_observation_space)
+    policy.bind(venv.task_spec)
     k = venv.num_envs
     results: list[EpisodeResult] = []
-    for batch in _batches(suite.episodes, k):
+    changes = policy.options()
+    episodes = tuple(replace(e, options={**e.options, **changes}) for e in suite.episodes)
+    for batch in _batches(episodes, k):
         m = len(batch)
         padded = batch + [batch[-1]] * (k - m)  # repeats keep every env in a live episode
         results.extend(
@@ -112,11 +119,14 @@ def _run_batch(
     traced = list(range(min(m, max(n_trace, 0))))
     rows: dict[int, list[NDArray[np.float64]]] = {i: [] for i in traced}
     metrics: dict[int, dict[str, Any]] = {}
+    returns = np.zeros(venv.num_envs, dtype=np.float64)
+    ended = np.zeros(venv.num_envs, dtype=bool)
     scale = np.array([v_max, w_max])
     while len(metrics) < m:
         state = venv.true_state() if any(i not in metrics for i in traced) else None
         action = policy.act(obs)
-        obs, _, term, trunc, info = venv.step(action)
+        obs, reward, term, trunc, info = venv.step(action)
+        returns += np.where(ended, 0.0, reward)  # an ended env's autoreset episode is not counted
         live = m - len(metrics)
         if state is not None:
             applied = np.asarray(info["applied_action"], dtype=np.float64) * scale
@@ -126,11 +136,12 @@ def _run_batch(
         for i in np.flatnonzero(term | trunc):
             if i < m and i not in metrics:
                 metrics[int(i)] = dict(info["final_info"][i]["metrics"])
+        ended |= term | trunc
         if on_steps is not None:
             on_steps(live)
     return [
         EpisodeResult(
-            episodes[i], infos[i], metrics[i], np.array(rows[i]) if i in rows else None
+            episodes[i], infos[i], metrics[i], np.array(rows[i]) if i in rows else None, float(returns[i])
         )
         for i in range(m)
     ]

@@ -14,6 +14,7 @@ _SUMMARY_COLS = (
     ("effort", "effort"),
     ("peak_v", "peak v m/s"),
     ("peak_w", "peak w rad/s"),
+    ("return", "return"),
 )
 
 
@@ -49,7 +50,7 @@ def episode_table(records: list[dict[str, Any]]) -> str:
     """One row per episode, laid out like ``wmr-server baseline``'s table."""
     head = (
         f"{'episode':<16} {'policy':<10} {'ref':<7} {'direction':<9} {'traj':<8} {'point cm':>9} "
-        f"{'centre cm':>9} {'orient°':>9} {'MSE cm²':>8} {'peak v':>6} {'peak w':>6} {'effort':>8} {'ok centre':>9} {'ok point':>8}"
+        f"{'centre cm':>9} {'orient°':>9} {'MSE cm²':>8} {'peak v':>6} {'peak w':>6} {'effort':>8} {'return':>9} {'ok centre':>9} {'ok point':>8}"
     )
     lines = [head]
     for r in records:
@@ -57,7 +58,7 @@ def episode_table(records: list[dict[str, Any]]) -> str:
             f"{r['name']:<16} {r['policy']:<10} {r['reference']:<7} {r['direction']:<9} {r['trajectory']:<8} "
             f"{r['final_point_error_m'] * 100:>9.3f} {r['final_centre_error_m'] * 100:>9.3f} "
             f"{r['final_orientation_error_deg']:>9.3f} {r['tracking_mse_m2'] * 1e4:>8.3f} "
-            f"{r['peak_v']:>6.3f} {r['peak_w']:>6.3f} {r['control_effort']:>8.3f} "
+            f"{r['peak_v']:>6.3f} {r['peak_w']:>6.3f} {r['control_effort']:>8.3f} {r['return']:>9.4g} "
             f"{'yes' if r['success'] else 'no':>9} {'yes' if r['success_point'] else 'no':>8}"
         )
     return "\n".join(lines)
