@@ -1,20 +1,17 @@
-"""Constructing the SB3 algorithm to train, with defaults suited to this task on a CPU.
+"""Constructing the SB3 algorithm to train from a recipe's ``hyper`` keyword arguments.
 
-Defaults (every one can be overridden with ``--hyper KEY=VALUE``): a 256x256 MLP, gamma 0.99
-(episodes of 600 steps at 50 ms; the dense reward already pays for arriving early and staying),
-SAC and TD3 with a replay buffer of 1M and 1000 random steps first, PPO with 8 x 256-step
-rollouts per update.
-
-SAC starts its automatically tuned entropy coefficient at 0.001 instead of SB3's 1.0: the
-task's dense reward is a time average, about -(dt / tau) * 4 = -0.007 per step at 4 m and
-50 ms, so with alpha = 1 the entropy bonus outweighs it a hundredfold and the policy stays
-near-random until alpha has decayed (a first 100k-step run with alpha from 1.0 did worse than
-standing still). The tuning still raises alpha when the entropy falls below its target.
+The values themselves live in the recipes (``recipes/*.yml``); this module only turns them into
+an SB3 model, as RL Zoo does: ``policy`` is the first argument (default ``MlpPolicy``),
+``replay_buffer_class`` is given by name (``HerReplayBuffer``), ``noise_type``/``noise_std``
+build the action noise of TD3. Our own defaults (``seed``, ``device="cpu"``, ``verbose=0``)
+sit under the recipe and ``--hyper``, so any of them can be overridden.
 """
 
 from __future__ import annotations
 
 import ast
+import copy
+import json
 from typing import Any
 
 import numpy as np
@@ -38,8 +35,6 @@ def parse_hyper(items: list[str]) -> dict[str, Any]:
 
 def parse_config(items: list[str]) -> dict[str, Any]:
     """``KEY=JSON`` strings to task-config entries (validated by the server when the env opens)."""
-    import json
-
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -52,25 +47,58 @@ def parse_config(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def defaults(algo: str, num_envs: int) -> dict[str, Any]:
-    """The default keyword arguments of `algo` for a vector env of `num_envs`."""
-    common: dict[str, Any] = {"gamma": 0.99, "policy_kwargs": {"net_arch": [256, 256]}}
-    if algo == "sac":
-        return {**common, "learning_starts": 1000, "batch_size": 256, "buffer_size": 1_000_000, "ent_coef": "auto_0.001"}
-    if algo == "td3":
-        return {**common, "learning_starts": 1000, "batch_size": 256, "buffer_size": 1_000_000}
-    if algo == "ppo":
-        return {**common, "n_steps": max(16, 2048 // num_envs), "batch_size": 256, "n_epochs": 10}
-    raise ValueError(f"unknown algorithm {algo!r} (known: {', '.join(ALGOS)})")
+def algo_class(algo: str) -> Any:
+    """The SB3 class of `algo`."""
+    import stable_baselines3 as sb3
+
+    classes = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}
+    if algo not in classes:
+        raise ValueError(f"unknown algorithm {algo!r} (known: {', '.join(ALGOS)})")
+    return classes[algo]
+
+
+def _replay_buffer_class(name: Any) -> Any:
+    if not isinstance(name, str):
+        return name
+    from stable_baselines3.common import buffers
+    import stable_baselines3 as sb3
+
+    for module in (sb3, buffers):
+        if hasattr(module, name):
+            return getattr(module, name)
+    raise ValueError(f"replay_buffer_class {name!r}: not a class of stable_baselines3 (e.g. HerReplayBuffer)")
+
+
+def model_kwargs(hyper: dict[str, Any], num_actions: int = 2) -> tuple[str, dict[str, Any]]:
+    """The policy name and the keyword arguments of the SB3 constructor for `hyper`."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kw = copy.deepcopy(hyper)  # SB3 adds keys to policy_kwargs in place; the record keeps ours
+    policy = str(kw.pop("policy", "MlpPolicy"))
+    if "replay_buffer_class" in kw:
+        kw["replay_buffer_class"] = _replay_buffer_class(kw["replay_buffer_class"])
+    noise_type, noise_std = kw.pop("noise_type", None), float(kw.pop("noise_std", 0.1))
+    if noise_type is not None:
+        mean, std = np.zeros(num_actions), np.full(num_actions, noise_std)
+        noises = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+        if noise_type not in noises:
+            raise ValueError(f"noise_type {noise_type!r}: known are {', '.join(noises)}")
+        kw["action_noise"] = noises[noise_type](mean, std)
+    return policy, kw
 
 
 def make_model(algo: str, env: Any, *, seed: int, hyper: dict[str, Any]) -> Any:
-    """The SB3 model of `algo` on `env` (CPU), defaults merged under `hyper`."""
-    import stable_baselines3 as sb3
-    from stable_baselines3.common.noise import NormalActionNoise
+    """The SB3 model of `algo` on `env`; `hyper` overrides every default, verbose and device too."""
+    policy, kw = model_kwargs(hyper, int(np.prod(env.action_space.shape)))
+    kwargs = {"seed": seed, "device": "cpu", "verbose": 0, **kw}
+    return algo_class(algo)(policy, env, **kwargs)
 
-    kwargs = {**defaults(algo, env.num_envs), **hyper}
-    if algo == "td3" and "action_noise" not in kwargs:
-        kwargs["action_noise"] = NormalActionNoise(np.zeros(2), np.full(2, 0.1))
-    cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[algo]
-    return cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
+
+def load_model(algo: str, path: str, env: Any, *, hyper: dict[str, Any]) -> Any:
+    """A saved model of `algo` to continue training on `env` (``--resume``).
+
+    Only the keys that may change between runs are passed on (device, verbose, tensorboard
+    log); the rest was saved with the model.
+    """
+    keep = {k: hyper[k] for k in ("device", "verbose", "tensorboard_log") if k in hyper}
+    return algo_class(algo).load(path, env=env, **{"device": "cpu", "verbose": 0, **keep})

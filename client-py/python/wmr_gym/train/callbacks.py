@@ -1,4 +1,5 @@
-"""Training callbacks: a tqdm progress bar, and periodic evaluation on a fixed benchmark suite.
+"""Training callbacks: a tqdm progress bar, a wall-time budget, periodic evaluation on a fixed
+benchmark suite, and SB3's checkpoints with the training record beside each.
 
 SB3's own ``progress_bar=True`` needs ``rich``; this bar needs only tqdm. The evaluation runs
 the benchmark runner (the same code and metrics as ``wmr-benchmark``) on a fixed seeded suite,
@@ -10,14 +11,15 @@ from __future__ import annotations
 import csv
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
 from ..benchmark.policies import Policy
 from ..benchmark.records import make_record, summarise
 from ..benchmark.runner import EpisodeVectorEnv, run_policy
 from ..benchmark.suites import Suite
+from . import record as records
 
 
 class ProgressBar(BaseCallback):
@@ -64,12 +66,16 @@ class TimeBudget(BaseCallback):
 class SuiteEval(BaseCallback):
     """Every `every` timesteps, runs the model on `suite` and logs success and errors.
 
-    Rows go to `log_path` (CSV: timesteps, wall time, success rate, centre and orientation
-    error statistics); the model with the best (success rate, -median centre error) is saved
-    to `best_path`. `venv` must match the training env's config.
+    Rows go to `log_path` (CSV: timesteps, wall time, success rate, mean return, centre and
+    orientation error statistics); the model with the best (success rate, -median centre
+    error) is saved to `best_path`. `venv` must match the training env's config. A resumed run
+    passes the steps and wall time before it (`wall_offset`), and appends to the CSV.
     """
 
-    FIELDS = ("timesteps", "wall_s", "success_rate", "centre_cm_mean", "centre_cm_median", "orient_deg_median", "left_arena")
+    FIELDS = (
+        "timesteps", "wall_s", "success_rate", "mean_return", "centre_cm_mean", "centre_cm_median",
+        "orient_deg_median", "left_arena",
+    )
 
     def __init__(
         self,
@@ -84,6 +90,7 @@ class SuiteEval(BaseCallback):
         log_path: Path,
         best_path: Path,
         progress: ProgressBar | None = None,
+        wall_offset: float = 0.0,
     ) -> None:
         super().__init__()
         self.suite, self.venv, self.every = suite, venv, every
@@ -94,11 +101,14 @@ class SuiteEval(BaseCallback):
         self.best: tuple[float, float] | None = None
         self._next = every
         self._t0 = time.perf_counter()
+        self.wall_offset = wall_offset
 
     def _on_training_start(self) -> None:
         self._t0 = time.perf_counter()
-        with self.log_path.open("w", newline="") as f:
-            csv.writer(f).writerow(self.FIELDS)
+        self._next = (self.num_timesteps // self.every + 1) * self.every
+        if not self.log_path.exists() or self.num_timesteps == 0:
+            with self.log_path.open("w", newline="") as f:
+                csv.writer(f).writerow(self.FIELDS)
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
@@ -113,8 +123,9 @@ class SuiteEval(BaseCallback):
         s = summarise([make_record(self.suite.name, "model", r, *self.tol) for r in res])
         row = {
             "timesteps": self.num_timesteps,
-            "wall_s": round(time.perf_counter() - self._t0, 1),
+            "wall_s": round(self.wall_offset + time.perf_counter() - self._t0, 1),
             "success_rate": s["success_rate"],
+            "mean_return": s["return"]["mean"],
             "centre_cm_mean": s["centre_cm"]["mean"],
             "centre_cm_median": s["centre_cm"]["median"],
             "orient_deg_median": s["orient_deg"]["median"],
@@ -132,3 +143,19 @@ class SuiteEval(BaseCallback):
                 f"eval ok {100 * row['success_rate']:.0f}% centre med {row['centre_cm_median']:.1f} cm"
             )
         return row
+
+
+class RecordedCheckpoint(CheckpointCallback):
+    """SB3's ``CheckpointCallback`` (replay buffer included when asked) that also writes the
+    training record beside each checkpoint zip, so a checkpoint benchmarks and resumes like a
+    final model. `save_freq` is in env steps (divided by the number of envs, as RL Zoo does)."""
+
+    def __init__(self, save_freq: int, num_envs: int, save_path: Path, make_record: Callable[[], dict[str, Any]], *, save_replay_buffer: bool) -> None:
+        super().__init__(max(save_freq // num_envs, 1), str(save_path), name_prefix="rl_model", save_replay_buffer=save_replay_buffer)
+        self.make_record = make_record
+
+    def _on_step(self) -> bool:
+        super()._on_step()
+        if self.n_calls % self.save_freq == 0:
+            records.write(Path(self._checkpoint_path(extension="zip")), self.make_record())
+        return True

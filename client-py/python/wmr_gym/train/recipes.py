@@ -1,0 +1,108 @@
+"""Training recipes: hyperparameter files shipped in the package, RL Zoo style.
+
+A recipe is ``recipes/NAME.yml`` beside this module: the algorithm, the env id, the number of
+envs and steps, the task config of the training env, the SB3 keyword arguments (``hyper``,
+with ``policy`` and, for HER, ``replay_buffer_class`` given by name) and the evaluation
+settings. Tuning a recipe is editing its YAML; the command line overrides single keys
+(``--hyper``, ``--config``, ``--timesteps`` ...). Errors name the problem: an unknown recipe
+lists the known ones, a malformed file gives its path and the parser's message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..registration import ENV_ID, GOAL_ENV_ID
+
+#: Where the shipped recipes live (package data).
+RECIPE_DIR = Path(__file__).with_name("recipes")
+#: Env ids a recipe may train on.
+ENV_IDS = (ENV_ID, GOAL_ENV_ID)
+#: Keys of a recipe file; ``description``, ``algo`` and ``env`` are required.
+KEYS = ("description", "algo", "env", "num_envs", "n_timesteps", "time_budget_min", "config", "hyper", "eval")
+#: Keys of a recipe's ``eval`` section.
+EVAL_KEYS = ("every", "episodes", "benchmark_episodes")
+
+
+class RecipeError(ValueError):
+    """A recipe that does not exist or does not parse; the message names the problem."""
+
+
+@dataclass
+class Recipe:
+    """A parsed recipe; :func:`load` fills it from ``recipes/NAME.yml``."""
+
+    name: str
+    description: str
+    algo: str
+    env: str = ENV_ID
+    num_envs: int = 4
+    n_timesteps: int = 100_000
+    time_budget_min: float | None = None
+    config: dict[str, Any] = field(default_factory=dict)
+    hyper: dict[str, Any] = field(default_factory=dict)
+    eval: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+
+def names() -> list[str]:
+    """Names of the shipped recipes, sorted."""
+    return sorted(p.stem for p in RECIPE_DIR.glob("*.yml"))
+
+
+def path(name: str) -> Path:
+    """The file of recipe `name`; :class:`RecipeError` listing the known ones otherwise."""
+    p = RECIPE_DIR / f"{name}.yml"
+    if not p.is_file():
+        raise RecipeError(f"unknown recipe {name!r} (known: {', '.join(names())}; see --list-recipes)")
+    return p
+
+
+def load(name: str) -> Recipe:
+    """The shipped recipe `name`."""
+    return parse(path(name), name)
+
+
+def parse(file: Path, name: str | None = None) -> Recipe:
+    """Reads and checks a recipe file (any path, so users can keep their own)."""
+    import yaml
+
+    from .algos import ALGOS
+
+    try:
+        doc = yaml.safe_load(file.read_text(encoding="utf-8"))
+    except yaml.YAMLError as e:
+        raise RecipeError(f"recipe {file}: not valid YAML: {e}") from e
+    if not isinstance(doc, dict):
+        raise RecipeError(f"recipe {file}: want a mapping of {', '.join(KEYS)}, got {type(doc).__name__}")
+    unknown = sorted(set(doc) - set(KEYS))
+    if unknown:
+        raise RecipeError(f"recipe {file}: unknown keys {', '.join(map(str, unknown))} (known: {', '.join(KEYS)})")
+    for key in ("description", "algo", "env"):
+        if key not in doc:
+            raise RecipeError(f"recipe {file}: missing key {key!r}")
+    if doc["algo"] not in ALGOS:
+        raise RecipeError(f"recipe {file}: unknown algo {doc['algo']!r} (known: {', '.join(ALGOS)})")
+    if doc["env"] not in ENV_IDS:
+        raise RecipeError(f"recipe {file}: unknown env {doc['env']!r} (known: {', '.join(ENV_IDS)})")
+    for key in ("config", "hyper", "eval"):
+        if not isinstance(doc.get(key, {}), dict):
+            raise RecipeError(f"recipe {file}: {key} must be a mapping")
+    bad_eval = sorted(set(doc.get("eval", {})) - set(EVAL_KEYS))
+    if bad_eval:
+        raise RecipeError(f"recipe {file}: unknown eval keys {', '.join(bad_eval)} (known: {', '.join(EVAL_KEYS)})")
+    return Recipe(name=name or file.stem, path=file, **doc)
+
+
+def listing() -> str:
+    """One line per shipped recipe: its name and description (``--list-recipes``)."""
+    rows = []
+    for n in names():
+        try:
+            desc = load(n).description
+        except RecipeError as e:
+            desc = f"(broken: {e})"
+        rows.append(f"{n:<14} {desc}")
+    return "\n".join(rows)

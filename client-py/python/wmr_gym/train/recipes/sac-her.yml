@@ -1,0 +1,31 @@
+# SAC with Hindsight Experience Replay on the goal env (Dict observations).
+description: SAC + HER (future, 4 goals) on WMR/PoseRegulationGoal-v0, MultiInputPolicy
+algo: sac
+env: WMR/PoseRegulationGoal-v0
+num_envs: 4
+n_timesteps: 300000
+config:
+  control_period: 0.05
+  tau: 30.0
+  reference: centre
+  start_half_width: 5.0
+hyper:
+  policy: MultiInputPolicy
+  gamma: 0.99
+  learning_rate: 0.0003
+  buffer_size: 300000
+  learning_starts: 2000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs:
+    n_sampled_goal: 4
+    goal_selection_strategy: future
+  policy_kwargs:
+    net_arch: [256, 256]
+eval:
+  every: 20000
+  episodes: 32
+  benchmark_episodes: 100

@@ -1,0 +1,32 @@
+# SAC on the flat task (WMR/PoseRegulation-v0), RL Zoo-like values for continuous control.
+# Every key can be overridden: `--hyper KEY=VALUE`, `--config KEY=JSON`, `--timesteps`, ...
+description: SAC, 256x256 MLP, 4 envs at 50 ms; the anchor recipe of pretrained:sac
+algo: sac
+env: WMR/PoseRegulation-v0
+num_envs: 4
+n_timesteps: 300000
+time_budget_min: 20
+# task config of the training env (session config keys, validated by the server)
+config:
+  control_period: 0.05
+  tau: 30.0
+  reference: centre
+  start_half_width: 5.0
+# keyword arguments of the SB3 algorithm (policy is its first argument)
+hyper:
+  policy: MlpPolicy
+  gamma: 0.99
+  learning_rate: 0.0003
+  buffer_size: 300000
+  learning_starts: 2000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [256, 256]
+# periodic evaluation on a fixed random suite (seed + 1) and the closing benchmark
+eval:
+  every: 20000
+  episodes: 32
+  benchmark_episodes: 100
