@@ -136,7 +136,8 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
         note = ""
         if hasattr(model, "replay_buffer") and buffer.is_file():
             model.load_replay_buffer(str(buffer))
-            note = f" with its replay buffer of {model.replay_buffer.size()} transitions"
+            rb = model.replay_buffer
+            note = f" with its replay buffer of {rb.size() * rb.n_envs} transitions"
         print(f"wmr-train: resuming {st.resume} at {model.num_timesteps} steps{note}", flush=True)
     else:
         model = make_model(st.algo, env, seed=args.seed, hyper=st.hyper)

@@ -72,7 +72,10 @@ def parse(file: Path, name: str | None = None) -> Recipe:
     from .algos import ALGOS
 
     try:
-        doc = yaml.safe_load(file.read_text(encoding="utf-8"))
+        with file.open(encoding="utf-8") as f:  # a stream, so the parser's marks name the file
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise RecipeError(f"recipe {file}: cannot read it ({e})") from e
     except yaml.YAMLError as e:
         raise RecipeError(f"recipe {file}: not valid YAML: {e}") from e
     if not isinstance(doc, dict):
