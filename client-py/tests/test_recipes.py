@@ -77,3 +77,16 @@ def test_hyper_overrides_any_key_verbose_and_device_included(backend: str) -> No
         env.close()
     assert model.verbose == 1 and model.device.type == "cpu" and model.buffer_size == 1000
     assert hyper["policy_kwargs"] == {"net_arch": [256, 256]}  # SB3 did not write into the recipe's dict
+
+
+@pytest.mark.parametrize("name", recipes.names())
+def test_every_recipe_builds_its_model(name: str, backend: str) -> None:
+    from wmr_gym.train.envs import make_vec_env
+
+    r = recipes.load(name)
+    env = make_vec_env(r.env, 2, {"tau": 2.0, "control_period": 0.1}, seed=0, backend=backend, server_name=None)
+    try:  # the task config is the server's to check (residual-stc needs the residual mode)
+        model = make_model(r.algo, env, seed=0, hyper={**r.hyper, **({"buffer_size": 100} if "buffer_size" in r.hyper else {})})
+    finally:
+        env.close()
+    assert type(model).__name__.lower() == r.algo and model.gamma == r.hyper["gamma"]

@@ -10,7 +10,9 @@ cases with both of its controllers and prints the table; ``--suite random --epis
     print(bench.report())
     write_outputs(bench, Path("out/benchmark"))
 
-Modules: :mod:`.suites` (episodes), :mod:`.policies` (``--policy`` names), :mod:`.runner`
+Modules: :mod:`.suites` (episodes), :mod:`.policies` (``--policy`` names, and the config and
+control period each model runs at), :mod:`.observations` (Dict observations for HER models),
+:mod:`.runner`
 (batches on the vector env), :mod:`.records` (rows, stats, CSV/JSON), :mod:`.table`,
 :mod:`.figures` (which plots), :mod:`.run` (the whole run), :mod:`.cli`.
 """

@@ -112,9 +112,7 @@ def main(argv: list[str] | None = None) -> int:
 def _warn_config(name: str, meta: dict, suites: list) -> None:
     """Notes on stderr where a model's training horizon differs from a suite's (the suite's tau
     is the task; a model's control period, reference and config are its own, see policies)."""
-    cfg = meta.get("config") or {}
+    trained = (meta.get("config") or {}).get("tau")
     for s in suites:
-        for key, value in (("tau", s.tau),):
-            trained = cfg.get(key)
-            if trained is not None and trained != value:
-                print(f"note: {name} was trained with {key}={trained}, suite {s.name} runs {key}={value}", file=sys.stderr)
+        if trained is not None and trained != s.tau:
+            print(f"note: {name} was trained with tau={trained}, suite {s.name} runs tau={s.tau}", file=sys.stderr)
