@@ -73,6 +73,8 @@ def test_record_holds_the_full_task_config_and_evaluations_have_returns(run: Pat
     row = rec["evaluations"][-1]
     assert {"timesteps", "wall_s", "success_rate", "mean_return", "centre_cm_median", "orient_deg_median"} <= set(row)
     assert (run / "evaluations.csv").read_text().splitlines()[0].split(",")[3] == "mean_return"
+    best = json.loads((run / "best_model.json").read_text())  # written when the best was saved
+    assert best["timesteps"] == best["evaluations"][-1]["timesteps"]
 
 
 def test_resume_continues_and_adds_up(run: Path, tmp_path: Path) -> None:

@@ -68,7 +68,8 @@ class SuiteEval(BaseCallback):
 
     Rows go to `log_path` (CSV: timesteps, wall time, success rate, mean return, centre and
     orientation error statistics); the model with the best (success rate, -median centre
-    error) is saved to `best_path`. `venv` must match the training env's config. A resumed run
+    error) is saved to `best_path` (then `on_best(zip path)` is called, e.g. to write its
+    record). `venv` must match the training env's config. A resumed run
     passes the steps and wall time before it (`wall_offset`), and appends to the CSV.
     """
 
@@ -91,6 +92,7 @@ class SuiteEval(BaseCallback):
         best_path: Path,
         progress: ProgressBar | None = None,
         wall_offset: float = 0.0,
+        on_best: Callable[[Path], None] | None = None,
     ) -> None:
         super().__init__()
         self.suite, self.venv, self.every = suite, venv, every
@@ -102,6 +104,7 @@ class SuiteEval(BaseCallback):
         self._next = every
         self._t0 = time.perf_counter()
         self.wall_offset = wall_offset
+        self.on_best = on_best
 
     def _on_training_start(self) -> None:
         self._t0 = time.perf_counter()
@@ -138,6 +141,8 @@ class SuiteEval(BaseCallback):
         if self.best is None or score > self.best:
             self.best = score
             self.model.save(str(self.best_path))
+            if self.on_best is not None:
+                self.on_best(self.best_path.with_suffix(".zip"))
         if self.progress is not None:
             self.progress.set_postfix(
                 f"eval ok {100 * row['success_rate']:.0f}% centre med {row['centre_cm_median']:.1f} cm"

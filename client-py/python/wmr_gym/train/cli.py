@@ -144,12 +144,6 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
     previous_wall = float((st.previous or {}).get("wall_time_s", 0.0))
     bench_kw = {k: config[k] for k in ("control_period", "tau", "reference", "start_half_width")}
     eval_suite = build_suite("random", episodes=st.eval_episodes, seed=args.seed + 1, **bench_kw)
-    bar = ProgressBar(st.timesteps, enabled=not args.no_progress)
-    ev = SuiteEval(
-        eval_suite, eval_env, every=st.eval_every, v_max=config["v_max"], w_max=config["w_max"],
-        tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg,
-        log_path=out / "evaluations.csv", best_path=out / "best_model", progress=bar, wall_offset=previous_wall,
-    )
     t0 = time.perf_counter()
     stop = StopOnSignal()
 
@@ -160,6 +154,14 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
             hyper=st.hyper, evaluations=ev.rows, previous=st.previous,
             resumed_from=None if st.resume is None else str(st.resume), interrupted=interrupted,
         )
+
+    bar = ProgressBar(st.timesteps, enabled=not args.no_progress)
+    ev = SuiteEval(
+        eval_suite, eval_env, every=st.eval_every, v_max=config["v_max"], w_max=config["w_max"],
+        tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg,
+        log_path=out / "evaluations.csv", best_path=out / "best_model", progress=bar, wall_offset=previous_wall,
+        on_best=lambda path: records.write(path, make_record()),  # the best model's record says when it was
+    )
 
     off_policy = hasattr(model, "replay_buffer")
     callbacks: list[Any] = [stop, bar, ev]
@@ -180,9 +182,7 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
         if off_policy:
             model.save_replay_buffer(str(records.replay_buffer_path(out / "model.zip")))
         record = make_record(stop.name or None)
-        for name in ("model", "best_model"):
-            if (out / f"{name}.zip").exists():
-                records.write(out / f"{name}.zip", record)
+        records.write(out / "model.zip", record)
     if stop.stopped:
         print(f"wmr-train: interrupted by {stop.name} at {model.num_timesteps} steps; saved {out / 'model.zip'}", flush=True)
         return stop.exit_code
