@@ -18,9 +18,8 @@ torch.set_num_threads(1)
 TASK = {"tau": 5.0, "control_period": 0.1, "start_half_width": 1.5, "include_reference": False,
         # a server of this module's own, so no other test's env lifecycle can touch it mid-training
         "server_name": f"pytest-sb3-{os.getpid()}"}
-#: The learning smoke test shapes more strongly (the default dense term is a time average, a
-#: few thousandths per step, which a 5000-step SAC run barely sees next to its entropy bonus).
-LEARN_TASK = {**TASK, "reward": {"position": 30.0, "heading": 30.0, "effort": 1.5, "terminal": 0.3333, "exit": 10.0}}
+#: The learning smoke test runs on the default (shaped) reward with SB3's default entropy.
+LEARN_TASK = TASK
 
 
 def _final_error(policy: object, backend: str, episodes: int = 12) -> float:
@@ -55,7 +54,7 @@ def test_ppo_trains_on_the_vecenv(backend: str) -> None:
 def test_sac_learns_better_than_random(backend: str) -> None:
     venv = SB3VecEnv(2, backend=backend, **LEARN_TASK)
     try:
-        model = SAC("MlpPolicy", venv, learning_starts=500, seed=0, device="cpu", ent_coef="auto_0.001",
+        model = SAC("MlpPolicy", venv, learning_starts=500, seed=0, device="cpu",
                     policy_kwargs={"net_arch": [64, 64]})
         model.learn(5000)
     finally:

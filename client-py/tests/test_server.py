@@ -78,7 +78,7 @@ def test_server_is_the_default_started_once_and_stopped_with_the_last_env() -> N
         a.reset(seed=0)
         b.reset(seed=0)
         a.close()
-        assert not _gone(pid) and b.step(ZERO)[0].shape == (11,)
+        assert not _gone(pid) and b.step(ZERO)[0].shape == b.observation_space.shape
     finally:
         a.close()
         b.close()

@@ -103,4 +103,4 @@ def test_a_model_for_other_observations_is_refused(tmp_path: Path, backend: str,
     args = ["--suite", "random", "--episodes", "1", "--policy", str(tmp_path / "small.zip"), "--tau", "2",
             "--control-period", "0.1", "--backend", backend, "--out", str(tmp_path / "o"), "--no-progress"]
     assert bench_cli.main(args) == 1
-    assert "shape (7,)" in capsys.readouterr().err
+    assert "shape (9,)" in capsys.readouterr().err  # the 9 entries without the reference
