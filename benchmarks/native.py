@@ -3,7 +3,8 @@
 Why lazy: the benchmark must run before the client lands (it then prints "not available" rows)
 and fill in by itself once ``import wmr_gym`` works. Entry points measured, as a user calls them:
 
-* the raw native session ``wmr_gym._core.Session`` (``step(actions f32 (K, 2), modes u8 (K,))``),
+* the raw native session ``wmr_gym._core.Session`` (``step(actions f32 (K, 2), modes u8 (K,))``
+  returning six arrays: obs (K, 13), reward f32, terminated, truncated, applied (K, 2), success),
   resetting finished envs itself, as the raw API leaves that to the caller;
 * ``gym.make("WMR/PoseRegulation-v0")``, ``gym.make_vec(..., num_envs=N)`` and
   ``wmr_gym.sb3.SB3VecEnv(num_envs=N)``;
@@ -73,7 +74,7 @@ def _raw_batch(session, n: int, close):
     seed = [n]
 
     def step_batch(a):
-        out = session.step(a, modes)
+        out = session.step(a, modes)  # (obs, reward, terminated, truncated, applied, success)
         done = out[2] | out[3]
         if done.any():
             idx = idx_all[done]

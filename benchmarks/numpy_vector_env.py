@@ -4,10 +4,14 @@ would write in Python for N robots.
 Why: issue 6 compares wmr-gym's batched step with what a NumPy user would do. Every quantity
 is an array of shape (N,) and one ``step`` is a fixed number of NumPy calls whatever N is.
 The formulas are written again here (not shared with the scalar env), so that the agreement
-test of ``test_reference_env.py`` checks two independent implementations.
+test of ``test_reference_env.py`` checks two independent implementations. Observation (13
+entries, with the odometry ``v_measured``, ``w_measured``), reward (potential-based shaping, success
+bonus, effort and exit penalties, in float64) and termination are those of :mod:`reference_env`;
+``infos["is_success"]`` (with its ``_is_success`` mask) is each env's served ``info["is_success"]``.
 
 Autoreset follows Gymnasium's default ``NEXT_STEP`` mode: the step after an env terminated
-resets it, ignores its action and returns its first observation with reward 0. Reset options
+resets it, ignores its action and returns its first observation with reward 0 (and
+``is_success`` False). Reset options
 take arrays with one row per env: ``{"start": (N, 3), "goal": (N, 3), "disturbance": (N, 2)}``
 (radians, metres), broadcast from a single row.
 """
@@ -53,6 +57,8 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         self.poly = np.zeros((n, 6, 6))
         self.k = np.zeros(n, dtype=np.int64)
         self.applied = np.zeros((n, 2))
+        self.measured = np.zeros((n, 2))  # odometry over the last step, m/s and rad/s
+        self.phi = np.zeros(n)  # potential of the current pose (the reward's s)
         self.needs_reset = np.zeros(n, dtype=bool)
         self._low, self._high = low.astype(np.float64), high.astype(np.float64)
 
@@ -86,6 +92,9 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         self.sign[mask], self.poly[mask] = _plan(start, goal)
         self.k[mask] = 0
         self.applied[mask] = 0.0
+        self.measured[mask] = 0.0
+        xg, yg, ce, se = _goal_frame(start, goal, self.goal_sin[mask], self.goal_cos[mask])
+        self.phi[mask] = _potential(xg, yg, ce, se)
         self.needs_reset[mask] = False
 
     def step(self, actions):
@@ -95,42 +104,48 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         w = a[:, 1] * ref.W_MAX + self.d[:, 1]
         # Every env advances; those being reset are overwritten by _reset_envs, and their
         # reward and termination are masked out.
-        self.pose = np.column_stack(_integrate_arc(self.pose[:, 0], self.pose[:, 1], self.pose[:, 2], v, w, ref.DT))
+        before = self.pose
+        self.pose = np.column_stack(_integrate_arc(before[:, 0], before[:, 1], before[:, 2], v, w, ref.DT))
+        self.measured = np.column_stack(_odometry(before, self.pose, ref.DT))
         self.applied = a
         self.k += 1
         self._reset_envs(resetting, {})
-        obs, dist, cos_e = self._observe()
-        pose_cost = ref.W_POSITION * dist + ref.W_HEADING * (1.0 - cos_e)
+        obs, dist, (xg, yg, cos_e, sin_e) = self._observe()
         left = dist > ref.ARENA_RADIUS
         terminated = (left | (self.k >= ref.EPISODE_STEPS)) & ~resetting
-        reward = -(ref.DT / ref.TAU) * (pose_cost + ref.W_EFFORT * (a * a).sum(axis=1))
-        reward -= terminated * (ref.W_TERMINAL * pose_cost + ref.W_EXIT * left)
+        phi = _potential(xg, yg, cos_e, sin_e)
+        success = (np.hypot(xg, yg) <= ref.SUCCESS_POSITION) & (np.hypot(cos_e - 1.0, sin_e) <= ref.SUCCESS_HEADING_DISTANCE)
+        success &= ~resetting
+        reward = ref.W_SHAPING * (ref.GAMMA * phi - self.phi) + ref.W_SUCCESS * success
+        reward -= ref.W_EFFORT * (a * a).sum(axis=1) + ref.W_EXIT * left
         reward[resetting] = 0.0
+        self.phi = phi
         self.needs_reset = terminated
-        return obs, reward, terminated, np.zeros(self.num_envs, dtype=bool), {}
+        infos = {"is_success": success, "_is_success": np.ones(self.num_envs, dtype=bool)}
+        return obs, reward, terminated, np.zeros(self.num_envs, dtype=bool), infos
 
     def _obs(self) -> np.ndarray:
         return self._observe()[0]
 
-    def _observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _observe(self) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
         """The float32 observations, and (float64) each centre's distance to its goal and the
-        cosine of its heading error, which the reward reuses."""
+        goal-frame pose (x, y clipped, cos e, sin e), which the reward reuses."""
         x, y, th = self.pose[:, 0], self.pose[:, 1], self.pose[:, 2]
         s, c = self.goal_sin, self.goal_cos
         dx, dy = x - self.goal[:, 0], y - self.goal[:, 1]
-        e = th - self.goal[:, 2]
-        cos_e = np.cos(e)
+        pose = _goal_frame(self.pose, self.goal, s, c)
         t = self.k * ref.DT
         zx = x + self.sign * ref.L * np.cos(th)
         zy = y + self.sign * ref.L * np.sin(th)
         rx, ry, vx, vy = _reference(self.poly, t)
         rx, ry = rx - zx, ry - zy
         obs = np.column_stack([
-            c * dx + s * dy, -s * dx + c * dy, cos_e, np.sin(e), (ref.TAU - t) / ref.TAU,
+            *pose, (ref.TAU - t) / ref.TAU,
             self.applied[:, 0], self.applied[:, 1],
+            self.measured[:, 0] / ref.V_MAX, self.measured[:, 1] / ref.W_MAX,
             c * rx + s * ry, -s * rx + c * ry, c * vx + s * vy, -s * vx + c * vy,
         ])
-        return np.clip(obs, self._low, self._high).astype(np.float32), np.hypot(dx, dy), cos_e
+        return np.clip(obs, self._low, self._high).astype(np.float32), np.hypot(dx, dy), pose
 
     def close_extras(self, **kwargs: Any) -> None:
         pass
@@ -145,6 +160,34 @@ def _integrate_arc(x, y, th, v, w, dt):
     dist = v * dt * sinc
     mid = th + half
     return x + dist * np.cos(mid), y + dist * np.sin(mid), th + 2.0 * half
+
+
+def _odometry(before: np.ndarray, after: np.ndarray, dt: float):
+    """Body velocities (v, w) of the arcs from the (M, 3) poses `before` to `after` in dt: the
+    inverse of :func:`_integrate_arc`, elementwise."""
+    dth = after[:, 2] - before[:, 2]
+    half = 0.5 * dth
+    small = np.abs(half) < 1e-4
+    safe = np.where(small, 1.0, half)
+    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(safe) / safe)
+    mid = before[:, 2] + half
+    along = (after[:, 0] - before[:, 0]) * np.cos(mid) + (after[:, 1] - before[:, 1]) * np.sin(mid)
+    return along / (dt * sinc), dth / dt
+
+
+def _goal_frame(pose: np.ndarray, goal: np.ndarray, goal_sin: np.ndarray, goal_cos: np.ndarray):
+    """x, y (clipped to the position bound), cos e, sin e of the (M, 3) poses in their goal frames."""
+    dx, dy = pose[:, 0] - goal[:, 0], pose[:, 1] - goal[:, 1]
+    e = pose[:, 2] - goal[:, 2]
+    b = ref.POSITION_BOUND
+    xg = np.clip(goal_cos * dx + goal_sin * dy, -b, b)
+    yg = np.clip(-goal_sin * dx + goal_cos * dy, -b, b)
+    return xg, yg, np.cos(e), np.sin(e)
+
+
+def _potential(xg, yg, cos_e, sin_e):
+    """``phi = -(p + W_HEADING * h)`` of goal-frame poses (``reward.rs::potential``)."""
+    return -(np.hypot(xg, yg) + ref.W_HEADING * np.hypot(cos_e - 1.0, sin_e))
 
 
 def _plan(start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
