@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -104,3 +105,17 @@ def test_a_model_for_other_observations_is_refused(tmp_path: Path, backend: str,
             "--control-period", "0.1", "--backend", backend, "--out", str(tmp_path / "o"), "--no-progress"]
     assert bench_cli.main(args) == 1
     assert "shape (9,)" in capsys.readouterr().err  # the 9 entries without the reference
+
+
+def test_a_few_thousand_steps_of_the_recipe_beat_random_actions_on_return(trained: tuple[Path, str], backend: str) -> None:
+    """The learning smoke test: 3000 steps of the ``sac`` recipe (seeded) earn a higher mean
+    return than random actions on the same 16 episodes (a different seed from training)."""
+    from wmr_gym.benchmark.run import run_benchmark
+    from wmr_gym.benchmark.suites import build_suite
+
+    out, _ = trained
+    suite = build_suite("random-constant", episodes=16, seed=7, tau=5.0, control_period=0.1, start_half_width=1.5)
+    policies = [resolve(str(out / "model.zip"), seed=7), resolve("random", seed=7)]
+    bench = run_benchmark([suite], policies, seed=7, backend=backend, progress=False)
+    model, rnd = (np.mean([r["return"] for r in bench.records_of(suite.name, p.name)]) for p in policies)
+    assert model > rnd + 1.0, (model, rnd)

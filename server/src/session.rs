@@ -549,7 +549,8 @@ mod tests {
             assert!(a == b, "payload {k} differs between 1 and 3 stepping threads");
         }
         // and the rewards are not all equal (the comparison has something to compare)
-        let l = StepLayout { n, obs_dim: 11 };
+        let obs_dim = crate::task::space_spec(&TaskConfig::default()).observation.len();
+        let l = StepLayout { n, obs_dim };
         let rewards = l.response(&one[1]).unwrap().reward.to_vec();
         assert!(rewards.iter().any(|&r| r != rewards[0]), "{rewards:?}");
     }

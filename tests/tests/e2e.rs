@@ -377,7 +377,7 @@ fn state_info_and_the_resolved_config_are_served() {
     let spec = c.spec(&s).unwrap();
     assert_eq!((spec.config.tau, spec.config.control_period), (2.0, 0.1));
     assert_eq!(spec.config.reward.heading, 3.0);
-    assert_eq!(spec.config.reward.position, wmr_server::task::RewardWeights::default().position);
+    assert_eq!(spec.config.reward.shaping, wmr_server::task::RewardWeights::default().shaping);
     // before any reset: NaN state rows, no info
     let c8 = STATE_COLUMNS.len();
     let mut st = vec![0.0f64; 2 * c8];

@@ -37,6 +37,11 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 0 | translational velocity v / v_max | 1 |
     | 1 | rotational velocity w / w_max | 1 |
 
+    With ``residual="pi"`` or ``"stc"`` (config) the action is instead a correction added to
+    that baseline's command, computed server-side each step: the applied command is
+    ``clip(baseline + residual_scale * a * (v_max, w_max))`` (``residual_scale`` default 0.2),
+    so the zero action is the baseline and a learner starts at its performance.
+
     Passing the action of :class:`wmr_gym.baselines.PI` or :class:`~wmr_gym.baselines.STC`
     makes the server apply that controller instead (see :mod:`wmr_gym.modes`).
 
@@ -52,14 +57,34 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 4 | time to go (tau - t) / tau | 1 |
     | 5 | v applied over the last step / v_max | 1 |
     | 6 | w applied over the last step / w_max | 1 |
-    | 7, 8 | baseline reference z^d(t) - z, goal frame (with ``include_reference``) | m |
-    | 9, 10 | dz^d/dt, goal frame (with ``include_reference``) | m/s |
+    | 7 | v measured over the last step (odometry: v + d1) / v_max, in [-2, 2] | 1 |
+    | 8 | w measured over the last step (odometry: w + d2) / w_max, in [-2, 2] | 1 |
+    | 9, 10 | baseline reference z^d(t) - z, goal frame (with ``include_reference``) | m |
+    | 11, 12 | dz^d/dt, goal frame (with ``include_reference``) | m/s |
+
+    The measured velocity is the arc that joins the last two measured poses, so the difference
+    of entries 7/8 and 5/6 is the disturbance acting now: a memoryless policy can reject an
+    unknown constant d.
 
     ## Rewards
-    Per step ``-(dt/tau) * (w_pos * p + w_head * (1 - cos e) + w_eff * |a|^2)`` with p the
-    centre's distance to the goal, e the heading error and a the normalised action applied; on
-    the final step additionally ``-w_term * (w_pos * p + w_head * (1 - cos e))`` and
-    ``-w_exit`` when the arena was left. Weights are in the ``reward`` config.
+    Potential-based shaping of the pose error (Ng, Harada and Russell 1999) plus a success
+    bonus, in ``float32`` (``envs/src/task/reward.rs``). With p the centre's distance to the
+    goal, h = |(cos e, sin e) - (1, 0)| = 2 |sin(e / 2)| the heading distance (about |e| in
+    rad) and phi = -(p + w_head * h):
+
+    | Term | Per step | Default |
+    |------|----------|---------|
+    | shaping | ``w_shape * (gamma * phi(s') - phi(s))`` | w_shape 10 per m, w_head 0.5 m, gamma 1 |
+    | success | ``+w_success`` when s' is within the ``success`` tolerance | 1, at 5 cm / 5 deg |
+    | effort | ``-w_effort * |a|^2``, a the normalised command applied | 0.01 |
+    | exit | ``-w_exit`` on the step that leaves the arena | 10 |
+
+    With gamma = 1 the shaping sums to the pose error removed over the episode (10 per metre),
+    so an episode's return compares across policies; standing still earns nothing, arriving
+    early and staying earns the bonus on every remaining step. Set ``reward={"gamma": 0.99}``
+    (the learner's discount) for exactly policy-invariant shaping. ``reward={"form": "goal"}``
+    gives the goal env's reward of goals alone. The paper's metrics (``info["metrics"]``) are
+    kept apart from the reward.
 
     ## Starting State
     Seeded: the start uniform in goal + [-h, h]^2 with any heading, the goal heading uniform in
@@ -71,15 +96,19 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Episode End
     Terminated at t = tau (time to go is observed) or when the centre leaves the arena disc.
-    Never truncated by the env itself; wrap it in ``TimeLimit`` for that. On the final step
-    ``info["metrics"]`` holds the run's metrics exactly as ``wmr-server baseline`` computes them.
+    Never truncated by the env itself; wrap it in ``TimeLimit`` for that. Every step's
+    ``info["is_success"]`` says whether the true pose is within the ``success`` tolerance
+    (config, default ``{"position_m": 0.05, "heading_deg": 5.0}``), so on the final step it is
+    the episode's success (SB3's Monitor and HER log it). On the final step ``info["metrics"]``
+    holds the run's metrics exactly as ``wmr-server baseline`` computes them.
 
     ## Arguments
     ``gym.make("WMR/PoseRegulation-v0", render_mode=None, server_name=None, spawn_server=True,
     backend="server", timeout_s=1.0, reset_options=None, **config)`` where `config` is the
     session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
     ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
-    ``reference``, ``include_reference``, ``reward``) and `reset_options` are merged under the
+    ``reference``, ``include_reference``, ``reward``, ``success``, ``residual``,
+    ``residual_scale``) and `reset_options` are merged under the
     options of every reset. The env runs on a wmr-gym server (`server_name`, default the
     per-user name): one that answers there is attached to, else (with `spawn_server`) one is
     started for this process and stopped when its last env closes. ``backend="local"`` instead
@@ -87,7 +116,9 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     measuring the transport; `timeout_s` bounds the wait for a server to appear.
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release; the reward is potential-based shaping with a success bonus, the
+      observation has the measured velocity (entries 7, 8), ``info["is_success"]``, residual
+      mode.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

@@ -27,12 +27,12 @@ use crate::episode::Episode;
 use crate::metrics::RunMetrics;
 use crate::reference::{PlanError, PlanLimits, ReferenceMode};
 use crate::robot::Pose;
-use reward::GoalPose;
-use spec::index as ix;
 use crate::scenario::{self, Scenario};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use reward::GoalPose;
 use serde::{Deserialize, Serialize};
+use spec::index as ix;
 use std::f64::consts::PI;
 
 /// What drives one step: the learner's normalised action or a server-side baseline.

@@ -222,9 +222,8 @@ fn residual_mode_with_zero_action_is_the_baseline() {
 fn success_flags_the_true_pose_within_tolerance_and_the_bonus_pays_for_it() {
     let (mut e, mut obs) = env(TaskConfig::default());
     e.reset(2, &ResetOptions::default(), &mut obs).unwrap();
-    let mut last = None;
     let mut bonus_steps = 0;
-    loop {
+    let last = loop {
         let o = e.step(Action::Baseline(ControllerKind::Stc), &mut obs).unwrap();
         bonus_steps += usize::from(o.success);
         let expect = {
@@ -233,18 +232,15 @@ fn success_flags_the_true_pose_within_tolerance_and_the_bonus_pays_for_it() {
         };
         assert_eq!(o.success, expect, "is_success is the observed (exact) pose within 5 cm / 5 deg");
         if o.terminated {
-            last = Some(o);
-            break;
+            break o;
         }
-    }
-    let m = e.episode_metrics().unwrap();
-    assert!(last.unwrap().success && m.final_centre_error_m < 0.05 && m.final_orientation_error_deg.abs() < 5.0);
-    assert!(bonus_steps >= 1 && bonus_steps < 600, "{bonus_steps}");
-    // a tighter tolerance than the final error is not a success
-    let tight = TaskConfig {
-        success: SuccessTolerance { position_m: 1e-9, heading_deg: 1e-9 },
-        ..TaskConfig::default()
     };
+    let m = e.episode_metrics().unwrap();
+    assert!(last.success && m.final_centre_error_m < 0.05 && m.final_orientation_error_deg.abs() < 5.0);
+    assert!((1..600).contains(&bonus_steps), "{bonus_steps}");
+    // a tighter tolerance than the final error is not a success
+    let tight =
+        TaskConfig { success: SuccessTolerance { position_m: 1e-9, heading_deg: 1e-9 }, ..TaskConfig::default() };
     let (mut e, mut obs) = env(tight);
     e.reset(2, &ResetOptions::default(), &mut obs).unwrap();
     loop {
