@@ -27,10 +27,10 @@ def test_recipes_load_with_their_settings() -> None:
     sac, ppo, her, res = (recipes.load(n) for n in ("sac", "ppo", "sac-her", "residual-stc"))
     assert sac.algo == "sac" and sac.num_envs == 4 and sac.hyper["gamma"] == 0.99
     assert sac.hyper["batch_size"] == 256 and sac.hyper["learning_starts"] == 2000 and sac.hyper["ent_coef"] == "auto"
-    assert sac.hyper["policy_kwargs"] == {"net_arch": [256, 256]} and sac.config["control_period"] == 0.05
+    assert sac.hyper["policy_kwargs"] == {"net_arch": [128, 128]} and sac.config["control_period"] == 0.05
     assert ppo.num_envs == 8 and ppo.hyper["n_steps"] == 256 and ppo.hyper["gae_lambda"] == 0.95
     assert her.env == "WMR/PoseRegulationGoal-v0" and her.hyper["policy"] == "MultiInputPolicy"
-    assert res.config["residual"] == "stc" and res.config["residual_scale"] == 0.2
+    assert res.config["residual"] == "stc" and res.config["residual_scale"] == 0.3 and res.eval["suite"] == "sinusoids"
     from stable_baselines3 import HerReplayBuffer
 
     _, kw = model_kwargs(her.hyper)
@@ -76,7 +76,7 @@ def test_hyper_overrides_any_key_verbose_and_device_included(backend: str) -> No
     finally:
         env.close()
     assert model.verbose == 1 and model.device.type == "cpu" and model.buffer_size == 1000
-    assert hyper["policy_kwargs"] == {"net_arch": [256, 256]}  # SB3 did not write into the recipe's dict
+    assert hyper["policy_kwargs"] == {"net_arch": [128, 128]}  # SB3 did not write into the recipe's dict
 
 
 @pytest.mark.parametrize("name", recipes.names())

@@ -23,7 +23,14 @@ pub enum DisturbanceModel {
     Sinusoids { offset: [f64; 2], terms: Vec<Sinusoid> },
     /// A constant d drawn uniformly per episode from [low, high] (componentwise), from the seed.
     RandomConstant { low: [f64; 2], high: [f64; 2] },
+    /// A time-varying d drawn per episode: an offset uniform in [low, high], plus `terms`
+    /// sinusoids, each with amplitudes uniform in [-amplitude, amplitude] (componentwise), a
+    /// frequency uniform in [frequency_hz[0], frequency_hz[1]] and a phase uniform in [0, 2 pi).
+    RandomSinusoids { low: [f64; 2], high: [f64; 2], terms: usize, amplitude: [f64; 2], frequency_hz: [f64; 2] },
 }
+
+/// Most sinusoid terms a disturbance model may have (the per-step cost grows with them).
+pub const MAX_SINUSOID_TERMS: usize = 16;
 
 impl Default for DisturbanceModel {
     fn default() -> Self {
@@ -49,12 +56,18 @@ impl DisturbanceModel {
             DisturbanceModel::Sinusoids { offset, terms } => {
                 Disturbance::Sinusoids { offset: *offset, terms: terms.clone() }
             }
-            DisturbanceModel::RandomConstant { low, high } => {
-                let mut d = [0.0; 2];
-                for i in 0..2 {
-                    d[i] = if high[i] > low[i] { rng.gen_range(low[i]..=high[i]) } else { low[i] };
-                }
-                Disturbance::Constant(d)
+            DisturbanceModel::RandomConstant { low, high } => Disturbance::Constant(uniform2(rng, low, high)),
+            DisturbanceModel::RandomSinusoids { low, high, terms, amplitude, frequency_hz } => {
+                let offset = uniform2(rng, low, high);
+                let neg = [-amplitude[0], -amplitude[1]];
+                let terms = (0..*terms)
+                    .map(|_| Sinusoid {
+                        amplitude: uniform2(rng, &neg, amplitude),
+                        frequency_hz: uniform(rng, frequency_hz[0], frequency_hz[1]),
+                        phase: uniform(rng, 0.0, 2.0 * std::f64::consts::PI),
+                    })
+                    .collect();
+                Disturbance::Sinusoids { offset, terms }
             }
         }
     }
@@ -75,18 +88,45 @@ impl DisturbanceModel {
                 }
                 Ok(())
             }
-            DisturbanceModel::RandomConstant { low, high } => {
-                if !finite(low) || !finite(high) {
-                    return Err("disturbance range must be finite".into());
+            DisturbanceModel::RandomConstant { low, high } => ordered(low, high),
+            DisturbanceModel::RandomSinusoids { low, high, terms, amplitude, frequency_hz } => {
+                ordered(low, high)?;
+                if *terms > MAX_SINUSOID_TERMS {
+                    return Err(format!("disturbance terms must be at most {MAX_SINUSOID_TERMS} (got {terms})"));
                 }
-                if low[0] > high[0] || low[1] > high[1] {
-                    return Err("disturbance range needs low <= high".into());
+                if !(finite(amplitude) && amplitude.iter().all(|a| *a >= 0.0)) {
+                    return Err("disturbance amplitude must be finite and >= 0".into());
+                }
+                if !(finite(frequency_hz) && frequency_hz[0] >= 0.0 && frequency_hz[0] <= frequency_hz[1]) {
+                    return Err("disturbance frequency_hz needs 0 <= low <= high, finite".into());
                 }
                 Ok(())
             }
             _ => Ok(()),
         }
     }
+}
+
+fn uniform<R: Rng>(rng: &mut R, low: f64, high: f64) -> f64 {
+    if high > low {
+        rng.gen_range(low..=high)
+    } else {
+        low
+    }
+}
+
+fn uniform2<R: Rng>(rng: &mut R, low: &[f64; 2], high: &[f64; 2]) -> [f64; 2] {
+    [uniform(rng, low[0], high[0]), uniform(rng, low[1], high[1])]
+}
+
+fn ordered(low: &[f64; 2], high: &[f64; 2]) -> Result<(), String> {
+    if !low.iter().chain(high).all(|x| x.is_finite()) {
+        return Err("disturbance range must be finite".into());
+    }
+    if low[0] > high[0] || low[1] > high[1] {
+        return Err("disturbance range needs low <= high".into());
+    }
+    Ok(())
 }
 
 impl Disturbance {
@@ -187,5 +227,50 @@ mod tests {
         assert!((s.at(0.5)[0] - 0.15).abs() < 1e-12);
         assert!(Disturbance::Constant([1.0, 2.0]).is_constant());
         assert!(DisturbanceModel::RandomConstant { low: [1.0, 0.0], high: [0.0, 0.0] }.validate().is_err());
+    }
+
+    #[test]
+    fn random_sinusoids_are_seeded_in_range_and_validated() {
+        let m = DisturbanceModel::RandomSinusoids {
+            low: [-0.15, -0.15],
+            high: [0.15, 0.15],
+            terms: 2,
+            amplitude: [0.1, 0.05],
+            frequency_hz: [0.1, 1.0],
+        };
+        m.validate().unwrap();
+        let a = m.realise(&mut ChaCha8Rng::seed_from_u64(3));
+        assert_eq!(a, m.realise(&mut ChaCha8Rng::seed_from_u64(3)));
+        assert_ne!(a, m.realise(&mut ChaCha8Rng::seed_from_u64(4)));
+        let Disturbance::Sinusoids { offset, terms } = &a else { panic!("{a:?}") };
+        assert!(offset.iter().all(|o| o.abs() <= 0.15) && terms.len() == 2);
+        for t in terms {
+            assert!(t.amplitude[0].abs() <= 0.1 && t.amplitude[1].abs() <= 0.05);
+            assert!((0.1..=1.0).contains(&t.frequency_hz) && (0.0..2.0 * std::f64::consts::PI).contains(&t.phase));
+        }
+        assert!(!a.is_constant());
+        let bad = |f: fn(&mut DisturbanceModel)| {
+            let mut b = m.clone();
+            f(&mut b);
+            b.validate().unwrap_err()
+        };
+        let e = bad(|b| {
+            if let DisturbanceModel::RandomSinusoids { terms, .. } = b {
+                *terms = MAX_SINUSOID_TERMS + 1
+            }
+        });
+        assert!(e.contains("terms"), "{e}");
+        let e = bad(|b| {
+            if let DisturbanceModel::RandomSinusoids { frequency_hz, .. } = b {
+                *frequency_hz = [1.0, 0.5]
+            }
+        });
+        assert!(e.contains("frequency"), "{e}");
+        let e = bad(|b| {
+            if let DisturbanceModel::RandomSinusoids { amplitude, .. } = b {
+                amplitude[1] = -1.0
+            }
+        });
+        assert!(e.contains("amplitude"), "{e}");
     }
 }

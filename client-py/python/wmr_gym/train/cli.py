@@ -68,8 +68,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=None, help="timesteps between evaluations (default: the recipe's, else timesteps / 10)")
     p.add_argument("--eval-episodes", type=int, default=None, help="episodes of each evaluation (fixed random suite, seed + 1; default: the recipe's)")
     p.add_argument("--benchmark-episodes", type=int, default=None, help="episodes of the closing random-suite benchmark (default: the recipe's)")
-    p.add_argument("--tolerance-cm", type=float, default=5.0, help="success: final centre error below this")
-    p.add_argument("--tolerance-deg", type=float, default=5.0, help="success: |final orientation error| below this")
+    p.add_argument("--tolerance-cm", type=float, default=None, help="success: final centre error below this (default: the recipe's eval tolerance, else 5)")
+    p.add_argument("--tolerance-deg", type=float, default=None, help="success: |final orientation error| below this (default: the recipe's, else 5)")
     p.add_argument("--out", type=Path, default=Path("out/train"), help="output directory")
     p.add_argument("--backend", choices=["server", "local"], default="server", help="server (shared memory) or local (in-process)")
     p.add_argument("--server-name", default=None, help="server name to attach to, started if none answers")
@@ -143,7 +143,7 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
         model = make_model(st.algo, env, seed=args.seed, hyper=st.hyper)
     previous_wall = float((st.previous or {}).get("wall_time_s", 0.0))
     bench_kw = {k: config[k] for k in ("control_period", "tau", "reference", "start_half_width")}
-    eval_suite = build_suite("random", episodes=st.eval_episodes, seed=args.seed + 1, **bench_kw)
+    eval_suite = build_suite(st.eval_suite, episodes=st.eval_episodes, seed=args.seed + 1, **bench_kw)
     t0 = time.perf_counter()
     stop = StopOnSignal()
 
@@ -158,7 +158,7 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
     bar = ProgressBar(st.timesteps, enabled=not args.no_progress)
     ev = SuiteEval(
         eval_suite, eval_env, every=st.eval_every, v_max=config["v_max"], w_max=config["w_max"],
-        tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg,
+        tolerance_cm=st.tolerance_cm, tolerance_deg=st.tolerance_deg,
         log_path=out / "evaluations.csv", best_path=out / "best_model", progress=bar, wall_offset=previous_wall,
         on_best=lambda path: records.write(path, make_record()),  # the best model's record says when it was
     )
@@ -206,9 +206,9 @@ def _closing_benchmark(args: argparse.Namespace, st: Settings, out: Path, config
             policies.append(p)
     policies += [resolve("pi"), resolve("stc")]
     bench_kw = {k: config[k] for k in ("control_period", "tau", "reference", "start_half_width")}
-    suite = build_suite("random", episodes=st.benchmark_episodes, seed=args.seed, **bench_kw)
+    suite = build_suite(st.eval_suite, episodes=st.benchmark_episodes, seed=args.seed, **bench_kw)
     bench = run_benchmark(
-        [suite], policies, tolerance_cm=args.tolerance_cm, tolerance_deg=args.tolerance_deg, seed=args.seed,
+        [suite], policies, tolerance_cm=st.tolerance_cm, tolerance_deg=st.tolerance_deg, seed=args.seed,
         backend=args.backend, server_name=args.server_name, progress=not args.no_progress,
     )
     print(bench.report())

@@ -23,7 +23,7 @@ ENV_IDS = (ENV_ID, GOAL_ENV_ID)
 #: Keys of a recipe file; ``description``, ``algo`` and ``env`` are required.
 KEYS = ("description", "algo", "env", "num_envs", "n_timesteps", "time_budget_min", "config", "hyper", "eval")
 #: Keys of a recipe's ``eval`` section.
-EVAL_KEYS = ("every", "episodes", "benchmark_episodes")
+EVAL_KEYS = ("suite", "every", "episodes", "benchmark_episodes", "tolerance_cm", "tolerance_deg")
 
 
 class RecipeError(ValueError):

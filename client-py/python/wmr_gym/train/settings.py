@@ -40,6 +40,11 @@ class Settings:
     eval_every: int
     eval_episodes: int
     benchmark_episodes: int
+    #: Benchmark suite of the evaluations and the closing benchmark (``random`` by default).
+    eval_suite: str
+    #: Success tolerance of the evaluations and the closing benchmark (model selection).
+    tolerance_cm: float
+    tolerance_deg: float
     resume: Path | None = None
     #: The record of the model resumed from, if it has one.
     previous: dict[str, Any] | None = None
@@ -92,6 +97,9 @@ def resolve(args: argparse.Namespace) -> Settings:
         eval_every=int(args.eval_every or ev.get("every") or max(timesteps // 10, num_envs)),
         eval_episodes=int(args.eval_episodes or ev.get("episodes", 32)),
         benchmark_episodes=int(args.benchmark_episodes or ev.get("benchmark_episodes", 100)),
+        eval_suite=str(ev.get("suite", "random")),
+        tolerance_cm=float(args.tolerance_cm if args.tolerance_cm is not None else ev.get("tolerance_cm", 5.0)),
+        tolerance_deg=float(args.tolerance_deg if args.tolerance_deg is not None else ev.get("tolerance_deg", 5.0)),
         resume=resume,
         previous=previous,
     )

@@ -1,9 +1,10 @@
 # PPO on the flat task, RL Zoo-like values (8 envs x 256 steps per rollout).
-description: PPO, 256x256 MLP, 8 envs x 256-step rollouts at 50 ms
+description: PPO, 256x256 MLP, 8 envs x 256-step rollouts at 50 ms, 20 min
 algo: ppo
 env: WMR/PoseRegulation-v0
 num_envs: 8
-n_timesteps: 1000000
+n_timesteps: 10000000
+time_budget_min: 20
 config:
   control_period: 0.05
   tau: 30.0

@@ -1,17 +1,31 @@
 # SAC learning a bounded correction added to the server-side STC command: it starts at STC's
-# performance and may only improve on it (effort, noise, time-varying disturbances).
-description: SAC residual on STC (correction scale 0.2), 4 envs at 50 ms
+# performance and may only improve on it. Trained on time-varying disturbances: STC rejects a
+# constant d exactly but lags a varying one, while the odometry in the observation shows d(t)
+# one step late, so a correction can feed the disturbance forward.
+description: SAC residual on STC (correction up to 0.3 of the limits), trained on random sinusoidal disturbances, 20 min
 algo: sac
 env: WMR/PoseRegulation-v0
 num_envs: 4
-n_timesteps: 200000
+n_timesteps: 2000000
+time_budget_min: 20
 config:
   control_period: 0.05
   tau: 30.0
   reference: centre
   start_half_width: 5.0
   residual: stc
-  residual_scale: 0.2
+  residual_scale: 0.3
+  # an offset as the default task's random constant d, plus two sinusoids per episode of up to
+  # 0.1 (m/s, rad/s) at 0.1-1 Hz
+  disturbance:
+    kind: random_sinusoids
+    low: [-0.15, -0.15]
+    high: [0.15, 0.15]
+    terms: 2
+    amplitude: [0.1, 0.1]
+    frequency_hz: [0.1, 1.0]
+  # the success bonus within 1 cm / 1 deg, STC's own precision
+  success: {position_m: 0.01, heading_deg: 1.0}
 hyper:
   policy: MlpPolicy
   gamma: 0.99
@@ -23,8 +37,12 @@ hyper:
   gradient_steps: 1
   ent_coef: auto
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]
 eval:
+  # the best model is selected on time-varying disturbances at STC's own precision
+  suite: sinusoids
+  tolerance_cm: 1.0
+  tolerance_deg: 1.0
   every: 20000
   episodes: 32
   benchmark_episodes: 100

@@ -1,9 +1,10 @@
 # SAC with Hindsight Experience Replay on the goal env (Dict observations).
-description: SAC + HER (future, 4 goals) on WMR/PoseRegulationGoal-v0, MultiInputPolicy
+description: SAC + HER (future, 4 goals) on WMR/PoseRegulationGoal-v0, MultiInputPolicy 128x128, 20 min
 algo: sac
 env: WMR/PoseRegulationGoal-v0
 num_envs: 4
-n_timesteps: 300000
+n_timesteps: 2000000
+time_budget_min: 20
 config:
   control_period: 0.05
   tau: 30.0
@@ -13,7 +14,7 @@ hyper:
   policy: MultiInputPolicy
   gamma: 0.99
   learning_rate: 0.0003
-  buffer_size: 300000
+  buffer_size: 1000000
   learning_starts: 2000
   batch_size: 256
   train_freq: 1
@@ -24,7 +25,7 @@ hyper:
     n_sampled_goal: 4
     goal_selection_strategy: future
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]
 eval:
   every: 20000
   episodes: 32

@@ -1,10 +1,10 @@
 # SAC on the flat task (WMR/PoseRegulation-v0), RL Zoo-like values for continuous control.
 # Every key can be overridden: `--hyper KEY=VALUE`, `--config KEY=JSON`, `--timesteps`, ...
-description: SAC, 256x256 MLP, 4 envs at 50 ms; the anchor recipe of pretrained:sac
+description: SAC, 128x128 MLP, 4 envs at 50 ms, 20 min; the recipe of pretrained:sac
 algo: sac
 env: WMR/PoseRegulation-v0
 num_envs: 4
-n_timesteps: 300000
+n_timesteps: 2000000
 time_budget_min: 20
 # task config of the training env (session config keys, validated by the server)
 config:
@@ -17,14 +17,16 @@ hyper:
   policy: MlpPolicy
   gamma: 0.99
   learning_rate: 0.0003
-  buffer_size: 300000
+  buffer_size: 1000000
   learning_starts: 2000
   batch_size: 256
   train_freq: 1
   gradient_steps: 1
   ent_coef: auto
+  # 128x128 halves the cost of a gradient step against 256x256 (5 vs 10 ms on one thread
+  # here) at equal learning per step, so it learns about twice as fast in wall time
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]
 # periodic evaluation on a fixed random suite (seed + 1) and the closing benchmark
 eval:
   every: 20000
