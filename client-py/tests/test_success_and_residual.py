@@ -96,3 +96,22 @@ def test_residual_mode_refuses_a_bad_scale_by_name(backend: str) -> None:
         gym.make("WMR/PoseRegulation-v0", backend=backend, residual="stc", residual_scale=-1.0)
     with pytest.raises(Exception, match="lqr.*pi.*stc"):
         gym.make("WMR/PoseRegulation-v0", backend=backend, residual="lqr")
+
+
+def test_residual_mode_in_a_batch_is_served_per_env(backend: str) -> None:
+    """The native vector env in residual mode: zero corrections give each env STC's episode."""
+    base = PoseRegulationVectorEnv(4, backend=backend, **CFG)
+    res = PoseRegulationVectorEnv(4, backend=backend, residual="stc", **CFG)
+    try:
+        ob, _ = base.reset(seed=3)
+        orr, _ = res.reset(seed=3)
+        zero = np.zeros((4, 2), np.float32)
+        for _ in range(base.task_spec["episode_steps"]):
+            ob, rb, tb, _, ib = base.step(STC().predict(ob)[0])
+            orr, rr, tr, _, ir = res.step(zero)
+            assert np.array_equal(ob, orr) and np.array_equal(rb, rr) and np.array_equal(tb, tr)
+        assert tb.all()
+        assert [f["metrics"] for f in ib["final_info"]] == [f["metrics"] for f in ir["final_info"]]
+    finally:
+        base.close()
+        res.close()
