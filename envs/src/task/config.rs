@@ -39,6 +39,9 @@ pub struct RewardWeights {
     pub effort: f64,
     /// Penalty on the step that leaves the arena.
     pub exit: f64,
+    /// Residual mode only: per unit of |a|^2 of the correction itself (the action), so that the
+    /// learner keeps the baseline's command unless a correction pays.
+    pub correction: f64,
 }
 
 impl Default for RewardWeights {
@@ -52,6 +55,7 @@ impl Default for RewardWeights {
             success: 1.0,
             effort: 0.01,
             exit: 10.0,
+            correction: 0.0,
         }
     }
 }
@@ -161,7 +165,8 @@ impl TaskConfig {
             return Err("config 'control_period' must be <= tau".into());
         }
         let r = &self.reward;
-        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit].iter().all(|v| v.is_finite()) {
+        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit, r.correction].iter().all(|v| v.is_finite())
+        {
             return Err("config 'reward' weights must be finite".into());
         }
         if !(r.gamma.is_finite() && (0.0..=1.0).contains(&r.gamma)) {

@@ -334,6 +334,7 @@ impl PoseEnv {
         }
         let (v_max, w_max) = (self.cfg.v_max, self.cfg.w_max);
         let ep = self.episode.as_mut().expect("checked");
+        let mut correction = None;
         let (v, w) = match action {
             Action::Agent(a) => {
                 for (index, &value) in a.iter().enumerate() {
@@ -348,6 +349,7 @@ impl PoseEnv {
                         let c = if kind == ControllerKind::Pi { &mut self.pi } else { &mut self.stc };
                         let (bv, bw) = ep.baseline_command(c);
                         let k = self.cfg.residual_scale;
+                        correction = Some([a0 as f32, a1 as f32]);
                         ((bv + k * a0 * v_max).clamp(-v_max, v_max), (bw + k * a1 * w_max).clamp(-w_max, w_max))
                     }
                 }
@@ -376,7 +378,10 @@ impl PoseEnv {
         self.pose_now = now;
         let success = reward::within(&now, &reward::ORIGIN, &self.cfg.success, self.heading_tol);
         let applied = [a[0] as f32, a[1] as f32];
-        let r = reward::step_reward(&self.cfg.reward, &prev, &now, success, applied, left);
+        let mut r = reward::step_reward(&self.cfg.reward, &prev, &now, success, applied, left);
+        if let Some(c) = correction {
+            r -= reward::correction_penalty(&self.cfg.reward, c);
+        }
         let seen = if exact { now } else { self.goal_frame(&measured, &goal) };
         self.write_obs(obs, seen);
         Ok(StepOutcome { reward: r, terminated, truncated: false, applied, success })

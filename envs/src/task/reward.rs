@@ -9,7 +9,8 @@
 //! `r = w_shape * (gamma * phi(s') - phi(s)) + w_success * 1{s' within tolerance}
 //!      - w_effort * |a|^2 - w_exit * 1{s' left the arena}`
 //!
-//! where `a` is the normalised command applied over the step. With the default `gamma = 1` the
+//! where `a` is the normalised command applied over the step; in residual mode
+//! `- w_correction * |c|^2` of the correction `c` (the action) is subtracted too. With the default `gamma = 1` the
 //! shaping term of an episode sums to `phi(s_T) - phi(s_0)`, the pose error removed, so returns
 //! compare across policies, each step is paid for the progress it makes, and standing still
 //! earns nothing; the bonus pays for arriving early and staying. With `gamma` set to the
@@ -56,6 +57,13 @@ pub fn within(achieved: &GoalPose, desired: &GoalPose, tol: &SuccessTolerance, h
 pub fn potential(w: &RewardWeights, achieved: &GoalPose, desired: &GoalPose) -> f32 {
     let (p, h) = distances(achieved, desired);
     -(p + w.heading as f32 * h)
+}
+
+/// The residual mode's extra term: `-w_correction * |c|^2` for the correction `c` (the action,
+/// clipped), added to [`step_reward`].
+#[inline]
+pub fn correction_penalty(w: &RewardWeights, c: [f32; 2]) -> f32 {
+    w.correction as f32 * (c[0] * c[0] + c[1] * c[1])
 }
 
 /// Reward of one step from `before` to `after` with the normalised command `applied`.

@@ -271,3 +271,24 @@ fn the_shaping_term_telescopes_to_the_change_of_potential() {
         * f64::from(reward::potential(&w, &last, &reward::ORIGIN) - reward::potential(&w, &first, &reward::ORIGIN));
     assert!((total - expect).abs() < 1e-3 * expect.abs().max(1.0), "{total} vs {expect}");
 }
+
+#[test]
+fn the_correction_penalty_charges_the_residual_action_only() {
+    let res = |correction: f64| TaskConfig {
+        residual: Some(ControllerKind::Stc),
+        reward: RewardWeights { correction, ..RewardWeights::default() },
+        ..TaskConfig::default()
+    };
+    let (mut free, mut o1) = env(res(0.0));
+    let (mut paid, mut o2) = env(res(0.5));
+    free.reset(4, &ResetOptions::default(), &mut o1).unwrap();
+    paid.reset(4, &ResetOptions::default(), &mut o2).unwrap();
+    let a = free.step(Action::Agent([2.0, -0.5]), &mut o1).unwrap(); // clipped to [1, -0.5]
+    let b = paid.step(Action::Agent([2.0, -0.5]), &mut o2).unwrap();
+    assert_eq!(o1, o2);
+    assert!((a.reward - b.reward - 0.5 * 1.25).abs() < 1e-5, "{} {}", a.reward, b.reward);
+    // a baseline step and the plain task pay no correction
+    let c = paid.step(Action::Baseline(ControllerKind::Stc), &mut o2).unwrap();
+    let d = free.step(Action::Baseline(ControllerKind::Stc), &mut o1).unwrap();
+    assert_eq!(c.reward, d.reward);
+}

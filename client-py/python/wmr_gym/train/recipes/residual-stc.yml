@@ -24,8 +24,12 @@ config:
     terms: 2
     amplitude: [0.1, 0.1]
     frequency_hz: [0.1, 1.0]
-  # the success bonus within 1 cm / 1 deg, STC's own precision
+  # the success bonus within 1 cm / 1 deg, STC's own precision. No shaping: STC follows a plan
+  # that arrives at tau, and shaping pays for arriving earlier, which a correction can only
+  # buy by fighting the tracking (measured: 1 cm / 1 deg success fell from 47 % to 9-19 %).
+  # The correction penalty keeps STC's command wherever a correction does not pay.
   success: {position_m: 0.01, heading_deg: 1.0}
+  reward: {shaping: 0.0, correction: 0.1}
 hyper:
   policy: MlpPolicy
   gamma: 0.99
