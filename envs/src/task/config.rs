@@ -42,6 +42,9 @@ pub struct RewardWeights {
     /// Residual mode only: per unit of |a|^2 of the correction itself (the action), so that the
     /// learner keeps the baseline's command unless a correction pays.
     pub correction: f64,
+    /// Per metre of the baseline's tracking error |z - z^d| (5) after the step: a dense signal
+    /// for a residual that helps the baseline track (0 by default).
+    pub tracking: f64,
 }
 
 impl Default for RewardWeights {
@@ -56,6 +59,7 @@ impl Default for RewardWeights {
             effort: 0.01,
             exit: 10.0,
             correction: 0.0,
+            tracking: 0.0,
         }
     }
 }
@@ -165,7 +169,9 @@ impl TaskConfig {
             return Err("config 'control_period' must be <= tau".into());
         }
         let r = &self.reward;
-        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit, r.correction].iter().all(|v| v.is_finite())
+        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit, r.correction, r.tracking]
+            .iter()
+            .all(|v| v.is_finite())
         {
             return Err("config 'reward' weights must be finite".into());
         }

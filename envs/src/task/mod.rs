@@ -382,6 +382,11 @@ impl PoseEnv {
         if let Some(c) = correction {
             r -= reward::correction_penalty(&self.cfg.reward, c);
         }
+        if self.cfg.reward.tracking != 0.0 {
+            let ep = self.episode.as_ref().expect("checked");
+            let error = (ep.point() - ep.reference().0).norm(); // (5)
+            r -= reward::tracking_penalty(&self.cfg.reward, error as f32);
+        }
         let seen = if exact { now } else { self.goal_frame(&measured, &goal) };
         self.write_obs(obs, seen);
         Ok(StepOutcome { reward: r, terminated, truncated: false, applied, success })

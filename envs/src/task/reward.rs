@@ -10,7 +10,8 @@
 //!      - w_effort * |a|^2 - w_exit * 1{s' left the arena}`
 //!
 //! where `a` is the normalised command applied over the step; in residual mode
-//! `- w_correction * |c|^2` of the correction `c` (the action) is subtracted too. With the default `gamma = 1` the
+//! `- w_correction * |c|^2` of the correction `c` (the action) is subtracted too, and with a
+//! `tracking` weight `- w_tracking * |z - z^d|`, the baseline's tracking error (5) after the step. With the default `gamma = 1` the
 //! shaping term of an episode sums to `phi(s_T) - phi(s_0)`, the pose error removed, so returns
 //! compare across policies, each step is paid for the progress it makes, and standing still
 //! earns nothing; the bonus pays for arriving early and staying. With `gamma` set to the
@@ -64,6 +65,13 @@ pub fn potential(w: &RewardWeights, achieved: &GoalPose, desired: &GoalPose) -> 
 #[inline]
 pub fn correction_penalty(w: &RewardWeights, c: [f32; 2]) -> f32 {
     w.correction as f32 * (c[0] * c[0] + c[1] * c[1])
+}
+
+/// The optional tracking term: `-w_tracking * |z - z^d|` for the baseline's tracking error (5)
+/// after the step, m, added to [`step_reward`].
+#[inline]
+pub fn tracking_penalty(w: &RewardWeights, error_m: f32) -> f32 {
+    w.tracking as f32 * error_m
 }
 
 /// Reward of one step from `before` to `after` with the normalised command `applied`.

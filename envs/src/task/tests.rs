@@ -292,3 +292,27 @@ fn the_correction_penalty_charges_the_residual_action_only() {
     let d = free.step(Action::Baseline(ControllerKind::Stc), &mut o1).unwrap();
     assert_eq!(c.reward, d.reward);
 }
+
+#[test]
+fn the_tracking_term_charges_the_baselines_tracking_error() {
+    let cfg = |tracking: f64| TaskConfig {
+        reward: RewardWeights { tracking, ..RewardWeights::default() },
+        ..TaskConfig::default()
+    };
+    let (mut free, mut o1) = env(cfg(0.0));
+    let (mut paid, mut o2) = env(cfg(2.0));
+    free.reset(6, &ResetOptions::default(), &mut o1).unwrap();
+    paid.reset(6, &ResetOptions::default(), &mut o2).unwrap();
+    for _ in 0..5 {
+        let a = free.step(Action::Agent([1.0, 0.5]), &mut o1).unwrap();
+        let b = paid.step(Action::Agent([1.0, 0.5]), &mut o2).unwrap();
+        let ep = paid.episode().unwrap();
+        let err = (ep.point() - ep.reference().0).norm();
+        assert!(
+            err > 0.0 && (f64::from(a.reward - b.reward) - 2.0 * err).abs() < 1e-4,
+            "{} {} {err}",
+            a.reward,
+            b.reward
+        );
+    }
+}

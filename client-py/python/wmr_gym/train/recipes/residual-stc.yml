@@ -24,12 +24,15 @@ config:
     terms: 2
     amplitude: [0.1, 0.1]
     frequency_hz: [0.1, 1.0]
-  # the success bonus within 1 cm / 1 deg, STC's own precision. No shaping: STC follows a plan
-  # that arrives at tau, and shaping pays for arriving earlier, which a correction can only
-  # buy by fighting the tracking (measured: 1 cm / 1 deg success fell from 47 % to 9-19 %).
-  # The correction penalty keeps STC's command wherever a correction does not pay.
+  # No shaping: STC follows a plan that arrives at tau, and shaping pays for arriving earlier,
+  # which a correction can only buy by fighting the tracking (measured: 1 cm / 1 deg success on
+  # the sinusoids evaluation fell from STC's 56 % to 9-19 %). Instead a dense charge on STC's
+  # tracking error |z - z^d| (the correction that helps STC track pays at once), the success
+  # bonus within 1 cm / 1 deg (STC's own precision), and a small charge on the correction, so
+  # STC's command is kept wherever a correction does not pay. (With the bonus and correction
+  # terms alone, 20 min of SAC reached 65 % vs STC's 67 % on held-out sinusoid episodes.)
   success: {position_m: 0.01, heading_deg: 1.0}
-  reward: {shaping: 0.0, correction: 0.1}
+  reward: {shaping: 0.0, tracking: 10.0, correction: 0.02}
 hyper:
   policy: MlpPolicy
   gamma: 0.99
