@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Produces the pretrained models shipped in client-py/python/wmr_gym/pretrained/ from their
-# recipes: `bash scripts/pretrain.sh [RECIPE ...]` (default: every shipped model's recipe).
+# recipes: `bash scripts/pretrain.sh [RECIPE ...]` (default: sac residual-stc ppo sac-her, every shipped model).
 # Each run is `wmr-train --recipe NAME --seed 0` (its time budget from the recipe); the model
 # kept is the run's best on the evaluation suite (seed 1), with its training record. The
 # results in docs/results.md then come from `.venv/bin/python scripts/results.py` (seed 2026).
@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 bash scripts/venv.sh >/dev/null
 dest=client-py/python/wmr_gym/pretrained
 recipes=("$@")
-[ ${#recipes[@]} -gt 0 ] || recipes=(sac residual-stc)
+[ ${#recipes[@]} -gt 0 ] || recipes=(sac residual-stc ppo sac-her)
 for r in "${recipes[@]}"; do
   out="out/pretrain/$r"
   rm -rf "$out"
