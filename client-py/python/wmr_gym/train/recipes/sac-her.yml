@@ -15,7 +15,8 @@ hyper:
   gamma: 0.99
   learning_rate: 0.0003
   buffer_size: 1000000
-  learning_starts: 2000
+  # HER samples whole episodes: every env must have ended one (600 steps at 50 ms) first
+  learning_starts: 5000
   batch_size: 256
   train_freq: 1
   gradient_steps: 1
