@@ -1,5 +1,6 @@
 //! Disturbance models for the matched input disturbance d of (1), and sensor noise on the pose.
 
+use crate::limits;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
@@ -30,7 +31,7 @@ pub enum DisturbanceModel {
 }
 
 /// Most sinusoid terms a disturbance model may have (the per-step cost grows with them).
-pub const MAX_SINUSOID_TERMS: usize = 16;
+pub use crate::limits::MAX_SINUSOID_TERMS;
 
 impl Default for DisturbanceModel {
     fn default() -> Self {
@@ -72,19 +73,36 @@ impl DisturbanceModel {
         }
     }
 
-    /// Checks that every number is finite and ranges are ordered; names the offending field.
+    /// Checks that every number is within its physical range ([`crate::limits`]), that random
+    /// ranges are ordered and that there are at most [`limits::MAX_SINUSOID_TERMS`] terms;
+    /// names the offending field.
     pub fn validate(&self) -> Result<(), String> {
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let pair = |what: &str, v: &[f64; 2]| -> Result<(), String> {
+            for (i, x) in v.iter().enumerate() {
+                limits::check_abs(&format!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
+            }
+            Ok(())
+        };
         match self {
-            DisturbanceModel::Constant { d } if !finite(d) => Err("disturbance d must be finite".into()),
+            DisturbanceModel::Constant { d } => pair("d", d),
             DisturbanceModel::Sinusoids { offset, terms } => {
-                if !finite(offset) {
-                    return Err("disturbance offset must be finite".into());
+                pair("offset", offset)?;
+                if terms.len() > limits::MAX_SINUSOID_TERMS {
+                    return Err(format!(
+                        "disturbance has {} sinusoid terms, at most {} are allowed",
+                        terms.len(),
+                        limits::MAX_SINUSOID_TERMS
+                    ));
                 }
                 for (i, t) in terms.iter().enumerate() {
-                    if !finite(&t.amplitude) || !t.frequency_hz.is_finite() || !t.phase.is_finite() {
-                        return Err(format!("disturbance term {i} must be finite"));
-                    }
+                    pair(&format!("term {i} amplitude"), &t.amplitude)?;
+                    limits::check_range(
+                        &format!("disturbance term {i} frequency_hz"),
+                        t.frequency_hz,
+                        0.0,
+                        limits::MAX_FREQUENCY_HZ,
+                    )?;
+                    limits::check_abs(&format!("disturbance term {i} phase"), t.phase, limits::MAX_PHASE)?;
                 }
                 Ok(())
             }
@@ -94,15 +112,25 @@ impl DisturbanceModel {
                 if *terms > MAX_SINUSOID_TERMS {
                     return Err(format!("disturbance terms must be at most {MAX_SINUSOID_TERMS} (got {terms})"));
                 }
-                if !(finite(amplitude) && amplitude.iter().all(|a| *a >= 0.0)) {
-                    return Err("disturbance amplitude must be finite and >= 0".into());
+                for i in 0..2 {
+                    limits::check_range(
+                        &format!("disturbance amplitude[{i}]"),
+                        amplitude[i],
+                        0.0,
+                        limits::MAX_DISTURBANCE,
+                    )?;
+                    limits::check_range(
+                        &format!("disturbance frequency_hz[{i}]"),
+                        frequency_hz[i],
+                        0.0,
+                        limits::MAX_FREQUENCY_HZ,
+                    )?;
                 }
-                if !(finite(frequency_hz) && frequency_hz[0] >= 0.0 && frequency_hz[0] <= frequency_hz[1]) {
-                    return Err("disturbance frequency_hz needs 0 <= low <= high, finite".into());
+                if frequency_hz[0] > frequency_hz[1] {
+                    return Err("disturbance frequency_hz needs low <= high".into());
                 }
                 Ok(())
             }
-            _ => Ok(()),
         }
     }
 }
@@ -120,8 +148,10 @@ fn uniform2<R: Rng>(rng: &mut R, low: &[f64; 2], high: &[f64; 2]) -> [f64; 2] {
 }
 
 fn ordered(low: &[f64; 2], high: &[f64; 2]) -> Result<(), String> {
-    if !low.iter().chain(high).all(|x| x.is_finite()) {
-        return Err("disturbance range must be finite".into());
+    for (what, v) in [("low", low), ("high", high)] {
+        for (i, x) in v.iter().enumerate() {
+            limits::check_abs(&format!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
+        }
     }
     if low[0] > high[0] || low[1] > high[1] {
         return Err("disturbance range needs low <= high".into());
@@ -185,16 +215,11 @@ impl PoseNoise {
             pose.theta + n(self.heading_std, rng),
         )
     }
-    /// Standard deviations must be finite and non-negative.
+    /// Standard deviations must be within [0, [`limits::MAX_POSITION_STD`]] m and
+    /// [0, [`limits::MAX_HEADING_STD`]] rad.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.position_std >= 0.0
-            && self.position_std.is_finite()
-            && self.heading_std >= 0.0
-            && self.heading_std.is_finite())
-        {
-            return Err("pose noise standard deviations must be finite and >= 0".into());
-        }
-        Ok(())
+        limits::check_range("pose noise position_std", self.position_std, 0.0, limits::MAX_POSITION_STD)?;
+        limits::check_range("pose noise heading_std", self.heading_std, 0.0, limits::MAX_HEADING_STD)
     }
 }
 
@@ -272,5 +297,29 @@ mod tests {
             }
         });
         assert!(e.contains("amplitude"), "{e}");
+    }
+
+    #[test]
+    fn extreme_values_and_too_many_terms_are_refused_by_name() {
+        let huge = DisturbanceModel::RandomConstant { low: [-1e308, 0.0], high: [1e308, 0.0] };
+        assert!(huge.validate().unwrap_err().contains("low[0]"));
+        let term = |a: f64, f: f64| Sinusoid { amplitude: [a, 0.0], frequency_hz: f, phase: 0.0 };
+        let s = |terms: Vec<Sinusoid>| DisturbanceModel::Sinusoids { offset: [0.0, 0.0], terms };
+        assert!(s(vec![term(1e308, 1.0)]).validate().unwrap_err().contains("term 0 amplitude"));
+        assert!(s(vec![term(0.1, 1e308)]).validate().unwrap_err().contains("frequency_hz"));
+        assert!(s(vec![term(0.1, -1.0)]).validate().is_err());
+        let many = s(vec![term(0.1, 1.0); 100_000]);
+        assert!(many.validate().unwrap_err().contains("100000 sinusoid terms"));
+        s(vec![term(0.1, 1.0); limits::MAX_SINUSOID_TERMS]).validate().unwrap();
+        assert!(DisturbanceModel::Constant { d: [f64::NAN, 0.0] }.validate().is_err());
+        assert!(PoseNoise { position_std: 1e308, heading_std: 0.0 }.validate().is_err());
+        let rs = DisturbanceModel::RandomSinusoids {
+            low: [0.0, 0.0],
+            high: [0.0, 0.0],
+            terms: 1,
+            amplitude: [1e308, 0.0],
+            frequency_hz: [0.0, 1e308],
+        };
+        assert!(rs.validate().unwrap_err().contains("amplitude[0]"));
     }
 }

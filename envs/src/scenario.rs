@@ -39,26 +39,27 @@ impl Scenario {
         }
     }
 
-    /// Checks every field; the message names the scenario and the field.
+    /// Checks every field against its physical range ([`crate::limits`]); the message names
+    /// the scenario and the field.
     pub fn validate(&self) -> Result<(), String> {
-        let bad = |what: &str| Err(format!("scenario '{}': {what}", self.name));
-        if !self.start.is_finite() {
-            return bad("start must be finite");
+        self.check().map_err(|e| format!("scenario '{}': {e}", self.name))
+    }
+
+    fn check(&self) -> Result<(), String> {
+        use crate::limits::{self as lim, check_abs, check_positive, check_range};
+        for (what, p) in [("start", &self.start), ("goal", &self.goal)] {
+            check_abs(&format!("{what} x"), p.x, lim::MAX_POSITION)?;
+            check_abs(&format!("{what} y"), p.y, lim::MAX_POSITION)?;
+            check_abs(&format!("{what} heading (rad)"), p.theta, lim::MAX_HEADING_DEG.to_radians())?;
         }
-        if !self.goal.is_finite() {
-            return bad("goal must be finite");
+        check_positive("tau", self.tau, lim::MAX_TAU)?;
+        check_range("dt (control period)", self.dt, lim::MIN_CONTROL_PERIOD, lim::MAX_CONTROL_PERIOD)?;
+        if self.dt > self.tau {
+            return Err(format!("dt (control period) {} must be <= tau {}", self.dt, self.tau));
         }
-        if !(self.tau.is_finite() && self.tau > 0.0) {
-            return bad("tau must be > 0");
-        }
-        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= self.tau) {
-            return bad("dt must be > 0 and <= tau");
-        }
-        if !(self.l.is_finite() && self.l > 0.0) {
-            return bad("l must be > 0");
-        }
-        self.disturbance.validate().or_else(|e| bad(&e))?;
-        self.noise.validate().or_else(|e| bad(&e))
+        check_positive("l", self.l, lim::MAX_L)?;
+        self.disturbance.validate()?;
+        self.noise.validate()
     }
 }
 

@@ -144,49 +144,45 @@ impl Default for TaskConfig {
 }
 
 impl TaskConfig {
-    /// Checks every field; the message names the field.
+    /// Checks every field against its physical range ([`crate::limits`], where the table of
+    /// ranges is); the message names the field.
     pub fn validate(&self) -> Result<(), String> {
-        let pos = |v: f64, name: &str| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("config '{name}' must be finite and > 0 (got {v})"))
-            }
-        };
-        pos(self.tau, "tau")?;
-        pos(self.control_period, "control_period")?;
-        pos(self.l, "l")?;
-        pos(self.v_max, "v_max")?;
-        pos(self.w_max, "w_max")?;
-        pos(self.arena_radius, "arena_radius")?;
-        if !(self.start_half_width.is_finite() && self.start_half_width >= 0.0) {
-            return Err("config 'start_half_width' must be finite and >= 0".into());
-        }
-        if !(self.goal_half_width.is_finite() && self.goal_half_width >= 0.0) {
-            return Err("config 'goal_half_width' must be finite and >= 0".into());
-        }
+        use crate::limits::{self as lim, check_abs, check_positive, check_range};
+        let c = |r: Result<(), String>| r.map_err(|e| format!("config {e}"));
+        c(check_positive("'tau'", self.tau, lim::MAX_TAU))?;
+        c(check_range("'control_period'", self.control_period, lim::MIN_CONTROL_PERIOD, lim::MAX_CONTROL_PERIOD))?;
+        c(check_positive("'l'", self.l, lim::MAX_L))?;
+        c(check_positive("'v_max'", self.v_max, lim::MAX_SPEED))?;
+        c(check_positive("'w_max'", self.w_max, lim::MAX_SPEED))?;
+        c(check_positive("'arena_radius'", self.arena_radius, lim::MAX_ARENA_RADIUS))?;
+        c(check_range("'start_half_width'", self.start_half_width, 0.0, lim::MAX_HALF_WIDTH))?;
+        c(check_range("'goal_half_width'", self.goal_half_width, 0.0, lim::MAX_HALF_WIDTH))?;
         if self.control_period > self.tau {
             return Err("config 'control_period' must be <= tau".into());
         }
         let r = &self.reward;
-        if ![r.distance, r.shaping, r.heading, r.success, r.effort, r.exit, r.correction, r.tracking]
-            .iter()
-            .all(|v| v.is_finite())
-        {
-            return Err("config 'reward' weights must be finite".into());
+        for (name, w) in [
+            ("distance", r.distance),
+            ("shaping", r.shaping),
+            ("heading", r.heading),
+            ("success", r.success),
+            ("effort", r.effort),
+            ("exit", r.exit),
+            ("correction", r.correction),
+            ("tracking", r.tracking),
+        ] {
+            c(check_abs(&format!("'reward.{name}'"), w, lim::MAX_REWARD_WEIGHT))?;
         }
         if !(r.gamma.is_finite() && (0.0..=1.0).contains(&r.gamma)) {
-            return Err(format!("config 'reward.gamma' must be in [0, 1] (got {})", r.gamma));
+            return Err(format!("config 'reward.gamma' must be in [0, 1] (got {})", lim::num(r.gamma)));
         }
         let t = &self.success;
-        if !(t.position_m.is_finite() && t.position_m >= 0.0) {
-            return Err(format!("config 'success.position_m' must be finite and >= 0 (got {})", t.position_m));
-        }
+        c(check_range("'success.position_m'", t.position_m, 0.0, lim::MAX_POSITION))?;
         if !(t.heading_deg.is_finite() && (0.0..=180.0).contains(&t.heading_deg)) {
-            return Err(format!("config 'success.heading_deg' must be in [0, 180] (got {})", t.heading_deg));
+            return Err(format!("config 'success.heading_deg' must be in [0, 180] (got {})", lim::num(t.heading_deg)));
         }
         if !(self.residual_scale.is_finite() && self.residual_scale > 0.0 && self.residual_scale <= 2.0) {
-            return Err(format!("config 'residual_scale' must be in (0, 2] (got {})", self.residual_scale));
+            return Err(format!("config 'residual_scale' must be in (0, 2] (got {})", lim::num(self.residual_scale)));
         }
         self.disturbance.validate().map_err(|e| format!("config 'disturbance': {e}"))?;
         self.noise.validate().map_err(|e| format!("config 'noise': {e}"))

@@ -24,7 +24,9 @@ impl DisturbanceOption {
 
 /// Reset options (JSON object; unknown keys are rejected by name). Fields left out are drawn or
 /// taken from the session's `TaskConfig`; `scenario` first loads a paper case (start, goal,
-/// tau, 5 ms period, l, d) and the other fields then override it.
+/// tau, 5 ms period, l, d) and the other fields then override it. Every number of the
+/// resulting episode is checked against its physical range (`crate::limits`): a value out of
+/// range refuses the reset, naming the field.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ResetOptions {
