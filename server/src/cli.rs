@@ -112,7 +112,7 @@ where
     match crate::commands::run(cli) {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            crate::log_line!("error: {e:#}");
             2
         }
     }

@@ -15,6 +15,13 @@
 //! (which removes the ports of killed processes from the services) and closes every session
 //! whose owning client port is no longer connected, freeing its env slots. A client that exits
 //! normally without closing its sessions is reclaimed the same way.
+//!
+//! Lifetime: a server runs until SIGINT or SIGTERM, or, with [`ServeOptions::idle_exit`] (what
+//! an auto-started server gets), until it has had no client connected for that long. Other
+//! signals that interrupt the wait (SIGCONT after a SIGSTOP, SIGTSTP, which iceoryx2 catches)
+//! do not stop it. A panic inside one request closes that request's session and answers it
+//! with [`Status::SessionClosed`]; the other sessions go on. The server's log lines go to
+//! stderr and are dropped when nobody reads it any more (a starter that exited), never a panic.
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
@@ -29,6 +36,7 @@ use iceoryx2::port::notifier::{ListenerKey, Notifier};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseCreateError;
 use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2_bb_posix::signal::SignalHandler;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -54,11 +62,14 @@ pub struct ServeOptions {
     /// Threads that step large batches (see [`crate::session::PARALLEL_MIN_ENVS`]); 0 = one per
     /// available core.
     pub threads: usize,
+    /// Exit once no client has been connected for this long (counted from the start too);
+    /// `None` runs until SIGINT/SIGTERM.
+    pub idle_exit: Option<Duration>,
 }
 
 impl ServeOptions {
     /// Defaults for `name`: 4096 envs, 128 clients, 1 ms spin, 250 ms liveness interval, one
-    /// stepping thread per core.
+    /// stepping thread per core, no idle exit.
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_string(),
@@ -67,18 +78,30 @@ impl ServeOptions {
             spin: Duration::from_micros(1000),
             liveness: Duration::from_millis(250),
             threads: 0,
+            idle_exit: None,
         }
     }
 }
 
-/// Why [`serve`] returned: SIGINT or SIGTERM (iceoryx2 does not always tell which: a signal
-/// that interrupts the blocking wait is reported as an interrupt).
+/// Why [`serve`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Shutdown {
     /// A termination signal (SIGINT or SIGTERM) was received.
     Signal,
     /// The stop flag of [`serve_until`] was set.
     Stopped,
+    /// No client was connected for [`ServeOptions::idle_exit`].
+    Idle,
+}
+
+/// Writes one log line to stderr; a closed or full stderr (the starter that read it exited)
+/// drops the line instead of panicking as `eprintln!` would.
+#[macro_export]
+macro_rules! log_line {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
 }
 
 struct Host {
@@ -154,10 +177,12 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
     let r = waitset
         .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
         .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
-    if matches!(r, WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) {
+    if terminated(r) {
         return Ok(Shutdown::Signal);
     }
     ready();
+    // with an idle exit: idle since the start, so a server nobody connects to exits too
+    let mut idle_since = Some(Instant::now());
 
     loop {
         let mut woke = false;
@@ -174,9 +199,11 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
                 CallbackProgression::Continue
             })
             .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
-        match r {
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(Shutdown::Signal),
-            _ => {}
+        // An interrupt is any signal that cut the wait short (SIGCONT after a SIGSTOP, SIGTSTP,
+        // SIGINT, SIGTERM): wait again, and the WaitSet reports SIGINT/SIGTERM as a termination
+        // request on that next call.
+        if terminated(r) {
+            return Ok(Shutdown::Signal);
         }
         if stop.load(Ordering::Relaxed) {
             return Ok(Shutdown::Stopped);
@@ -189,9 +216,17 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         let mut since_signal_check = Instant::now();
         loop {
             if tick || last_liveness.elapsed() >= opts.liveness {
-                host.reclaim(&node);
+                let clients = host.reclaim(&node);
                 last_liveness = Instant::now();
                 tick = false;
+                if clients > 0 {
+                    idle_since = None;
+                } else {
+                    let since = *idle_since.get_or_insert(last_liveness);
+                    if opts.idle_exit.is_some_and(|grace| since.elapsed() >= grace) {
+                        return Ok(Shutdown::Idle);
+                    }
+                }
             }
             host.serve_round();
             let more = spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some();
@@ -208,12 +243,21 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
                 let r = waitset
                     .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
                     .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
-                match r {
-                    WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => return Ok(Shutdown::Signal),
-                    _ => {}
+                if terminated(r) {
+                    return Ok(Shutdown::Signal);
                 }
             }
         }
+    }
+}
+
+/// True when a WaitSet call ended on SIGINT or SIGTERM. An interrupted wait is any signal
+/// (SIGCONT after a SIGSTOP, SIGTSTP, ...): only the termination signals end the server.
+fn terminated(r: WaitSetRunResult) -> bool {
+    match r {
+        WaitSetRunResult::TerminationRequest => true,
+        WaitSetRunResult::Interrupt => SignalHandler::termination_requested(),
+        _ => false,
     }
 }
 
@@ -258,8 +302,9 @@ fn create_rpc_or_explain(
 }
 
 impl Host {
-    /// Closes sessions of client ports that are gone, after iceoryx2's dead-node cleanup.
-    fn reclaim(&mut self, node: &Node<ServerService>) {
+    /// Closes sessions of client ports that are gone, after iceoryx2's dead-node cleanup;
+    /// returns the number of clients still connected.
+    fn reclaim(&mut self, node: &Node<ServerService>) -> usize {
         let _ = node.try_cleanup_dead_nodes();
         let mut alive: Vec<u128> = Vec::new();
         self.rpc.dynamic_config().list_clients(|c| {
@@ -269,12 +314,13 @@ impl Host {
         let n = self.sessions.reclaim(|owner| alive.contains(&owner));
         self.listeners.retain(|id, _| alive.contains(id));
         if n > 0 {
-            eprintln!(
+            crate::log_line!(
                 "wmr-server: reclaimed {n} session(s) of vanished clients; {} of {} env slots free",
                 self.sessions.free_envs(),
                 self.sessions.max_envs()
             );
         }
+        alive.len()
     }
 
     /// Receives every pending request, then answers each: one request per client per round.
@@ -284,7 +330,7 @@ impl Host {
                 Ok(Some(r)) => self.round.push(r),
                 Ok(None) => break,
                 Err(e) => {
-                    eprintln!("wmr-server: receive failed: {e:?}");
+                    crate::log_line!("wmr-server: receive failed: {e:?}");
                     break;
                 }
             }
@@ -304,11 +350,22 @@ impl Host {
         self.round = round;
     }
 
+    /// Answers one request. A panic in its handling (a bug) closes the request's session, so
+    /// one session's failure never takes the server and the other sessions down.
     fn answer(&mut self, origin: u128, req: Request) {
         let h = *req.user_header();
-        match self.handle(origin, &h, &req) {
-            Ok(()) => {}
-            Err(f) => send_failure(&req, &h, &f),
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(origin, &h, &req)));
+        match r {
+            Ok(Ok(())) => {}
+            Ok(Err(f)) => send_failure(&req, &h, &f),
+            Err(p) => {
+                let kind =
+                    RequestKind::from_u32(h.kind).map_or_else(|| format!("kind {}", h.kind), |k| format!("{k:?}"));
+                let msg = crate::session::panic_message(&*p);
+                let f = self.sessions.close_panicked(origin, h.session, &format!("a {kind} request"), &msg);
+                crate::log_line!("wmr-server: {}", f.message);
+                send_failure(&req, &h, &f);
+            }
         }
     }
 
@@ -328,6 +385,9 @@ impl Host {
         let payload = req.payload();
         match kind {
             RequestKind::Hello => {
+                if payload.len() > 4096 {
+                    return Err(Failure::new(Status::BadRequest, "hello request larger than 4096 bytes"));
+                }
                 let hello: HelloRequest = serde_json::from_slice(payload)
                     .map_err(|e| Failure::new(Status::BadRequest, format!("invalid hello request: {e}")))?;
                 let id: u128 = hello
@@ -416,7 +476,7 @@ impl Host {
         d: u32,
     ) -> Result<(), Failure> {
         self.scratch.clear();
-        serde_json::to_writer(&mut self.scratch, value)
+        crate::finite::to_writer(&mut self.scratch, value)
             .map_err(|e| Failure::new(Status::Internal, format!("cannot encode reply: {e}")))?;
         send_bytes(req, h, &self.scratch, n, d)
     }
@@ -449,9 +509,9 @@ fn send_failure(req: &Request, h: &RequestHeader, f: &Failure) {
             resp.payload_mut().copy_from_slice(msg);
             *resp.user_header_mut() = ResponseHeader { status: f.status as u32, ..ok_header(h, 0, 0) };
             if let Err(e) = resp.send() {
-                eprintln!("wmr-server: cannot send an error response: {e:?}");
+                crate::log_line!("wmr-server: cannot send an error response: {e:?}");
             }
         }
-        Err(e) => eprintln!("wmr-server: cannot loan an error response: {e:?}"),
+        Err(e) => crate::log_line!("wmr-server: cannot loan an error response: {e:?}"),
     }
 }

@@ -4,12 +4,14 @@
 //! * [`wire`]: the protocol, defined once (headers, step layout, cold-path messages).
 //! * [`ipc`]: iceoryx2 services and the adaptive wait strategy shared by both sides.
 //! * [`session`]: env hosting without I/O (validation, stepping, reset, metrics).
+//! * [`finite`]: JSON replies that refuse non-finite numbers instead of writing `null`.
 //! * [`host`]: `wmr-server serve`'s event loop.
 //! * [`client`]: the Rust client used by the end-to-end tests and the Python module.
 
 pub mod cli;
 pub mod client;
 pub mod commands;
+pub mod finite;
 pub mod host;
 pub mod ipc;
 pub mod session;

@@ -2,7 +2,16 @@
 //! every request kind on plain byte slices. [`crate::host`] moves those bytes through iceoryx2.
 //!
 //! Every input is validated before any env is touched, so a bad request leaves the session as
-//! it was and never panics the server; each failure names the problem ([`Failure`]).
+//! it was and never panics the server; each failure names the problem ([`Failure`]). Two
+//! exceptions, both on purpose: a reset request that names its envs and is then refused (bad
+//! option, wrong number of seeds, a reset the task refuses) leaves those envs needing a new
+//! reset, so a client never steps on in an episode it asked to replace; and a panic inside one
+//! session's work (a bug: validation is meant to make it impossible) closes that session
+//! ([`Sessions::close_panicked`], [`Status::SessionClosed`]) while the others go on.
+//!
+//! Sizes: a JSON request is at most [`MAX_JSON_REQUEST_BYTES`] (an open request at most
+//! [`MAX_OPEN_REQUEST_BYTES`]), checked before it is parsed; every number in it is then checked
+//! against its physical range (`wmr_envs::limits`).
 
 use crate::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig, STATE_COLUMNS};
 use crate::wire::{
@@ -32,6 +41,39 @@ impl Failure {
 /// Result of a request handler.
 pub type Handled<T> = Result<T, Failure>;
 
+/// Largest JSON request (reset, metrics, info: they grow with the number of envs), bytes.
+pub const MAX_JSON_REQUEST_BYTES: usize = 16 << 20;
+
+/// Largest open request (one task config), bytes.
+pub const MAX_OPEN_REQUEST_BYTES: usize = 1 << 20;
+
+/// Parses a JSON request of at most `limit` bytes.
+fn parse<T: serde::de::DeserializeOwned>(what: &str, payload: &[u8], limit: usize) -> Handled<T> {
+    if payload.len() > limit {
+        return Err(Failure::new(
+            Status::BadRequest,
+            format!("{what} request of {} bytes is larger than the limit of {limit} bytes", payload.len()),
+        ));
+    }
+    serde_json::from_slice(payload).map_err(|e| bad_json(what, e))
+}
+
+/// JSON of a reply, refusing non-finite numbers (they would be written as `null`).
+fn reply_json<T: serde::Serialize + ?Sized>(what: &str, value: &T) -> Handled<Vec<u8>> {
+    crate::finite::to_vec(value).map_err(|e| Failure::new(Status::Task, format!("cannot encode the {what}: {e}")))
+}
+
+/// The message of a caught panic payload.
+pub fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(no message)".to_string()
+    }
+}
+
 /// Lifecycle of one env slot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum EnvState {
@@ -41,6 +83,8 @@ enum EnvState {
     Running,
     /// The episode ended (terminated or truncated); metrics may be read; reset to go on.
     Ended,
+    /// The last reset of this env was refused: stepping is refused until a reset succeeds.
+    Refused,
 }
 
 #[derive(Debug)]
@@ -49,13 +93,14 @@ struct Slot {
     state: EnvState,
 }
 
-/// One client's group of envs, sharing one `TaskConfig`.
+/// One client's group of envs, sharing one `TaskConfig` (each env holds a copy).
 #[derive(Debug)]
 struct Session {
     owner: u128,
-    config: TaskConfig,
     obs_dim: usize,
     slots: Vec<Slot>,
+    /// The space spec as JSON, encoded (and checked finite) when the session opened.
+    spec: Vec<u8>,
 }
 
 /// All sessions of a server and its env-slot budget.
@@ -198,7 +243,7 @@ impl Sessions {
 
     /// Opens a session for `owner` from a JSON [`OpenRequest`].
     pub fn open(&mut self, owner: u128, payload: &[u8]) -> Handled<OpenReply> {
-        let req: OpenRequest = serde_json::from_slice(payload).map_err(|e| bad_json("open", e))?;
+        let req: OpenRequest = parse("open", payload, MAX_OPEN_REQUEST_BYTES)?;
         if req.n_envs == 0 {
             return Err(Failure::new(Status::BadRequest, "a session needs at least 1 env"));
         }
@@ -219,17 +264,16 @@ impl Sessions {
             serde_json::from_value(req.config)
                 .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?
         };
+        let env = PoseEnv::new(config.clone())
+            .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?;
+        let spec = reply_json("spec", &space_spec(&config))?;
         let mut slots = Vec::with_capacity(req.n_envs);
-        for _ in 0..req.n_envs {
-            let env = PoseEnv::new(config.clone())
-                .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?;
-            slots.push(Slot { env, state: EnvState::Fresh });
-        }
+        slots.resize_with(req.n_envs, || Slot { env: env.clone(), state: EnvState::Fresh });
         let obs_dim = slots[0].env.obs_dim();
         let id = self.next_id;
         self.next_id += 1;
         self.used_envs += req.n_envs;
-        self.map.insert(id, Session { owner, config, obs_dim, slots });
+        self.map.insert(id, Session { owner, obs_dim, slots, spec });
         Ok(OpenReply { session: id, n_envs: req.n_envs, obs_dim })
     }
 
@@ -255,9 +299,41 @@ impl Sessions {
 
     /// The space spec of a session, as JSON.
     pub fn spec(&mut self, owner: u128, id: u64) -> Handled<Vec<u8>> {
-        let s = self.session(owner, id)?;
-        serde_json::to_vec(&space_spec(&s.config))
-            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode spec: {e}")))
+        Ok(self.session(owner, id)?.spec.clone())
+    }
+
+    /// Closes session `id` of `owner` after a panic in its work (if it is open and theirs) and
+    /// returns the failure to answer with; `what` names the request.
+    pub fn close_panicked(&mut self, owner: u128, id: u64, what: &str, message: &str) -> Failure {
+        let closed = match self.map.get(&id) {
+            Some(s) if s.owner == owner && id != 0 => {
+                let n = self.map.remove(&id).map_or(0, |s| s.slots.len());
+                self.used_envs -= n;
+                true
+            }
+            _ => false,
+        };
+        let (status, tail) = if closed {
+            (Status::SessionClosed, format!("session {id} was closed (other sessions go on); open a new one"))
+        } else {
+            (Status::Internal, "the request was refused; other sessions go on".to_string())
+        };
+        Failure::new(status, format!("internal error in the server while handling {what}: {message}; {tail}"))
+    }
+
+    /// Runs `f` on the table; a panic inside it closes session `id` of `owner` (see
+    /// [`Self::close_panicked`]) instead of unwinding further.
+    pub fn guarded<T>(
+        &mut self,
+        owner: u128,
+        id: u64,
+        what: &str,
+        f: impl FnOnce(&mut Self) -> Handled<T>,
+    ) -> Handled<T> {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(self))) {
+            Ok(r) => r,
+            Err(p) => Err(self.close_panicked(owner, id, what, &panic_message(&*p))),
+        }
     }
 
     fn env_indices(s: &Session, envs: Option<Vec<u32>>, what: &str) -> Handled<Vec<usize>> {
@@ -288,9 +364,20 @@ impl Sessions {
     /// (e.g. an unknown scenario) must be reset again before stepping; several envs are reset in
     /// parallel on the current rayon pool, so the others of the batch are reset even then.
     pub fn reset(&mut self, owner: u128, id: u64, payload: &[u8]) -> Handled<(Vec<u8>, usize)> {
-        let req: ResetRequest = serde_json::from_slice(payload).map_err(|e| bad_json("reset", e))?;
+        let mut req: ResetRequest = parse("reset", payload, MAX_JSON_REQUEST_BYTES)?;
         let s = self.session(owner, id)?;
-        let idx = Self::env_indices(s, req.envs, "reset")?;
+        let idx = Self::env_indices(s, req.envs.take(), "reset")?;
+        let r = Self::reset_envs(s, &idx, req);
+        if r.is_err() {
+            // the client asked to replace these episodes: none of them goes on
+            for &i in &idx {
+                s.slots[i].state = EnvState::Refused;
+            }
+        }
+        r
+    }
+
+    fn reset_envs(s: &mut Session, idx: &[usize], req: ResetRequest) -> Handled<(Vec<u8>, usize)> {
         if req.seeds.len() != idx.len() {
             return Err(Failure::new(
                 Status::BatchSize,
@@ -322,7 +409,7 @@ impl Sessions {
         let mut out = vec![0u8; 4 * d * idx.len()];
         let obs = f32_payload_mut(&mut out).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
         let default = ResetOptions::default();
-        let chosen = chosen_slots(&mut s.slots, &idx);
+        let chosen = chosen_slots(&mut s.slots, idx);
         let reset_one = |(j, ((i, slot), o)): (usize, ((usize, &mut Slot), &mut [f32]))| {
             let opt = opts.get(j).unwrap_or(&default);
             match slot.env.reset(req.seeds[j], opt, o) {
@@ -331,7 +418,7 @@ impl Sessions {
                     Ok(())
                 }
                 Err(e) => {
-                    slot.state = EnvState::Fresh;
+                    slot.state = EnvState::Refused;
                     Err(Failure::new(Status::BadOption, format!("reset of env {i} refused: {e}")))
                 }
             }
@@ -347,7 +434,7 @@ impl Sessions {
                 .with_max_len(1)
                 .map(reset_one)
                 .collect();
-            // the first failure in request order; the other envs were reset
+            // the first failure in request order
             results.into_iter().collect::<Handled<()>>()?;
         }
         Ok((out, d))
@@ -394,6 +481,14 @@ impl Sessions {
                     return Err(Failure::new(
                         Status::NotReset,
                         format!("env {i} stepped after its episode ended; reset it first"),
+                    ))
+                }
+                EnvState::Refused => {
+                    return Err(Failure::new(
+                        Status::NotReset,
+                        format!(
+                            "env {i} stepped after its last reset was refused; reset it (with valid options) first"
+                        ),
                     ))
                 }
             }
@@ -455,12 +550,12 @@ impl Sessions {
         let req: MetricsRequest = if payload.is_empty() {
             MetricsRequest { envs: None }
         } else {
-            serde_json::from_slice(payload).map_err(|e| bad_json("metrics", e))?
+            parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
         };
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, req.envs, "metrics")?;
         let m: Vec<_> = idx.iter().map(|&i| s.slots[i].env.episode_metrics()).collect();
-        serde_json::to_vec(&m).map_err(|e| Failure::new(Status::Internal, format!("cannot encode metrics: {e}")))
+        reply_json("metrics", &m)
     }
 }
 
@@ -487,7 +582,7 @@ impl Sessions {
         let req: InfoRequest = if payload.is_empty() {
             InfoRequest { envs: None }
         } else {
-            serde_json::from_slice(payload).map_err(|e| bad_json("info", e))?
+            parse("info", payload, MAX_JSON_REQUEST_BYTES)?
         };
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, req.envs, "info")?;
@@ -497,7 +592,7 @@ impl Sessions {
             .with_max_len(1)
             .map(|(_, slot)| slot.env.episode_info())
             .collect();
-        serde_json::to_vec(&v).map_err(|e| Failure::new(Status::Internal, format!("cannot encode info: {e}")))
+        reply_json("reset info", &v)
     }
 }
 
@@ -579,6 +674,9 @@ mod tests {
         let e = t.reset(7, r.session, br#"{"seeds": [1], "envs": [0], "options": [{"bogus": 1}]}"#).unwrap_err();
         assert_eq!(e.status, Status::BadOption);
         assert!(e.message.contains("bogus"), "{}", e.message);
+        // env 0's reset was refused: it needs a new one
+        assert_eq!(t.check_step(7, r.session, l, rb).unwrap_err().status, Status::NotReset);
+        t.reset(7, r.session, br#"{"seeds": [1], "envs": [0]}"#).unwrap();
         t.check_step(7, r.session, l, rb).unwrap();
         l.request_mut(rb).unwrap().actions[1] = f32::NAN;
         let e = t.check_step(7, r.session, l, rb).unwrap_err();
@@ -606,5 +704,77 @@ mod tests {
         assert_eq!(t.reclaim(|o| o != 7), 1);
         assert_eq!(t.free_envs(), 5);
         assert!(t.is_empty());
+    }
+
+    fn step_buffers(l: StepLayout) -> (Vec<u64>, usize) {
+        (aligned(l.request_len()), l.request_len())
+    }
+
+    #[test]
+    fn refused_resets_leave_their_envs_needing_a_reset() {
+        let mut t = Sessions::new(4);
+        let r = t.open(1, br#"{"n_envs": 2}"#).unwrap();
+        t.reset(1, r.session, br#"{"seeds": [1, 2]}"#).unwrap();
+        let l = t.step_layout(1, r.session, 2).unwrap();
+        let (mut rq, n) = step_buffers(l);
+        let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..n];
+        t.check_step(1, r.session, l, rb).unwrap();
+        for (bad, status) in [
+            (&br#"{"seeds": [3], "envs": [1], "options": [{"bogus": 1}]}"#[..], Status::BadOption),
+            (br#"{"seeds": [3], "envs": [1], "options": [{"scenario": "no-such"}]}"#, Status::BadOption),
+            (br#"{"seeds": [3], "envs": [1], "options": [{"start": [1e308, 0, 0]}]}"#, Status::BadOption),
+            (br#"{"seeds": [3, 4], "envs": [1]}"#, Status::BatchSize),
+        ] {
+            let e = t.reset(1, r.session, bad).unwrap_err();
+            assert_eq!(e.status, status, "{}", e.message);
+            // the old episode of env 1 does not go on; env 0 was not asked about
+            let e = t.check_step(1, r.session, l, rb).unwrap_err();
+            assert_eq!(e.status, Status::NotReset);
+            assert!(e.message.contains("env 1") && e.message.contains("refused"), "{}", e.message);
+            t.reset(1, r.session, br#"{"seeds": [5], "envs": [1]}"#).unwrap();
+            t.check_step(1, r.session, l, rb).unwrap();
+        }
+        // a request that names no envs (garbage) changes nothing
+        assert_eq!(t.reset(1, r.session, b"{not json").unwrap_err().status, Status::BadRequest);
+        t.check_step(1, r.session, l, rb).unwrap();
+    }
+
+    #[test]
+    fn a_panic_closes_its_session_only() {
+        let mut t = Sessions::new(4);
+        let a = t.open(1, br#"{"n_envs": 2}"#).unwrap();
+        let b = t.open(2, br#"{"n_envs": 2}"#).unwrap();
+        let e = t
+            .guarded(1, a.session, "a test request", |_| -> Handled<()> { std::panic::panic_any("boom".to_string()) })
+            .unwrap_err();
+        assert_eq!(e.status, Status::SessionClosed);
+        assert!(e.message.contains("boom") && e.message.contains(&format!("session {} was closed", a.session)));
+        assert_eq!(t.free_envs(), 2);
+        assert_eq!(t.spec(1, a.session).unwrap_err().status, Status::UnknownSession);
+        t.reset(2, b.session, br#"{"seeds": [1, 2]}"#).unwrap();
+        // a request of no session: refused, nothing closed
+        let e = t.guarded(2, 0, "an open request", |_| -> Handled<()> { std::panic::panic_any(7u8) }).unwrap_err();
+        assert_eq!(e.status, Status::Internal);
+        assert_eq!(t.len(), 1);
+    }
+
+    #[test]
+    fn oversized_and_too_costly_requests_are_refused() {
+        let mut t = Sessions::new(4);
+        let term = r#"{"amplitude": [0.01, 0.0], "frequency_hz": 0.5, "phase": 0.0}"#;
+        let cfg = |n: usize| {
+            format!(
+                r#"{{"n_envs": 1, "config": {{"disturbance": {{"kind": "sinusoids", "offset": [0, 0], "terms": [{}]}}}}}}"#,
+                vec![term; n].join(",")
+            )
+        };
+        let e = t.open(1, cfg(100_000).as_bytes()).unwrap_err();
+        assert_eq!(e.status, Status::BadRequest);
+        assert!(e.message.contains("limit"), "{}", e.message);
+        let e = t.open(1, cfg(1000).as_bytes()).unwrap_err();
+        assert_eq!(e.status, Status::BadOption);
+        assert!(e.message.contains("1000 sinusoid terms"), "{}", e.message);
+        assert!(t.is_empty() && t.free_envs() == 4);
+        t.open(1, cfg(wmr_envs::limits::MAX_SINUSOID_TERMS).as_bytes()).unwrap();
     }
 }

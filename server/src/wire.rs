@@ -105,6 +105,9 @@ pub enum Status {
     Task = 9,
     /// A server-side failure that is not the client's fault.
     Internal = 10,
+    /// The server closed the session after an internal error (a panic) in its work; other
+    /// sessions go on. Open a new session.
+    SessionClosed = 11,
 }
 
 impl Status {
@@ -121,6 +124,7 @@ impl Status {
             7 => Self::BadOption,
             8 => Self::Capacity,
             9 => Self::Task,
+            11 => Self::SessionClosed,
             _ => Self::Internal,
         }
     }
@@ -542,7 +546,7 @@ mod tests {
             assert_eq!(RequestKind::from_u32(k).unwrap() as u32, k);
         }
         assert_eq!(RequestKind::from_u32(99), None);
-        for s in 0..=10 {
+        for s in 0..=11 {
             assert_eq!(Status::from_u32(s) as u32, s);
         }
         assert_eq!(BaselineMode::from_u8(3), None);

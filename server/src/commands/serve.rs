@@ -9,9 +9,11 @@ use std::time::Duration;
 /// Arguments of `serve`.
 #[derive(Debug, Args)]
 #[command(after_help = "Prints exactly one line `ready <name> <protocol version>` on stdout once \
-it accepts requests. SIGINT or SIGTERM shut it down and release its shared memory. A second \
-server on a name already served is refused; stale resources of a killed server are cleaned up \
-at start.")]
+it accepts requests. SIGINT or SIGTERM shut it down and release its shared memory; SIGSTOP, \
+SIGCONT and SIGTSTP do not. With --idle-exit-s it also exits once no client has been connected \
+for that long (what a server auto-started by the Python client gets); without, it runs until \
+stopped. A second server on a name already served is refused; stale resources of a killed \
+server are cleaned up at start.")]
 pub struct ServeArgs {
     /// Server name clients connect to [default: wmr-gym-u<uid>, scoped to the user].
     #[arg(long)]
@@ -32,6 +34,17 @@ pub struct ServeArgs {
     /// Threads that step batches of 128 envs or more in parallel [default: one per core].
     #[arg(long, default_value_t = 0, hide_default_value = true)]
     pub threads: usize,
+    /// Exit once no client has been connected for this many seconds (also counted from the
+    /// start) [default: run until SIGINT/SIGTERM].
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+    pub idle_exit_s: Option<f64>,
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.0..=1e6).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}' is not a number of seconds in [0, 1e6]")),
+    }
 }
 
 /// Runs `serve`.
@@ -43,6 +56,7 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
         spin: Duration::from_micros(a.spin_us),
         liveness: Duration::from_millis(a.liveness_ms.max(1)),
         threads: a.threads,
+        idle_exit: a.idle_exit_s.map(Duration::from_secs_f64),
         ..ServeOptions::new(&name)
     };
     let how = host::serve(&opts, || {
@@ -50,6 +64,12 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
         let _ = writeln!(out, "ready {name} {PROTOCOL_VERSION}");
         let _ = out.flush();
     })?;
-    eprintln!("wmr-server: '{name}' shut down on a signal ({how:?})");
+    match how {
+        host::Shutdown::Idle => crate::log_line!(
+            "wmr-server: '{name}' exited after {} s without clients",
+            a.idle_exit_s.unwrap_or_default()
+        ),
+        how => crate::log_line!("wmr-server: '{name}' shut down on a signal ({how:?})"),
+    }
     Ok(())
 }
