@@ -6,6 +6,13 @@
 //! [`WaitHook`] (Python checks Ctrl-C there) and, every [`ConnectOptions::liveness_every`],
 //! checks that the server is still alive, so a dead server is reported within
 //! ~`liveness_every` + one slice (< 1 s with the defaults) as [`ClientError::ServerGone`].
+//!
+//! Every wait is bounded: finding the server, creating the ports and the hello exchange
+//! together by [`ConnectOptions::connect_timeout`]; every later request by
+//! [`ConnectOptions::request_timeout`] ([`DEFAULT_REQUEST_TIMEOUT`], 10 s, by default), after
+//! which it fails with [`ClientError::Timeout`] naming the server and its pid (a server that is
+//! alive but does not answer: stopped with SIGSTOP, or overloaded). The wait hook runs in every
+//! wait, the connect included.
 //! Liveness: the server port's connection state (a clean shutdown removes it), then the
 //! server's process (pid from the hello reply, `/proc/<pid>/stat`, one file read), and where
 //! `/proc` cannot tell, iceoryx2's node state (a walk over all nodes, which costs milliseconds
@@ -56,11 +63,15 @@ pub enum ClientError {
     /// The server died or shut down while the client was connected.
     #[error("the wmr-server serving '{0}' is gone (it died or shut down)")]
     ServerGone(String),
-    /// No answer within the request timeout.
-    #[error("no answer from the wmr-server serving '{name}' within {after:?}")]
+    /// No answer within the request timeout (or, in the hello exchange, the connect timeout).
+    #[error(
+        "no answer from the wmr-server serving '{name}' (pid {pid}) within {after:?}: it is alive but does not answer (stopped with SIGSTOP or Ctrl-Z, or overloaded)"
+    )]
     Timeout {
         /// The server name.
         name: String,
+        /// The server's process id (0 when unknown).
+        pid: u32,
         /// The timeout.
         after: Duration,
     },
@@ -92,12 +103,18 @@ fn transport<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ClientError + 
     move |e| ClientError::Transport(format!("{what}: {e:?}"))
 }
 
+/// Default [`ConnectOptions::request_timeout`]: far above any request's duration (the largest,
+/// a reset of 4096 envs, takes well under a second), low enough that a stalled server is
+/// reported while someone still looks.
+pub const DEFAULT_REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
+
 /// Settings of a connection.
 #[derive(Debug, Clone)]
 pub struct ConnectOptions {
-    /// How long [`Client::connect`] waits for a server to appear.
+    /// How long [`Client::connect`] may take in all: waiting for a server to appear, opening
+    /// the ports and the hello exchange.
     pub connect_timeout: Duration,
-    /// Longest wait for one answer; `None` waits as long as the server lives.
+    /// Longest wait for one answer after the connect; `None` waits as long as the server lives.
     pub request_timeout: Option<Duration>,
     /// Length of one blocking wait slice.
     pub slice: Duration,
@@ -116,7 +133,7 @@ impl Default for ConnectOptions {
     fn default() -> Self {
         Self {
             connect_timeout: Duration::from_secs(5),
-            request_timeout: None,
+            request_timeout: Some(DEFAULT_REQUEST_TIMEOUT),
             slice: Duration::from_millis(20),
             liveness_every: Duration::from_millis(200),
             spin: Duration::from_micros(1000),
@@ -184,10 +201,16 @@ impl Client {
 
     /// Connects with explicit options and checks the protocol version (hello).
     pub fn connect_with(name: &str, opts: ConnectOptions) -> ClientResult<Self> {
+        Self::connect_with_hook(name, opts, None)
+    }
+
+    /// [`Self::connect_with`] with a wait hook (see [`Self::set_wait_hook`]) that already runs
+    /// while the connect waits, so a Ctrl-C interrupts it too.
+    pub fn connect_with_hook(name: &str, opts: ConnectOptions, mut hook: Option<WaitHook>) -> ClientResult<Self> {
         let names = ServiceNames::new(name).map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let start = Instant::now();
         let node =
             ipc::create_node::<ClientService>("wmr-client").map_err(|e| ClientError::Transport(format!("{e:#}")))?;
-        let start = Instant::now();
         let (rpc, server_node) = loop {
             match ipc::open_rpc(&node, &names) {
                 Ok(rpc) => {
@@ -221,6 +244,9 @@ impl Client {
             if start.elapsed() >= opts.connect_timeout {
                 return Err(ClientError::NoServer { name: name.to_string(), waited: opts.connect_timeout });
             }
+            if let Some(h) = hook.as_mut() {
+                h().map_err(ClientError::Interrupted)?;
+            }
             std::thread::sleep(Duration::from_millis(10));
         };
         let port = rpc
@@ -239,6 +265,7 @@ impl Client {
             .and_then(|ev| ev.listener_builder().create().map_err(|e| anyhow::anyhow!("answer listener: {e:?}")))
             .map_err(|e| ClientError::Transport(format!("{e:#}")))?;
         let spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
+        let request_timeout = opts.request_timeout;
         let mut client = Self {
             name: name.to_string(),
             node,
@@ -250,13 +277,29 @@ impl Client {
             opts,
             seq: 0,
             spin,
-            hook: None,
-            hello: HelloReply { server_version: String::new(), protocol: 0, max_envs: 0, free_envs: 0, pid: 0 },
+            hook,
+            // the pid until the hello tells: the one in the server's node id
+            hello: HelloReply {
+                server_version: String::new(),
+                protocol: 0,
+                max_envs: 0,
+                free_envs: 0,
+                pid: node_pid(server_node),
+            },
         };
         let req = serde_json::to_vec(&HelloRequest { listener_id: client.done.id().value().to_string() })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        // the hello gets what is left of the connect timeout
+        let left = client.opts.connect_timeout.saturating_sub(start.elapsed()).max(Duration::from_millis(1));
+        client.opts.request_timeout = Some(request_timeout.map_or(left, |t| t.min(left)));
         client.hello = client.json_call(RequestKind::Hello, 0, 0, &req)?;
+        client.opts.request_timeout = request_timeout;
         Ok(client)
+    }
+
+    /// The server's process id (from its hello, or from its node id before the hello).
+    pub fn server_pid(&self) -> u32 {
+        self.hello.pid
     }
 
     /// The server's hello reply (version, capacity, pid).
@@ -548,7 +591,7 @@ impl Client {
                     }
                     if last_liveness.elapsed() >= self.opts.liveness_every {
                         last_liveness = Instant::now();
-                        // pid 0: still in the hello exchange
+                        // pid 0: unknown (not from the node id, hello not answered yet)
                         let by_pid = match self.hello.pid {
                             0 => Liveness::Unknown,
                             pid => ipc::process_liveness(pid),
@@ -565,7 +608,11 @@ impl Client {
                     }
                     if let Some(t) = self.opts.request_timeout {
                         if start.elapsed() >= t {
-                            return Err(ClientError::Timeout { name: self.name.clone(), after: t });
+                            return Err(ClientError::Timeout {
+                                name: self.name.clone(),
+                                pid: self.hello.pid,
+                                after: t,
+                            });
                         }
                     }
                 }
@@ -577,6 +624,13 @@ impl Client {
         }
         read(&h, resp.payload())
     }
+}
+
+/// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds
+/// the pid of the process that made it); 0 if it does not fit.
+fn node_pid(node_id: u128) -> u32 {
+    let pid = iceoryx2_bb_posix::unique_system_id::UniqueSystemId::from(node_id).pid().value();
+    u32::try_from(pid).unwrap_or(0)
 }
 
 #[cfg(test)]

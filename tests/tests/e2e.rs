@@ -130,8 +130,11 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
     // garbage JSON
     let (h, _) = c.raw_call(4, s.id, 0, b"{not json").unwrap();
     assert_eq!(Status::from_u32(h.status), Status::BadRequest);
-    // the session still works (env 1 needs a new reset after its refused one)
-    c.reset(&s, Some(&[1]), &[9], &[], &mut obs[..s.obs_dim]).unwrap();
+    // both envs had a reset refused: a step says so, and a good reset makes them step again
+    let e = c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs()).unwrap_err();
+    assert_eq!(e.status(), Some(Status::NotReset), "{e}");
+    assert!(e.to_string().contains("refused"), "{e}");
+    c.reset(&s, None, &[9, 10], &[], &mut obs).unwrap();
     c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs()).unwrap();
     assert_eq!(out.applied, vec![0.1, 0.1, 0.1, 0.1]);
 }
@@ -413,4 +416,154 @@ fn state_info_and_the_resolved_config_are_served() {
     assert!(e.to_string().contains("out of range"), "{e}");
     // the info is that of the reset, not of now
     assert_eq!(c.info(&s, Some(&[0])).unwrap()[0].as_ref().unwrap().start, i0.start);
+}
+
+/// The values of issue 11 (F2, F3, F9) over the wire: each is refused naming its field while
+/// another client steps on undisturbed, and the refusing client's session stays usable.
+#[test]
+fn extreme_values_are_refused_and_the_server_serves_on() {
+    let name = test_name("extreme");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut other = Client::connect(&name, T).unwrap();
+    let so = other.open(4, serde_json::Value::Null).unwrap();
+    let mut oo = vec![0.0; 4 * so.obs_dim];
+    other.reset(&so, None, &[1, 2, 3, 4], &[], &mut oo).unwrap();
+    let mut oout = Out::new(&so);
+    let mut step_other = || other.step(&so, &[0.2; 8], &[0; 4], oout.bufs()).unwrap();
+
+    let mut c = Client::connect(&name, T).unwrap();
+    let huge_bounds = serde_json::json!({"kind": "random_constant", "low": [-1e308, -1e308], "high": [1e308, 1e308]});
+    let sinus = |a: f64, f: f64| serde_json::json!({"kind": "sinusoids", "offset": [0, 0], "terms": [{"amplitude": [a, 0], "frequency_hz": f, "phase": 0}]});
+    for (cfg, field) in [
+        (serde_json::json!({"start_half_width": 1e308}), "start_half_width"),
+        (serde_json::json!({"goal_half_width": 1e308}), "goal_half_width"),
+        (serde_json::json!({"arena_radius": 1e308}), "arena_radius"),
+        (serde_json::json!({"disturbance": huge_bounds}), "low[0]"),
+        (serde_json::json!({"disturbance": sinus(1e308, 1.0)}), "amplitude"),
+        (serde_json::json!({"disturbance": sinus(0.1, 1e308)}), "frequency_hz"),
+    ] {
+        let e = c.open(2, cfg.clone()).unwrap_err();
+        assert_eq!(e.status(), Some(Status::BadOption), "{cfg}: {e}");
+        assert!(e.to_string().contains(field), "{cfg}: {e}");
+        step_other();
+    }
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    for (opt, field) in [
+        (serde_json::json!({"start": [1e308, 0, 0]}), "start x"),
+        (serde_json::json!({"disturbance": huge_bounds}), "low[0]"),
+        (serde_json::json!({"disturbance": sinus(1e308, 1.0)}), "amplitude"),
+        (serde_json::json!({"disturbance": sinus(0.1, 1e308)}), "frequency_hz"),
+    ] {
+        let e = c.reset(&s, None, &[0], std::slice::from_ref(&opt), &mut obs).unwrap_err();
+        assert_eq!(e.status(), Some(Status::BadOption), "{opt}: {e}");
+        assert!(e.to_string().contains(field), "{opt}: {e}");
+        step_other();
+    }
+    // 100k sinusoid terms (5 MB of JSON): refused by size as a config, by count as an option
+    let term = serde_json::json!({"amplitude": [0.01, 0.0], "frequency_hz": 0.5, "phase": 0.0});
+    let many = serde_json::json!({"kind": "sinusoids", "offset": [0, 0], "terms": vec![term; 100_000]});
+    let e = c.open(2, serde_json::json!({"disturbance": many})).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadRequest), "{e}");
+    assert!(e.to_string().contains("limit"), "{e}");
+    let e = c.reset(&s, None, &[0], &[serde_json::json!({"disturbance": many})], &mut obs).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("100000 sinusoid terms"), "{e}");
+    // the session is usable after a good reset, and the other client never noticed
+    c.reset(&s, None, &[0], &[], &mut obs).unwrap();
+    let mut out = Out::new(&s);
+    c.step(&s, &[0.1, 0.1], &[0], out.bufs()).unwrap();
+    step_other();
+    assert!(oout.obs.iter().all(|v| v.is_finite()));
+    drop((c, other));
+    let (st, err) = srv.terminate(T).unwrap();
+    assert!(st.success(), "exit {st}: {err}");
+}
+
+#[test]
+fn sigstop_sigcont_and_sigtstp_do_not_stop_the_server() {
+    let name = test_name("stopcont");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    let mut out = Out::new(&s);
+    // Ctrl-Z (TSTP), a stop and its continue (STOP, CONT: `kill -STOP`, then `fg`), a lone CONT
+    for sigs in [&["TSTP"][..], &["STOP", "CONT"], &["CONT"], &["TSTP", "CONT"]] {
+        for sig in sigs {
+            srv.signal(sig);
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        c.step(&s, &[0.1, 0.1], &[0], out.bufs()).unwrap_or_else(|e| panic!("after SIG{sigs:?}: {e}"));
+    }
+    drop(c);
+    let (st, err) = srv.terminate(T).unwrap();
+    assert!(st.success() && err.contains("shut down on a signal"), "exit {st}: {err}");
+    assert!(!err.contains("without clients"), "{err}");
+}
+
+#[test]
+fn idle_exit_comes_after_the_last_client_and_its_grace_period() {
+    let name = test_name("idle");
+    let mut srv = ServerProcess::start(&name, &["--idle-exit-s", "1"]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    // a connected client, even an idle one, keeps it running past the grace period
+    std::thread::sleep(Duration::from_millis(2500));
+    let mut out = Out::new(&s);
+    c.step(&s, &[0.1, 0.1], &[0], out.bufs()).unwrap();
+    assert!(srv.child.try_wait().unwrap().is_none());
+    drop(c);
+    let gone = std::time::Instant::now();
+    let st = loop {
+        if let Some(st) = srv.child.try_wait().unwrap() {
+            break st;
+        }
+        assert!(gone.elapsed() < Duration::from_secs(15), "the idle server did not exit");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(st.success(), "exit {st}");
+    assert!(gone.elapsed() >= Duration::from_millis(700), "exited {:?} after the last client", gone.elapsed());
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut srv.child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(err.contains("without clients"), "{err}");
+}
+
+#[test]
+fn a_stopped_server_times_connect_and_requests_out_naming_its_pid() {
+    use wmr_server::client::{ClientError, ConnectOptions};
+    let name = test_name("stalled");
+    let srv = ServerProcess::start(&name, &[]).unwrap();
+    let pid = srv.child.id();
+    let opts = ConnectOptions { request_timeout: Some(Duration::from_secs(1)), ..Default::default() };
+    let mut c = Client::connect_with(&name, opts).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let mut obs = vec![0.0; s.obs_dim];
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
+    srv.signal("STOP");
+    std::thread::sleep(Duration::from_millis(200));
+    let t0 = std::time::Instant::now();
+    let mut out = Out::new(&s);
+    let e = c.step(&s, &[0.1, 0.1], &[0], out.bufs()).unwrap_err();
+    assert!(matches!(e, ClientError::Timeout { .. }), "{e}");
+    assert!(e.to_string().contains(&format!("pid {pid}")) && e.to_string().contains(&name), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(6), "{:?}", t0.elapsed());
+    // a new client: the connect (hello included) is bounded by its timeout
+    let t0 = std::time::Instant::now();
+    let e = Client::connect(&name, Duration::from_secs(1)).unwrap_err();
+    assert!(matches!(e, ClientError::Timeout { .. }), "{e}");
+    assert!(e.to_string().contains(&format!("pid {pid}")), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(6), "{:?}", t0.elapsed());
+    // the wait hook runs in the connect too: it can end it at once
+    let hook: wmr_server::client::WaitHook = Box::new(|| Err("stop".into()));
+    let e = Client::connect_with_hook(&name, ConnectOptions::default(), Some(hook)).unwrap_err();
+    assert!(matches!(e, ClientError::Interrupted(_)), "{e}");
+    srv.signal("CONT");
+    drop(c);
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(1, serde_json::Value::Null).unwrap();
+    c.reset(&s, None, &[1], &[], &mut obs).unwrap();
 }
