@@ -55,13 +55,8 @@ def open_raw(n: int):
         return session, session.close
     launcher = getattr(wmr_gym, "_launcher", None)
     if launcher is not None and hasattr(launcher, "open_session"):
-        session, lease = launcher.open_session(None, n, "{}")
-
-        def close():
-            session.close()
-            launcher.release(lease)
-
-        return session, close
+        session = launcher.open_session(None, n, "{}")
+        return session, session.close
     session = _core.Session(_core.default_server_name(), n, "{}")
     return session, session.close
 

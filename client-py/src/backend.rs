@@ -11,6 +11,8 @@ pub enum Error {
     Unavailable(String),
     /// The server stopped answering.
     Died(String),
+    /// The server did not answer within the request timeout; the session is closed.
+    Timeout(String),
     /// A Python signal handler raised while waiting (the error is kept by the backend).
     Interrupted,
 }
@@ -55,6 +57,10 @@ pub trait Backend: Send {
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.
     fn close(&mut self);
+    /// Process id of the server, for a backend that has one.
+    fn server_pid(&self) -> Option<u32> {
+        None
+    }
     /// The Python exception raised by a signal handler during the last wait, if any.
     fn take_signal(&mut self) -> Option<pyo3::PyErr> {
         None

@@ -11,6 +11,7 @@ static WMR_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static REQUEST_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SERVER_UNAVAILABLE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SERVER_DIED: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static SERVER_TIMEOUT: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// Which wmr-gym exception to raise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -21,6 +22,8 @@ pub enum Kind {
     Unavailable,
     /// The server stopped answering.
     Died,
+    /// The server is alive but did not answer within the request timeout.
+    Timeout,
 }
 
 fn make(py: Python<'_>, name: &str, bases: &[Bound<'_, PyAny>], doc: &str) -> PyResult<Py<PyType>> {
@@ -58,10 +61,20 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
             "The server stopped answering within the session's timeout; the session is closed.",
         )
     })?;
+    let d = died.bind(py).clone().into_any();
+    let timeout = SERVER_TIMEOUT.get_or_try_init(py, || {
+        make(
+            py,
+            "ServerTimeout",
+            &[d, py.get_type::<pyo3::exceptions::PyTimeoutError>().into_any()],
+            "The server is alive but did not answer within the request timeout (stopped with SIGSTOP or Ctrl-Z, or overloaded); the message names it and its pid. The session is closed, as for ServerDied.",
+        )
+    })?;
     m.add("WmrError", base.bind(py))?;
     m.add("RequestError", req.bind(py))?;
     m.add("ServerUnavailable", una.bind(py))?;
     m.add("ServerDied", died.bind(py))?;
+    m.add("ServerTimeout", timeout.bind(py))?;
     Ok(())
 }
 
@@ -71,6 +84,7 @@ pub fn err(kind: Kind, msg: impl Into<String>) -> PyErr {
         Kind::Request => &REQUEST_ERROR,
         Kind::Unavailable => &SERVER_UNAVAILABLE,
         Kind::Died => &SERVER_DIED,
+        Kind::Timeout => &SERVER_TIMEOUT,
     };
     let msg = msg.into();
     Python::attach(|py| match cell.get(py) {

@@ -2,17 +2,19 @@
 //! server crate's own client (`wmr_server::client`) and wire types (nothing re-declared here).
 //!
 //! Waiting: every call runs with the GIL released (see `session.rs`); the client spins briefly,
-//! then blocks in 20 ms slices, calling the wait hook installed here between slices. The hook
-//! re-takes the GIL and runs `Python::check_signals`, so Ctrl-C (or any signal handler that
-//! raises) aborts the wait: the handler's exception is kept and re-raised by the session. The
-//! client checks the server's liveness every 200 ms while waiting, so a server that died is
-//! reported as `ServerDied` within ~0.25 s.
+//! then blocks in 20 ms slices, calling the wait hook installed here between slices (from the
+//! connect on). The hook re-takes the GIL and runs `Python::check_signals`, so Ctrl-C (or any
+//! signal handler that raises) aborts the wait: the handler's exception is kept and re-raised
+//! by the session. The client checks the server's liveness every 200 ms while waiting, so a
+//! server that died is reported as `ServerDied` within ~0.25 s; one that is alive but silent
+//! (SIGSTOP) as `ServerTimeout` after the request timeout, naming its pid, and in the connect
+//! as `ServerUnavailable` within `timeout_s`.
 
 use crate::backend::{Backend, Error, StepOut};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use wmr_server::client::{Client, ClientError, SessionInfo, StepBuffers};
+use wmr_server::client::{Client, ClientError, ConnectOptions, SessionInfo, StepBuffers, WaitHook};
 use wmr_server::wire::Status;
 
 pub use wmr_server::wire::PROTOCOL_VERSION;
@@ -39,42 +41,58 @@ fn map(e: ClientError) -> Error {
         ClientError::Server { .. } => Error::Request(e.to_string()),
         ClientError::NoServer { .. } => Error::Unavailable(e.to_string()),
         ClientError::Interrupted(_) => Error::Interrupted,
-        ClientError::ServerGone(_)
-        | ClientError::Timeout { .. }
-        | ClientError::Transport(_)
-        | ClientError::Protocol(_) => Error::Died(e.to_string()),
+        ClientError::Timeout { .. } => Error::Timeout(e.to_string()),
+        ClientError::ServerGone(_) | ClientError::Transport(_) | ClientError::Protocol(_) => Error::Died(e.to_string()),
     }
 }
 
 /// Opens a session of `num_envs` envs on server `name`, waiting up to `timeout_s` for the
-/// server to appear. `config_json` is a `TaskConfig` JSON object (unknown keys are refused by
-/// name by the server).
-pub fn open(name: &str, num_envs: usize, config_json: &str, timeout_s: f64) -> Result<Box<dyn Backend>, Error> {
-    let config: serde_json::Value =
-        serde_json::from_str(config_json).map_err(|e| Error::Request(format!("invalid task config JSON: {e}")))?;
+/// server to appear and answer the hello; later requests wait up to `request_timeout_s`.
+/// `config_json` is a `TaskConfig` JSON object (unknown keys are refused by name by the
+/// server). A failure comes with the exception a signal handler raised while it waited, if any.
+pub fn open(
+    name: &str,
+    num_envs: usize,
+    config_json: &str,
+    timeout_s: f64,
+    request_timeout_s: f64,
+) -> Result<Box<dyn Backend>, (Error, Option<PyErr>)> {
+    let config: serde_json::Value = serde_json::from_str(config_json)
+        .map_err(|e| (Error::Request(format!("invalid task config JSON: {e}")), None))?;
     crate::signals::keep_host_handlers();
-    let mut client = Client::connect(name, Duration::from_secs_f64(timeout_s)).map_err(|e| match e {
-        // nothing was opened yet: whatever went wrong, there is no usable server on the name
-        ClientError::Transport(_)
-        | ClientError::Protocol(_)
-        | ClientError::ServerGone(_)
-        | ClientError::Timeout { .. } => {
-            Error::Unavailable(format!("cannot connect to the wmr-gym server '{name}': {e}"))
-        }
-        e => map(e),
-    })?;
     let signal = Arc::new(Mutex::new(None));
     let slot = signal.clone();
-    client.set_wait_hook(Some(Box::new(move || {
+    let hook: WaitHook = Box::new(move || {
         Python::attach(|py| py.check_signals()).map_err(|e| {
             let m = e.to_string();
             *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
             m
         })
-    })));
-    let session = client.open(num_envs, config).map_err(map)?;
-    let spec = client.spec(&session).map_err(map)?;
-    let spec = serde_json::to_string(&spec).map_err(|e| Error::Died(format!("cannot encode the spec: {e}")))?;
+    });
+    let take = |e: Error| {
+        let sig = if e == Error::Interrupted { signal.lock().unwrap_or_else(|p| p.into_inner()).take() } else { None };
+        (e, sig)
+    };
+    let opts = ConnectOptions {
+        connect_timeout: Duration::from_secs_f64(timeout_s),
+        request_timeout: Some(Duration::from_secs_f64(request_timeout_s)),
+        ..ConnectOptions::default()
+    };
+    let mut client = Client::connect_with_hook(name, opts, Some(hook)).map_err(|e| {
+        take(match e {
+            // nothing was opened yet: whatever went wrong, there is no usable server on the name
+            ClientError::Transport(_)
+            | ClientError::Protocol(_)
+            | ClientError::ServerGone(_)
+            | ClientError::Timeout { .. } => {
+                Error::Unavailable(format!("cannot connect to the wmr-gym server '{name}': {e}"))
+            }
+            e => map(e),
+        })
+    })?;
+    let session = client.open(num_envs, config).map_err(|e| take(map(e)))?;
+    let spec = client.spec(&session).map_err(|e| take(map(e)))?;
+    let spec = serde_json::to_string(&spec).map_err(|e| (Error::Died(format!("cannot encode the spec: {e}")), None))?;
     Ok(Box::new(Remote {
         client,
         session: Some(session),
@@ -92,10 +110,13 @@ impl Remote {
         self.session.ok_or_else(|| Error::Request("the session is closed".into()))
     }
 
-    /// Maps an error and remembers a dead server.
+    /// Maps an error and remembers a dead server, or a session the server closed.
     fn fail(&mut self, e: ClientError) -> Error {
+        if e.status() == Some(Status::SessionClosed) {
+            self.session = None;
+        }
         let e = map(e);
-        if matches!(e, Error::Died(_)) {
+        if matches!(e, Error::Died(_) | Error::Timeout(_)) {
             self.dead = true;
         }
         e
@@ -190,6 +211,9 @@ impl Backend for Remote {
                 let _ = self.client.close(s);
             }
         }
+    }
+    fn server_pid(&self) -> Option<u32> {
+        Some(self.client.server_pid())
     }
     fn take_signal(&mut self) -> Option<PyErr> {
         self.signal.lock().unwrap_or_else(|p| p.into_inner()).take()

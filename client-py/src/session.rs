@@ -18,6 +18,7 @@ fn to_py(e: Error) -> PyErr {
         Error::Request(m) => err(Kind::Request, m),
         Error::Unavailable(m) => err(Kind::Unavailable, m),
         Error::Died(m) => err(Kind::Died, m),
+        Error::Timeout(m) => err(Kind::Timeout, m),
         Error::Interrupted => pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"),
     }
 }
@@ -39,7 +40,7 @@ fn without_gil<T: Send>(
         match r {
             Ok(v) => Ok(v),
             Err(Error::Interrupted) => Err((Error::Interrupted, b.take_signal())),
-            Err(e @ Error::Died(_)) => {
+            Err(e @ (Error::Died(_) | Error::Timeout(_))) => {
                 if let Some(mut b) = guard.take() {
                     b.close();
                 }
@@ -140,18 +141,38 @@ impl Session {
 
 #[pymethods]
 impl Session {
-    /// Opens a session of `num_envs` environments on the server `name`.
+    /// Opens a session of `num_envs` environments on the server `name`: finding the server,
+    /// connecting and the hello take at most `timeout_s`, every later request at most
+    /// `request_timeout_s` (then `ServerTimeout`).
     #[new]
-    #[pyo3(signature = (name, num_envs, config_json = "{}", timeout_s = 1.0))]
-    fn new(py: Python<'_>, name: &str, num_envs: usize, config_json: &str, timeout_s: f64) -> PyResult<Self> {
+    #[pyo3(signature = (name, num_envs, config_json = "{}", timeout_s = 1.0, request_timeout_s = 10.0))]
+    fn new(
+        py: Python<'_>,
+        name: &str,
+        num_envs: usize,
+        config_json: &str,
+        timeout_s: f64,
+        request_timeout_s: f64,
+    ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(request("num_envs must be >= 1"));
         }
-        if !(timeout_s.is_finite() && timeout_s > 0.0) {
-            return Err(request("timeout_s must be finite and > 0"));
+        if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 1e6) {
+            return Err(request(format!("timeout_s must be in (0, 1e6] seconds, got {timeout_s}")));
         }
-        let b = py.detach(|| crate::remote::open(name, num_envs, config_json, timeout_s)).map_err(to_py)?;
+        if !(request_timeout_s.is_finite() && request_timeout_s > 0.0 && request_timeout_s <= 1e6) {
+            return Err(request(format!("request_timeout_s must be in (0, 1e6] seconds, got {request_timeout_s}")));
+        }
+        let b = py
+            .detach(|| crate::remote::open(name, num_envs, config_json, timeout_s, request_timeout_s))
+            .map_err(|(e, sig)| sig.unwrap_or_else(|| to_py(e)))?;
         Ok(Self::from_backend(b, "server"))
+    }
+
+    /// Process id of the server this session runs on (None for the local backend).
+    #[getter]
+    fn server_pid(&self) -> Option<u32> {
+        self.backend.lock().ok().and_then(|g| g.as_ref().and_then(|b| b.server_pid()))
     }
 
     /// An in-process session: the same task stepped in this process without a server.

@@ -1,7 +1,9 @@
-"""The server backend's lifecycle and faults: a server started on first use and stopped with its
-last env, attaching to a server started by hand, a killed server reported within 1 s and
-replaced by the next env, a client unaffected by another's errors, Ctrl-C during a wait, and
-the in-process ``serve`` shutting down on SIGTERM/SIGINT and when its parent dies.
+"""The server backend's lifecycle and faults: a shared server started on first use that serves
+every process, outlives its starter and exits after its idle grace period, attaching to a
+server started by hand (which runs until stopped, whatever SIGSTOP/SIGCONT/SIGTSTP), a killed
+server reported within 1 s and replaced by the next env, a stopped server reported within the
+connect and request timeouts, a client unaffected by another's errors, Ctrl-C during a wait,
+and the in-process ``serve`` shutting down on SIGTERM/SIGINT.
 
 Tests that kill or freeze a server use a private server name so other tests never see it."""
 
@@ -15,6 +17,7 @@ import textwrap
 import threading
 import time
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -66,15 +69,17 @@ def _finish(proc: subprocess.Popen[str], sig: int) -> tuple[int, str]:
     return proc.returncode, err
 
 
-def test_server_is_the_default_started_once_and_stopped_with_the_last_env() -> None:
+def test_server_is_the_default_started_once_and_exits_after_its_grace_period(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv(_launcher.GRACE_ENV, "2")
     name = _private("refcount")
     a = wmr_gym.PoseRegulationEnv(server_name=name)
     b = wmr_gym.PoseRegulationEnv(server_name=name)
     pid = _launcher.spawned_pid(name)
     try:
         assert a._session._native.backend_name == "server"
-        assert pid is not None
-        assert _launcher.spawned_pid(name) == pid  # one server for both
+        assert pid is not None and a._session.server_pid == pid == b._session.server_pid
         a.reset(seed=0)
         b.reset(seed=0)
         a.close()
@@ -82,7 +87,66 @@ def test_server_is_the_default_started_once_and_stopped_with_the_last_env() -> N
     finally:
         a.close()
         b.close()
-    assert _gone(pid) and _launcher.spawned_pid(name) is None
+    closed = time.monotonic()
+    assert not _gone(pid), "the server exited at once instead of after its grace period"
+    assert _wait_gone(pid, 2.0 + 15.0), "the idle server never exited"
+    assert time.monotonic() - closed >= 1.0
+    assert _launcher.spawned_pid(name) is None
+
+
+#: Process A of the shared-server test: opens an env on a name (starting the server), prints
+#: the server's pid, steps until told to stop on stdin, then exits (or is killed).
+_STARTER = """
+import sys, wmr_gym
+import numpy as np
+from wmr_gym import _launcher
+env = wmr_gym.PoseRegulationEnv(server_name=sys.argv[1])
+env.reset(seed=0)
+env.step(np.zeros(2, dtype=np.float32))
+print(_launcher.spawned_pid(sys.argv[1]), flush=True)
+sys.stdin.readline()
+"""
+
+
+@pytest.mark.parametrize("how", ["exit", "kill"])
+def test_a_started_server_outlives_its_starter_while_others_are_attached(how: str) -> None:
+    name = _private(f"shared-{how}")
+    env = dict(os.environ, **{_launcher.GRACE_ENV: "2"})
+    a = subprocess.Popen(
+        [sys.executable, "-c", _STARTER, name],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    assert a.stdin is not None and a.stdout is not None
+    pid = int(a.stdout.readline())
+    b = wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False)
+    try:
+        assert b._session.server_pid == pid
+        b.reset(seed=1)
+        b.step(ZERO)
+        if how == "exit":
+            a.stdin.close()
+        else:
+            a.kill()
+        assert a.wait(30) is not None
+        a.stdout.close()
+        if how == "kill":
+            a.stdin.close()
+        # B keeps stepping well past the grace period: A's end did not take the server down
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 3.0:
+            obs, _, terminated, truncated, _ = b.step(ZERO)
+            assert b.observation_space.contains(obs)
+            if terminated or truncated:
+                b.reset()
+            time.sleep(0.01)
+        assert not _gone(pid)
+    finally:
+        b.close()
+    assert not _gone(pid), "the server exited at once instead of after its grace period"
+    assert _wait_gone(pid, 2.0 + 15.0), "the server outlived its grace period without clients"
 
 
 def test_attaches_to_a_server_started_by_hand_and_leaves_it_running() -> None:
@@ -120,42 +184,126 @@ def test_run_server_cli_exit_codes() -> None:
     )
     assert ok.returncode == 0 and b"wmr-server" in ok.stdout
     assert bad.returncode == 2 and b"nope" in bad.stderr
+    # the package installs the `wmr-server` command the error messages tell users to run
+    script = os.path.join(os.path.dirname(sys.executable), "wmr-server")
+    assert os.access(script, os.X_OK), f"no {script}"
+    cmd = subprocess.run([script, "serve", "--help"], capture_output=True)
+    assert cmd.returncode == 0 and b"--idle-exit-s" in cmd.stdout, cmd
     assert name.returncode == 2 and b"bad/name" in name.stderr
 
 
-def test_started_server_exits_when_its_parent_is_killed() -> None:
+def test_a_started_server_nobody_uses_exits_after_its_grace_period() -> None:
+    # the starter is killed before it could close anything, let alone stop the server
+    name = _private("orphan")
     script = textwrap.dedent(
         f"""
         import sys, time, wmr_gym
         from wmr_gym import _launcher
-        env = wmr_gym.PoseRegulationEnv(server_name={_private('orphan')!r})
+        env = wmr_gym.PoseRegulationEnv(server_name={name!r})
         env.reset(seed=0)
-        print(_launcher.spawned_pid({_private('orphan')!r}), flush=True)
+        print(_launcher.spawned_pid({name!r}), flush=True)
         time.sleep(60)
         """
     )
-    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    env = dict(os.environ, **{_launcher.GRACE_ENV: "1"})
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
     assert parent.stdout is not None
     pid = int(parent.stdout.readline())
     parent.kill()
     parent.wait()
     parent.stdout.close()
-    assert _wait_gone(pid), f"server {pid} outlived its killed parent"
+    assert _wait_gone(pid, 1.0 + 15.0), f"server {pid} outlived its grace period"
 
 
-def test_started_server_stops_at_interpreter_exit_without_close() -> None:
+def test_a_started_server_outlives_the_interpreter_then_exits_after_its_grace_period() -> None:
+    name = _private("atexit")
     script = textwrap.dedent(
         f"""
         import wmr_gym
         from wmr_gym import _launcher
-        env = wmr_gym.PoseRegulationEnv(server_name={_private('atexit')!r})
+        env = wmr_gym.PoseRegulationEnv(server_name={name!r})
         env.reset(seed=0)
-        print(_launcher.spawned_pid({_private('atexit')!r}), flush=True)
+        print(_launcher.spawned_pid({name!r}), flush=True)
         """
     )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    env = dict(os.environ, **{_launcher.GRACE_ENV: "3"})
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, env=env)
     assert out.returncode == 0, out.stderr
-    assert _gone(int(out.stdout)), "the server outlived the interpreter"
+    pid = int(out.stdout)
+    assert not _gone(pid), "the server did not outlive the interpreter that started it"
+    # another process can attach to it meanwhile
+    env2 = wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False)
+    try:
+        env2.reset(seed=0)
+        env2.step(ZERO)
+    finally:
+        env2.close()
+    assert _wait_gone(pid, 3.0 + 15.0), "the server outlived its grace period"
+
+
+def test_a_server_started_by_hand_ignores_stop_cont_and_tstp() -> None:
+    name = _private("stopcont")
+    proc = _serve(name)
+    try:
+        env = wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False)
+        env.reset(seed=0)
+        for sigs in ((signal.SIGTSTP,), (signal.SIGSTOP, signal.SIGCONT), (signal.SIGCONT,)):
+            for sig in sigs:
+                proc.send_signal(sig)
+                time.sleep(0.2)
+            env.step(ZERO)
+        env.close()
+        time.sleep(0.5)
+        assert proc.poll() is None, "the server stopped on a job-control signal"
+    finally:
+        code, err = _finish(proc, signal.SIGTERM)
+    assert code == 0 and "shut down on a signal" in err, (code, err)
+
+
+def _wait_stopped(pid: int) -> None:
+    """Waits until every thread of `pid` is stopped (kill() returns before the stop)."""
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
+        states = []
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            try:
+                with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                    states.append(f.read().rsplit(")", 1)[1].split()[0])
+            except FileNotFoundError:
+                pass
+        if states and all(st in ("T", "t") for st in states):
+            return
+        time.sleep(0.01)
+    raise AssertionError("the server did not stop")
+
+
+def test_a_stopped_server_makes_make_and_step_raise_within_their_timeouts() -> None:
+    name = _private("stalled")
+    proc = _serve(name)
+    env = None
+    try:
+        env = gym.make("WMR/PoseRegulation-v0", server_name=name, request_timeout_s=2.0)
+        env.reset(seed=0)
+        proc.send_signal(signal.SIGSTOP)
+        _wait_stopped(proc.pid)
+        t0 = time.monotonic()
+        with pytest.raises(wmr_gym.ServerTimeout, match=f"pid {proc.pid}") as e:
+            env.step(ZERO)
+        assert time.monotonic() - t0 < 2.0 + 5.0
+        assert name in str(e.value) and isinstance(e.value, TimeoutError)
+        with pytest.raises(wmr_gym.RequestError, match="closed"):
+            env.step(ZERO)
+        # a new env on the stopped server: bounded by timeout_s (plus a server start attempt)
+        for spawn in (False, True):
+            t0 = time.monotonic()
+            with pytest.raises(wmr_gym.ServerUnavailable, match=f"pid {proc.pid}"):
+                gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=spawn, timeout_s=1.0)
+            assert time.monotonic() - t0 < 1.0 + 10.0, spawn
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        if env is not None:
+            env.close()
+        _finish(proc, signal.SIGTERM)
 
 
 def test_killed_server_raises_within_1s_and_a_fresh_env_starts_a_new_one() -> None:

@@ -14,15 +14,22 @@ Quick start::
     from wmr_gym.sb3 import SB3VecEnv                          # Stable-Baselines3 VecEnv
     from wmr_gym.baselines import PI, STC                      # the paper's controllers
 
-A server is started on first use (and stopped when the last env closes) unless one already
-answers on the name; see :mod:`wmr_gym._launcher`.
+A shared server is started on first use unless one already answers on the name; it exits by
+itself once no client has been connected for its idle grace period; see :mod:`wmr_gym._launcher`.
 """
 
 from __future__ import annotations
 
 from . import _core
 from .env import PoseRegulationEnv
-from .errors import RequestError, ServerDied, ServerError, ServerUnavailable, WmrError
+from .errors import (
+    RequestError,
+    ServerDied,
+    ServerError,
+    ServerTimeout,
+    ServerUnavailable,
+    WmrError,
+)
 from .modes import BaselineAction, Mode
 from .registration import ENV_ID, GOAL_ENV_ID, PAPER_CASES, paper_id, register_all
 from .vector import PoseRegulationVectorEnv
@@ -40,6 +47,7 @@ __all__ = [
     "WmrError",
     "RequestError",
     "ServerDied",
+    "ServerTimeout",
     "ServerError",
     "ServerUnavailable",
     "ENV_ID",

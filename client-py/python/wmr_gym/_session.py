@@ -1,10 +1,10 @@
 """One open session of K environments on a server, shared by the single, vector and SB3 envs.
 
-It owns the native :class:`wmr_gym._core.Session`, the server lease from
-:mod:`wmr_gym._launcher`, the parsed space spec, and the input checks that turn bad actions
-into exceptions naming the problem before anything is sent. ``close()`` is idempotent and is
-also registered with :func:`weakref.finalize`, so a session forgotten by its owner still
-closes (and its server stops) at garbage collection or interpreter exit.
+It owns the native :class:`wmr_gym._core.Session`, the parsed space spec, and the input checks
+that turn bad actions into exceptions naming the problem before anything is sent. ``close()``
+is idempotent and is also registered with :func:`weakref.finalize`, so a session forgotten by
+its owner still closes at garbage collection or interpreter exit (a server the client started
+then exits by itself after its idle grace period, see :mod:`wmr_gym._launcher`).
 """
 
 from __future__ import annotations
@@ -20,19 +20,19 @@ from . import _core, _launcher
 from .errors import RequestError
 
 
-def _close(session: _core.Session, lease: _launcher._Spawned | None) -> None:
-    """Closes the native session, then drops its server lease (in that order)."""
-    try:
-        session.close()
-    finally:
-        _launcher.release(lease)
+def _close(session: _core.Session) -> None:
+    """Closes the native session."""
+    session.close()
 
 
 class Session:
     """K environments served together; every call is one round trip for the whole batch.
 
     ``backend="server"`` (the default) talks to a wmr-gym server over shared memory, starting
-    one if none answers on `server_name` and stopping it when its last session closes.
+    a shared one if none answers on `server_name` (it exits by itself once no client has been
+    connected for its idle grace period). `timeout_s` bounds the connect (finding the server
+    and the hello), `request_timeout_s` every later request (default 10 s, see
+    :func:`wmr_gym._launcher.resolve_request_timeout`); past it, ``ServerTimeout``.
     ``backend="local"`` is an explicit opt-in that steps the same Rust task inside this
     process, without a server: a debugging aid and a way to measure what the transport costs,
     not the way the package is meant to be used.
@@ -46,22 +46,27 @@ class Session:
         server_name: str | None = None,
         spawn_server: bool = True,
         timeout_s: float = 1.0,
+        request_timeout_s: float | None = None,
         backend: str = "server",
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
         self.num_envs = int(num_envs)
         config_json = json.dumps(config or {})
-        lease: _launcher._Spawned | None = None
         if backend == "server":
-            self._native, lease = _launcher.open_session(
-                server_name, self.num_envs, config_json, timeout_s=timeout_s, spawn=spawn_server
+            self._native = _launcher.open_session(
+                server_name,
+                self.num_envs,
+                config_json,
+                timeout_s=timeout_s,
+                request_timeout_s=request_timeout_s,
+                spawn=spawn_server,
             )
         elif backend == "local":
             self._native = _core.Session.local(self.num_envs, config_json)
         else:
             raise ValueError(f"backend must be 'server' or 'local', got {backend!r}")
-        self._finalizer = weakref.finalize(self, _close, self._native, lease)
+        self._finalizer = weakref.finalize(self, _close, self._native)
         self.spec: dict[str, Any] = json.loads(self._native.spec_json)
         self.obs_dim = int(self._native.obs_dim)
         self._modes = np.zeros(self.num_envs, dtype=np.uint8)
@@ -78,8 +83,14 @@ class Session:
         """True once :meth:`close` ran."""
         return not self._finalizer.alive
 
+    @property
+    def server_pid(self) -> int | None:
+        """Process id of the server the session runs on (None for the local backend or once
+        closed)."""
+        return self._native.server_pid
+
     def close(self) -> None:
-        """Closes the session and releases its server; safe to call more than once."""
+        """Closes the session and frees its slots on the server; safe to call more than once."""
         self._finalizer()
 
     def reset(

@@ -104,16 +104,23 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Arguments
     ``gym.make("WMR/PoseRegulation-v0", render_mode=None, server_name=None, spawn_server=True,
-    backend="server", timeout_s=1.0, reset_options=None, **config)`` where `config` is the
+    backend="server", timeout_s=1.0, request_timeout_s=None, reset_options=None, **config)``
+    where `config` is the
     session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
     ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
     ``reference``, ``include_reference``, ``reward``, ``success``, ``residual``,
     ``residual_scale``) and `reset_options` are merged under the
     options of every reset. The env runs on a wmr-gym server (`server_name`, default the
-    per-user name): one that answers there is attached to, else (with `spawn_server`) one is
-    started for this process and stopped when its last env closes. ``backend="local"`` instead
-    steps the same Rust task in this process, an explicit opt-in for debugging and for
-    measuring the transport; `timeout_s` bounds the wait for a server to appear.
+    per-user name): one that answers there is attached to, else (with `spawn_server`) a shared
+    one is started, which serves every process that attaches and exits by itself once no
+    client has been connected for its idle grace period (30 s, ``$WMR_GYM_SERVER_GRACE_S``).
+    ``backend="local"`` instead steps the same Rust task in this process, an explicit opt-in
+    for debugging and for measuring the transport. `timeout_s` bounds the connect (finding the
+    server and its hello: ``ServerUnavailable`` past it), `request_timeout_s` every later
+    request (default 10 s or ``$WMR_GYM_REQUEST_TIMEOUT_S``: ``ServerTimeout`` past it, naming
+    the server and its pid). Every number of the config and of the reset options has a physical
+    range (``envs/src/limits.rs``); a value outside it is refused by name. A refused reset
+    leaves the env needing a reset: ``step`` then says so.
 
     ## Version History
     * v0: initial release; the reward is potential-based shaping with a success bonus, the
@@ -131,6 +138,7 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         spawn_server: bool = True,
         backend: str = "server",
         timeout_s: float = 1.0,
+        request_timeout_s: float | None = None,
         reset_options: dict[str, Any] | None = None,
         **config: Any,
     ) -> None:
@@ -146,6 +154,7 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             server_name=server_name,
             spawn_server=spawn_server,
             timeout_s=timeout_s,
+            request_timeout_s=request_timeout_s,
             backend=backend,
         )
         self.task_spec: dict[str, Any] = self._session.spec
@@ -154,6 +163,8 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._default_options = dict(reset_options or {})
         self._renderer: Any = None
         self._done = True
+        #: Why the env needs a reset before the next step, when its last reset was refused.
+        self._refused: str | None = None
         self._reset_info: dict[str, Any] = {}
         self._agent = np.zeros(1, dtype=np.uint8)  # step mode of the agent's own actions
 
@@ -169,11 +180,18 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         super().reset(seed=seed)
         merged = {**self._default_options, **(options or {})}
         server_seed = int(self.np_random.integers(0, _U63))
-        obs, infos = self._session.reset(
-            np.zeros(1, dtype=np.uint32),
-            np.array([server_seed], dtype=np.uint64),
-            [merged or None],
-        )
+        # a refused reset ends the old episode too: the next step must follow a good reset
+        self._done = True
+        try:
+            obs, infos = self._session.reset(
+                np.zeros(1, dtype=np.uint32),
+                np.array([server_seed], dtype=np.uint64),
+                [merged or None],
+            )
+        except RequestError as e:
+            self._refused = str(e)
+            raise
+        self._refused = None
         self._done = False
         self._reset_info = infos[0]
         if self._renderer is not None:
@@ -187,6 +205,10 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
         """Applies `action` (or the baseline it stands for) over one control period."""
         if self._done:
+            if self._refused is not None:
+                raise RequestError(
+                    f"step after a refused reset ({self._refused}): call reset() with valid options"
+                )
             raise RequestError("step after the episode ended (or before reset): call reset()")
         if type(action) is np.ndarray and action.dtype is _F32 and action.shape == (2,):
             # the common case, kept lean: one native call returning what step returns;
@@ -242,7 +264,8 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return self._renderer.draw()
 
     def close(self) -> None:
-        """Closes the session (and the server it started when it is the last user); idempotent."""
+        """Closes the session; idempotent. A server the env started exits by itself after its
+        idle grace period once no client is left."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -1,15 +1,22 @@
-"""Run the wmr-gym simulation server inside this Python process: ``python -m wmr_gym.server``.
+"""Run the wmr-gym simulation server inside this Python process: ``python -m wmr_gym.server``,
+also installed as the ``wmr-server`` command.
 
 The package ships the server's Rust code inside its native module, so a client that finds no
 server on its name can start one with the same interpreter and no separate install step
 (see :mod:`wmr_gym._launcher`). The arguments are those of ``wmr-server``, e.g.
-``python -m wmr_gym.server serve --name NAME``; ``--help`` lists them.
+``wmr-server serve --name NAME``; ``--help`` lists them. A server started by hand runs until
+SIGINT or SIGTERM (SIGSTOP, SIGCONT and SIGTSTP do not stop it); ``serve --idle-exit-s S``
+makes it exit once no client has been connected for S seconds.
 
 Two extra options belong to this wrapper, not to the server, and must come first:
 
+``--detach``
+    Run the server in a grandchild process and return at once in the child: the server is then
+    re-parented to init, so it outlives whoever started it and leaves no zombie behind. It
+    prints ``pid PID`` on stdout before its ``ready`` line and ignores SIGHUP (a closing
+    terminal). What the client's auto-start uses, with ``--idle-exit-s``.
 ``--parent-pid PID``
-    Stop the server (SIGTERM to itself) when process PID is gone, so a server started for a
-    client does not outlive a client that was killed before it could stop it.
+    Stop the server (SIGTERM to itself) when process PID is gone.
 """
 
 from __future__ import annotations
@@ -43,6 +50,15 @@ def _watch_parent(pid: int) -> None:
     os.kill(os.getpid(), signal.SIGTERM)
 
 
+def _detach() -> None:
+    """Forks; the parent exits at once, the child goes on as the server (see the module docs)."""
+    sys.stdout.flush()
+    if os.fork() > 0:
+        os._exit(0)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    print(f"pid {os.getpid()}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: strips the wrapper's options, then runs ``wmr-server`` with the rest.
 
@@ -51,9 +67,17 @@ def main(argv: list[str] | None = None) -> int:
     them rather than Python's handler, which only runs between bytecodes.
     """
     args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) >= 2 and args[0] == "--parent-pid":
-        parent = int(args[1])
-        args = args[2:]
+    parent = None
+    while args and args[0] in ("--detach", "--parent-pid"):
+        if args[0] == "--detach":
+            _detach()
+            args = args[1:]
+        elif len(args) >= 2:
+            parent = int(args[1])
+            args = args[2:]
+        else:
+            break
+    if parent is not None:
         threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -40,6 +40,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         spawn_server: bool = True,
         backend: str = "server",
         timeout_s: float = 1.0,
+        request_timeout_s: float | None = None,
         reset_options: dict[str, Any] | None = None,
         render_mode: str | None = None,
         **config: Any,
@@ -52,6 +53,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
             server_name=server_name,
             spawn_server=spawn_server,
             timeout_s=timeout_s,
+            request_timeout_s=request_timeout_s,
             backend=backend,
         )
         self.num_envs = self._session.num_envs
@@ -133,5 +135,5 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         return self._session.metrics(index)
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Closes the session (and the server it started when it is the last user)."""
+        """Closes the session (a server it started exits after its idle grace period)."""
         self._session.close()
