@@ -65,3 +65,23 @@ def test_render_rgb_array(backend: str) -> None:
         assert img.std() > 5  # something was drawn
     finally:
         env.close()
+
+
+def test_baseline_actions_fail_clearly_in_other_envs() -> None:
+    import gymnasium as gym
+
+    from wmr_gym.baselines import STC
+
+    action, _ = STC().predict(np.zeros(13, dtype=np.float32))
+    with pytest.raises(TypeError, match="STC baseline action"):
+        np.clip(action, -1.0, 1.0)
+    with pytest.raises(TypeError, match="only drives wmr-gym envs"):
+        _ = action * 2.0
+    assert "STC" in repr(action)
+    other = gym.make("Pendulum-v1")
+    try:
+        other.reset(seed=0)
+        with pytest.raises(TypeError, match="baseline action"):
+            other.step(action[:1])
+    finally:
+        other.close()

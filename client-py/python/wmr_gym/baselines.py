@@ -5,6 +5,8 @@ model: ``action, state = policy.predict(obs)``. The controller itself runs insid
 with its internal state and the reference planned at reset; ``predict`` only returns a
 :class:`~wmr_gym.modes.BaselineAction` telling the env to apply it. Use them with wmr-gym
 envs (single, vector or SB3 VecEnv); the command applied is in ``info["applied_action"]``.
+Other envs cannot use them: any NumPy operation on the action (``np.clip``, arithmetic) raises
+``TypeError`` saying so (see :mod:`wmr_gym.modes`).
 """
 
 from __future__ import annotations

@@ -4,8 +4,13 @@ A baseline (:mod:`wmr_gym.baselines`) does not compute actions in Python: its ``
 returns a :class:`BaselineAction`, a NaN-filled action array that carries the
 :class:`Mode` to use. Every wmr-gym env recognises it and asks the server to apply PI or STC
 (with their internal state, on the reference planned at reset) instead of the action; the
-command actually applied comes back in ``info["applied_action"]``. Any other env sees NaN
-actions and rejects them, so a baseline can never silently act as a zero action.
+command actually applied comes back in ``info["applied_action"]``.
+
+In any other env it fails clearly instead of acting: every NumPy operation on it (``np.clip``,
+arithmetic, comparisons, as envs apply to their actions) raises ``TypeError`` naming the
+baseline. Code that first copies it into a plain array (``np.array(a)``, ``np.asarray(a,
+dtype)``) gets NaNs, which a checking env rejects and others propagate: pass a baseline's
+action to wmr-gym envs only.
 """
 
 from __future__ import annotations
@@ -41,6 +46,26 @@ class BaselineAction(np.ndarray):
     def __array_finalize__(self, obj: Any) -> None:
         """Keeps the mode on views and slices (numpy calls this on every derived array)."""
         self.mode = getattr(obj, "mode", Mode.AGENT)
+
+    def _refuse(self, what: str) -> TypeError:
+        return TypeError(
+            f"a wmr-gym {self.mode.name} baseline action is not a number array (np.{what} was "
+            "applied to it): it only drives wmr-gym envs, whose server runs the controller"
+        )
+
+    def __array_ufunc__(self, ufunc: Any, method: str, *inputs: Any, **kwargs: Any) -> Any:
+        """Refuses every NumPy ufunc: the array stands for a controller the wmr-gym server
+        runs, not for numbers another env could apply."""
+        raise self._refuse(ufunc.__name__)
+
+    def __array_function__(self, func: Any, types: Any, args: Any, kwargs: Any) -> Any:
+        """Refuses every NumPy function (``np.clip`` and the like), as :meth:`__array_ufunc__`."""
+        raise self._refuse(func.__name__)
+
+    def __repr__(self) -> str:
+        return f"BaselineAction(mode={self.mode.name}, shape={self.shape})"
+
+    __str__ = __repr__
 
 
 def split(actions: Any, k: int) -> tuple[Any, NDArray[np.uint8]]:
