@@ -410,6 +410,15 @@ try:
     print("the step returned: no KeyboardInterrupt")
 except KeyboardInterrupt:
     print("KeyboardInterrupt")
+# the connect to the stopped server (a hello that gets no answer) is interrupted too, long
+# before its 30 s timeout
+threading.Thread(target=interrupt, daemon=True).start()
+t0 = time.monotonic()
+try:
+    wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False, timeout_s=30.0)
+    print("the connect returned: no KeyboardInterrupt")
+except KeyboardInterrupt:
+    print("KeyboardInterrupt in the connect" if time.monotonic() - t0 < 5.0 else "late")
 finally:
     os.kill(pid, signal.SIGCONT)
     env.close()
@@ -425,7 +434,8 @@ def test_ctrl_c_during_a_wait_raises_keyboard_interrupt() -> None:
         text=True,
         timeout=60,
     )
-    assert r.stdout.strip().splitlines()[-1:] == ["KeyboardInterrupt"], (r.returncode, r.stdout, r.stderr)
+    lines = r.stdout.strip().splitlines()[-2:]
+    assert lines == ["KeyboardInterrupt", "KeyboardInterrupt in the connect"], (r.returncode, r.stdout, r.stderr)
 
 
 def test_vector_nan_names_the_env() -> None:
