@@ -40,7 +40,7 @@ def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from wmr_gym.sb3 import SB3VecEnv
 
     out = tmp_path_factory.mktemp("model")
-    env = SB3VecEnv(1, backend=os.environ.get("WMR_TEST_BACKEND", "local"), tau=2.0, control_period=0.1)
+    env = SB3VecEnv(1, backend=os.environ["WMR_TEST_BACKEND"], tau=2.0, control_period=0.1)
     try:
         PPO("MlpPolicy", env, n_steps=64, batch_size=64, device="cpu", seed=0).save(str(out / "ppo"))
         config = dict(env.venv.task_spec["config"])

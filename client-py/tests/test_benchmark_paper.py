@@ -32,7 +32,7 @@ COMPARED = (
 
 #: The backend of the env tests (see conftest.py); read here because module-scoped fixtures
 #: cannot use the function-scoped ``backend`` fixture.
-BACKEND = os.environ.get("WMR_TEST_BACKEND", "local")
+BACKEND = os.environ["WMR_TEST_BACKEND"]
 
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
             "--hyper", "learning_starts=500", "--hyper", "policy_kwargs={'net_arch': [64, 64]}",
             "--eval-every", "1000", "--eval-episodes", "4", "--benchmark-episodes", "4",
             "--out", str(out), "--no-progress", "--no-plots",
-            "--backend", os.environ.get("WMR_TEST_BACKEND", "local")]
+            "--backend", os.environ["WMR_TEST_BACKEND"]]
     with contextlib.redirect_stdout(printed):
         assert train.main(args) == 0
     return out, printed.getvalue()

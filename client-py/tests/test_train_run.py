@@ -24,7 +24,7 @@ torch.set_num_threads(1)
 TASK = ["--tau", "2", "--control-period", "0.1", "--start-half-width", "1.5",
         "--hyper", "learning_starts=100", "--hyper", "policy_kwargs={'net_arch': [32, 32]}",
         "--eval-episodes", "2", "--no-progress", "--no-benchmark"]
-BACKEND = os.environ.get("WMR_TEST_BACKEND", "local")
+BACKEND = os.environ["WMR_TEST_BACKEND"]
 
 
 def _train(args: list[str]) -> tuple[int, str]:
