@@ -78,10 +78,18 @@ def _seconds_from_env(var: str, default: float) -> float:
     return v
 
 
+#: Shortest idle grace period, seconds: the starter must have time to connect after the
+#: server's ready line (the idle time is counted from the start too).
+MIN_GRACE_S = 1.0
+
+
 def grace_s() -> float:
-    """The idle grace period an auto-started server gets: ``$WMR_GYM_SERVER_GRACE_S`` or
-    :data:`DEFAULT_GRACE_S`."""
-    return _seconds_from_env(GRACE_ENV, DEFAULT_GRACE_S)
+    """The idle grace period an auto-started server gets: ``$WMR_GYM_SERVER_GRACE_S`` (at
+    least :data:`MIN_GRACE_S`) or :data:`DEFAULT_GRACE_S`."""
+    g = _seconds_from_env(GRACE_ENV, DEFAULT_GRACE_S)
+    if g < MIN_GRACE_S:
+        raise ValueError(f"${GRACE_ENV} must be at least {MIN_GRACE_S} s, got {g}")
+    return g
 
 
 def resolve_request_timeout(value: float | None = None) -> float:
