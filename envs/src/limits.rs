@@ -51,7 +51,8 @@ pub const MAX_FREQUENCY_HZ: f64 = 1000.0;
 pub const MAX_PHASE: f64 = 1000.0;
 /// Most sinusoid terms in one disturbance: each costs 16 `sin` per env step (4 RK4 substeps of
 /// 4 stages), so this caps a step at ~256 of them: 2.8 us per env-step against 0.22 us with a
-/// constant d (256 envs, one thread, 2026-12-15), where 100k terms cost ~20 ms.
+/// constant d (256 envs, one thread, 2026-12-15); at that cost per term 100k terms would take
+/// ~16 ms per env-step.
 pub const MAX_SINUSOID_TERMS: usize = 16;
 /// Largest position noise standard deviation, m.
 pub const MAX_POSITION_STD: f64 = 100.0;
