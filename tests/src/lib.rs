@@ -87,8 +87,14 @@ impl ServerProcess {
 
     /// Sends SIGTERM and waits for the exit (at most `timeout`); returns the exit status and
     /// stderr.
-    pub fn terminate(mut self, timeout: Duration) -> anyhow::Result<(std::process::ExitStatus, String)> {
+    pub fn terminate(self, timeout: Duration) -> anyhow::Result<(std::process::ExitStatus, String)> {
         self.signal("TERM");
+        self.wait_exit(timeout)
+    }
+
+    /// Waits for the exit (at most `timeout`) without signalling; returns the exit status and
+    /// stderr.
+    pub fn wait_exit(mut self, timeout: Duration) -> anyhow::Result<(std::process::ExitStatus, String)> {
         let start = std::time::Instant::now();
         loop {
             if let Some(st) = self.child.try_wait()? {
@@ -100,7 +106,7 @@ impl ServerProcess {
                 return Ok((st, err));
             }
             if start.elapsed() > timeout {
-                anyhow::bail!("server did not exit within {timeout:?} after SIGTERM");
+                anyhow::bail!("server did not exit within {timeout:?}");
             }
             std::thread::sleep(Duration::from_millis(10));
         }

@@ -567,3 +567,27 @@ fn a_stopped_server_times_connect_and_requests_out_naming_its_pid() {
     let s = c.open(1, serde_json::Value::Null).unwrap();
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
 }
+
+#[test]
+fn a_sigterm_sent_while_stopped_shuts_the_server_down_after_sigcont() {
+    // TERM to a stopped server stays pending; CONT then delivers both, TERM first (the lower
+    // number): iceoryx2 keeps only the last signal (CONT), so the TERM was lost and the server
+    // ran on. The same with a client that tried to connect meanwhile.
+    for round in 0..2 {
+        let name = test_name(&format!("stopterm{round}"));
+        let srv = ServerProcess::start(&name, &[]).unwrap();
+        let mut c = Client::connect(&name, T).unwrap();
+        let s = c.open(1, serde_json::Value::Null).unwrap();
+        srv.signal("STOP");
+        std::thread::sleep(Duration::from_millis(200));
+        if round == 1 {
+            assert!(Client::connect(&name, Duration::from_millis(500)).is_err());
+        }
+        srv.signal("TERM");
+        std::thread::sleep(Duration::from_millis(100));
+        srv.signal("CONT");
+        let (st, err) = srv.wait_exit(T).unwrap();
+        assert!(st.success() && err.contains("shut down on a signal"), "round {round}: exit {st}: {err}");
+        drop((s, c));
+    }
+}
