@@ -17,5 +17,6 @@ for r in "${recipes[@]}"; do
   .venv/bin/wmr-train --recipe "$r" --seed 0 --out "$out" --no-benchmark --no-progress
   cp "$out/best_model.zip" "$dest/$r.zip"
   cp "$out/best_model.json" "$dest/$r.json"
+  cp "$out/evaluations.csv" "$dest/$r.evaluations.csv"  # the whole run's learning curve
   echo "pretrained:$r <- $out/best_model.zip"
 done

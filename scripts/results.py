@@ -63,13 +63,29 @@ def _table(rows: list[tuple[str, dict[str, float]]]) -> list[str]:
     return lines
 
 
+def _evaluations(name: str, record: dict[str, Any]) -> list[dict[str, Any]]:
+    """The whole training run's evaluations (``NAME.evaluations.csv`` beside the model), else
+    those in the model's record (up to when it was saved)."""
+    import csv
+
+    path = pretrained.DIRECTORY / f"{name}.evaluations.csv"
+    if not path.is_file():
+        return list(record.get("evaluations") or [])
+    with path.open(newline="") as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
 def _learning_curve(name: str, record: dict[str, Any], out: Path) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = record.get("evaluations") or []
+    from wmr_gym.train import recipes
+
+    ev = recipes.load(str(record.get("recipe"))).eval
+    tol = f"{ev.get('tolerance_cm', 5):g} cm / {ev.get('tolerance_deg', 5):g} deg"
+    rows = _evaluations(name, record)
     steps = [r["timesteps"] for r in rows]
     wall = [r["wall_s"] / 60.0 for r in rows]
     succ = [100.0 * r["success_rate"] for r in rows]
@@ -77,14 +93,18 @@ def _learning_curve(name: str, record: dict[str, Any], out: Path) -> Path:
     fig, ax = plt.subplots(2, 2, figsize=(10, 6), constrained_layout=True)
     for col, (x, label) in enumerate(((steps, "env steps"), (wall, "wall time, min (2 cores)"))):
         ax[0, col].plot(x, succ, marker="o")
-        ax[0, col].set_ylabel("success at 5 cm / 5 deg, %")
+        ax[0, col].set_ylabel(f"success at {tol}, %")
         ax[0, col].set_ylim(-2, 102)
         ax[1, col].plot(x, ret, marker="o", color="tab:orange")
         ax[1, col].set_ylabel("mean return")
         for r in (0, 1):
             ax[r, col].set_xlabel(label)
             ax[r, col].grid(alpha=0.3)
-    fig.suptitle(f"pretrained:{name} — recipe {record.get('recipe')}, evaluation suite seed {record.get('seed', 0) + 1}")
+    saved = record.get("timesteps")
+    for a in ax[:, 0]:
+        a.axvline(saved, color="grey", ls=":", lw=1)  # where the shipped (best) model was saved
+    fig.suptitle(f"pretrained:{name}: recipe {record.get('recipe')}, evaluations on its {ev.get('suite', 'random')} suite "
+                 f"(seed {record.get('seed', 0) + 1}); dotted: the shipped model")
     path = out / f"learning-{name}.png"
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -127,13 +147,16 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## Training runs",
         "",
-        "| model | recipe | algorithm | env steps | wall time (2 cores) | seed | evaluations |",
+        "The shipped model of each run is its best evaluation (on the recipe's evaluation suite, seed 1);",
+        "the run itself went on to the recipe's 20-minute budget (the learning curves show all of it).",
+        "",
+        "| model | recipe | algorithm | env steps of the model | its wall time (2 cores) | seed | run: evaluations |",
         "|---|---|---|---|---|---|---|",
     ]
     for n, r in records.items():
         lines.append(
             f"| pretrained:{n} | {r.get('recipe')} | {str(r.get('algo')).upper()} | {r.get('timesteps')} "
-            f"| {r.get('wall_time_s', 0) / 60:.1f} min | {r.get('seed')} | {len(r.get('evaluations') or [])} |"
+            f"| {r.get('wall_time_s', 0) / 60:.1f} min | {r.get('seed')} | {len(_evaluations(n, r))} |"
         )
     lines.append("")
     for n, r in records.items():
