@@ -4,6 +4,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# This run's own iceoryx2 namespace (root folder and file prefix, see server/src/ipc/mod.rs
+# `namespace`): every server and client the tests start inherits it, so the tests can neither
+# wedge nor be wedged by another run or a user's server. Removed when the run ends.
+ns_dir="$(mktemp -d "${TMPDIR:-/tmp}/wmr-gym-test.XXXXXX")"
+export WMR_GYM_IPC_ROOT="$ns_dir/iceoryx2"
+export WMR_GYM_IPC_PREFIX="wmrt$$_"
+trap 'rm -rf "$ns_dir"; rm -f /dev/shm/"$WMR_GYM_IPC_PREFIX"*' EXIT
+echo "== iceoryx2 namespace of this run: root $WMR_GYM_IPC_ROOT, prefix $WMR_GYM_IPC_PREFIX"
+
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy"

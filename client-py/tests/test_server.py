@@ -166,6 +166,32 @@ def test_attaches_to_a_server_started_by_hand_and_leaves_it_running() -> None:
         wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False, timeout_s=0.05)
 
 
+def test_a_server_in_another_iceoryx2_namespace_is_invisible(tmp_path) -> None:
+    """Processes with another ``WMR_GYM_IPC_ROOT`` / ``WMR_GYM_IPC_PREFIX`` (another test run,
+    another user) neither see this namespace's server nor disturb it."""
+    name = _private("ns")
+    proc = _serve(name)
+    code = textwrap.dedent(f"""
+        import wmr_gym
+        try:
+            wmr_gym.PoseRegulationEnv(server_name={name!r}, spawn_server=False, timeout_s=0.3)
+        except wmr_gym.ServerUnavailable:
+            print("unavailable")
+    """)
+    other = {**os.environ, "WMR_GYM_IPC_ROOT": str(tmp_path / "iceoryx2"), "WMR_GYM_IPC_PREFIX": f"other{os.getpid()}_"}
+    try:
+        out = subprocess.run([sys.executable, "-c", code], env=other, capture_output=True, text=True, timeout=60)
+        assert out.stdout.strip() == "unavailable", out.stderr
+        assert (tmp_path / "iceoryx2").is_dir(), "the other namespace's root was used"
+        env = wmr_gym.PoseRegulationEnv(server_name=name, spawn_server=False)  # ours still serves
+        env.reset(seed=1)
+        env.step(ZERO)
+        env.close()
+    finally:
+        code_, err = _finish(proc, signal.SIGTERM)
+    assert code_ == 0, err
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_in_process_serve_shuts_down_cleanly_on_signals(sig: int) -> None:
     name = _private(f"sig{int(sig)}")

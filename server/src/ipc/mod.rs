@@ -174,11 +174,65 @@ pub fn open_event<S: Service>(node: &Node<S>, name: &ServiceName) -> anyhow::Res
 /// time (a measured empty server receive: ~1,100 instructions with 128, ~240 with 1). They only
 /// keep the unread messages of peers that disconnected, which nobody here reads: a vanished
 /// client's requests are dropped anyway and a client whose server died is told so.
+///
+/// It also puts every wmr-gym node in its own iceoryx2 namespace ([`namespace`]).
 fn node_config() -> Config {
     let mut cfg = Config::global_config().clone();
     cfg.defaults.request_response.client_expired_connection_buffer = 1;
     cfg.defaults.request_response.server_expired_connection_buffer = 1;
+    let (root, prefix) = namespace();
+    match (Path::new(root.as_bytes()), FileName::new(prefix.as_bytes())) {
+        (Ok(r), Ok(p)) => {
+            cfg.global.set_root_path(&r);
+            cfg.global.prefix = p;
+        }
+        _ => eprintln!("wmr-gym: ignoring an invalid iceoryx2 namespace (root '{root}', prefix '{prefix}')"),
+    }
     cfg
+}
+
+/// Environment variable naming the iceoryx2 root folder of all wmr-gym nodes (an absolute path).
+pub const ROOT_ENV: &str = "WMR_GYM_IPC_ROOT";
+/// Environment variable naming the prefix of all wmr-gym iceoryx2 files.
+pub const PREFIX_ENV: &str = "WMR_GYM_IPC_PREFIX";
+
+/// The iceoryx2 namespace (root folder, file prefix) of this process's nodes: `$WMR_GYM_IPC_ROOT`
+/// and `$WMR_GYM_IPC_PREFIX` when set (a test run sets its own, so it can neither wedge nor be
+/// wedged by another run or a user's server), else a per-user one: the root
+/// `<tmp>/wmr-gym-u<uid>/iceoryx2/` under a 0700 folder and the prefix `wmr_u<uid>_`.
+///
+/// Why per user: iceoryx2's default root (`/tmp/iceoryx2/`, shared by every user and program on
+/// the machine) is created by the first user with mode 0750, which then locks every other user
+/// out, and anyone who may write there can disturb every node in it.
+pub fn namespace() -> (String, String) {
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find_map(|l| l.strip_prefix("Uid:")).and_then(|l| l.split_whitespace().next().map(str::to_owned))
+        })
+        .unwrap_or_else(|| "x".into());
+    let root = match std::env::var(ROOT_ENV) {
+        Ok(r) if !r.is_empty() => r,
+        _ => {
+            let user_dir = std::env::temp_dir().join(format!("wmr-gym-u{uid}"));
+            private_dir(&user_dir);
+            user_dir.join("iceoryx2").to_string_lossy().into_owned()
+        }
+    };
+    let root = if root.ends_with('/') { root } else { format!("{root}/") };
+    let prefix = match std::env::var(PREFIX_ENV) {
+        Ok(p) if !p.is_empty() => p,
+        _ => format!("wmr_u{uid}_"),
+    };
+    (root, prefix)
+}
+
+/// Creates `dir` with mode 0700 if it is missing (best effort: iceoryx2 reports what fails).
+fn private_dir(dir: &std::path::Path) {
+    use std::os::unix::fs::DirBuilderExt;
+    if !dir.is_dir() {
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(dir);
+    }
 }
 
 /// Creates a node with the given name; creating a node also removes stale resources of dead
