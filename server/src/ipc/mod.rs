@@ -49,13 +49,16 @@ pub fn validate_name(name: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The real uid of this process, from `/proc/self/status` (None where that cannot be read).
+fn real_uid() -> Option<String> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status.lines().find_map(|l| l.strip_prefix("Uid:")).and_then(|l| l.split_whitespace().next().map(str::to_owned))
+}
+
 /// The default server name, scoped to the user so two users on one machine never collide:
 /// `wmr-gym-u<uid>` (the real uid from `/proc/self/status`), else `wmr-gym-<$USER>`.
 pub fn default_server_name() -> String {
-    let uid = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
-        s.lines().find_map(|l| l.strip_prefix("Uid:")).and_then(|l| l.split_whitespace().next().map(str::to_owned))
-    });
-    match uid {
+    match real_uid() {
         Some(uid) => format!("wmr-gym-u{uid}"),
         None => {
             let user: String = std::env::var("USER")
@@ -205,12 +208,7 @@ pub const PREFIX_ENV: &str = "WMR_GYM_IPC_PREFIX";
 /// the machine) is created by the first user with mode 0750, which then locks every other user
 /// out, and anyone who may write there can disturb every node in it.
 pub fn namespace() -> (String, String) {
-    let uid = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find_map(|l| l.strip_prefix("Uid:")).and_then(|l| l.split_whitespace().next().map(str::to_owned))
-        })
-        .unwrap_or_else(|| "x".into());
+    let uid = real_uid().unwrap_or_else(|| "x".into());
     let root = match std::env::var(ROOT_ENV) {
         Ok(r) if !r.is_empty() => r,
         _ => {
