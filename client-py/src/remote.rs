@@ -39,7 +39,7 @@ fn map(e: ClientError) -> Error {
     match e {
         ClientError::Server { status: Status::VersionMismatch, .. } => Error::Unavailable(e.to_string()),
         ClientError::Server { .. } => Error::Request(e.to_string()),
-        ClientError::NoServer { .. } => Error::Unavailable(e.to_string()),
+        ClientError::NoServer { .. } | ClientError::ForeignServer { .. } => Error::Unavailable(e.to_string()),
         ClientError::Interrupted(_) => Error::Interrupted,
         ClientError::Timeout { .. } => Error::Timeout(e.to_string()),
         ClientError::ServerGone(_) | ClientError::Transport(_) | ClientError::Protocol(_) => Error::Died(e.to_string()),

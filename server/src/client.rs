@@ -60,6 +60,22 @@ pub enum ClientError {
         /// How long connect waited.
         waited: Duration,
     },
+    /// The server runs as another user: the client never talks to it (issue 11, F6).
+    #[error(
+        "the wmr-server serving '{name}' (pid {pid}) runs as uid {server_uid}, not as this user (uid {uid}): \
+         refusing to attach; use a server name of your own (server_name=... or $WMR_GYM_SERVER) or a private \
+         iceoryx2 namespace ($WMR_GYM_IPC_ROOT, $WMR_GYM_IPC_PREFIX)"
+    )]
+    ForeignServer {
+        /// The server name.
+        name: String,
+        /// The server's process id.
+        pid: u32,
+        /// The uid the server runs as.
+        server_uid: u32,
+        /// This process's uid.
+        uid: u32,
+    },
     /// The server died or shut down while the client was connected.
     #[error("the wmr-server serving '{0}' is gone (it died or shut down)")]
     ServerGone(String),
@@ -249,6 +265,7 @@ impl Client {
             }
             std::thread::sleep(Duration::from_millis(10));
         };
+        check_same_user(name, node_pid(server_node))?;
         let port = rpc
             .client_builder()
             .initial_max_slice_len(4096)
@@ -624,6 +641,19 @@ impl Client {
         }
         read(&h, resp.payload())
     }
+}
+
+/// Refuses a server whose process runs as another real uid than this process's effective
+/// one. Where `/proc` does not tell (another pid namespace, `hidepid`), the check is
+/// skipped: the per-user namespace (a 0700 root folder) already keeps other users out.
+fn check_same_user(name: &str, pid: u32) -> ClientResult<()> {
+    let (Some(server_uid), Some(uid)) = (ipc::diagnose::process_uid(pid), ipc::diagnose::effective_uid()) else {
+        return Ok(());
+    };
+    if server_uid == uid {
+        return Ok(());
+    }
+    Err(ClientError::ForeignServer { name: name.to_string(), pid, server_uid, uid })
 }
 
 /// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds

@@ -113,6 +113,8 @@ struct Host {
     listeners: HashMap<u128, ListenerKey>,
     round: Vec<Request>,
     scratch: Vec<u8>,
+    /// When [`ipc::janitor::sweep`] last ran.
+    last_sweep: Instant,
 }
 
 /// Runs the server until SIGINT/SIGTERM; calls `ready` once it accepts requests.
@@ -147,7 +149,7 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
     }
     let names = ServiceNames::new(&opts.name)?;
     let limits = Limits { max_clients: opts.max_clients };
-    let node = ipc::create_node::<ServerService>("wmr-server")?;
+    let node = ipc::create_server_node::<ServerService>("wmr-server", opts.max_clients)?;
     let (rpc, server) = create_rpc_or_explain(&node, &names, limits, &opts.name)?;
     let wake = ipc::event_service(&node, &names.wake, limits)?;
     let done_ev = ipc::event_service(&node, &names.done, limits)?;
@@ -169,6 +171,7 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         listeners: HashMap::new(),
         round: Vec::with_capacity(opts.max_clients),
         scratch: Vec::new(),
+        last_sweep: Instant::now(),
     };
     let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
     let mut last_liveness = Instant::now();
@@ -367,6 +370,10 @@ impl Host {
     /// returns the number of clients still connected.
     fn reclaim(&mut self, node: &Node<ServerService>) -> usize {
         let _ = node.try_cleanup_dead_nodes();
+        if self.last_sweep.elapsed() >= ipc::janitor::MIN_AGE / 2 {
+            ipc::janitor::sweep::<ServerService>(node.config());
+            self.last_sweep = Instant::now();
+        }
         let mut alive: Vec<u128> = Vec::new();
         self.rpc.dynamic_config().list_clients(|c| {
             alive.push(c.client_id.value());

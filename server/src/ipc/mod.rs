@@ -16,6 +16,8 @@
 //! skip the system call while a previous notification is still unconsumed, so a peer that is
 //! spinning instead of blocking costs the notifier one atomic compare-exchange, not a syscall.
 
+pub mod diagnose;
+pub mod janitor;
 pub mod spin;
 
 use crate::wire::{RequestHeader, ResponseHeader, PAYLOAD_ALIGN};
@@ -171,18 +173,26 @@ pub fn open_event<S: Service>(node: &Node<S>, name: &ServiceName) -> anyhow::Res
     node.service_builder(name).event().open().map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
 }
 
-/// iceoryx2's global config with one expired-connection buffer per port instead of 128.
+/// iceoryx2's global config with one expired-connection buffer per client port instead of 128,
+/// and `server_expired` buffers for the server port.
 ///
-/// Why: every poll that finds nothing scans all of them, and a spinning waiter polls all the
-/// time (a measured empty server receive: ~1,100 instructions with 128, ~240 with 1). They only
-/// keep the unread messages of peers that disconnected, which nobody here reads: a vanished
-/// client's requests are dropped anyway and a client whose server died is told so.
+/// Why one for clients: every poll that finds nothing scans all of them, and a spinning waiter
+/// polls all the time (a measured empty receive: ~1,100 instructions with 128, ~240 with 1). A
+/// client has one peer, the server, and reads nothing a dead server left.
+///
+/// Why `server_expired` for the server: a server round borrows up to one request per client
+/// slot at once, and a client killed while the server holds its request keeps its connection
+/// in that buffer until the request is answered. iceoryx2 aborts the process (a
+/// `fatal_panic`, "Expired connection buffer exceeded") when more dead clients hold borrowed
+/// requests than the buffer has room for: with 1, two clients killed in one round took the
+/// server down (kill storm of issue 11). The server passes its client slots.
 ///
 /// It also puts every wmr-gym node in its own iceoryx2 namespace ([`namespace`]).
-fn node_config() -> Config {
+fn node_config(server_expired: usize) -> Config {
+    namespace_as_global_config();
     let mut cfg = Config::global_config().clone();
     cfg.defaults.request_response.client_expired_connection_buffer = 1;
-    cfg.defaults.request_response.server_expired_connection_buffer = 1;
+    cfg.defaults.request_response.server_expired_connection_buffer = server_expired.max(1);
     let (root, prefix) = namespace();
     match (Path::new(root.as_bytes()), FileName::new(prefix.as_bytes())) {
         (Ok(r), Ok(p)) => {
@@ -192,6 +202,40 @@ fn node_config() -> Config {
         _ => eprintln!("wmr-gym: ignoring an invalid iceoryx2 namespace (root '{root}', prefix '{prefix}')"),
     }
     cfg
+}
+
+/// Makes this process's iceoryx2 global config the one of its namespace ([`namespace`]), once,
+/// before anything reads the global config.
+///
+/// Why: iceoryx2 0.10 cleans up a dead node with the config in the node's details file, and
+/// with the global config where that file is missing, as it is for a process killed early in
+/// its node's creation or in another node's cleanup. With iceoryx2's default global config
+/// (root `/tmp/iceoryx2/`) such a node was never found and never cleaned up (~400 of 1,500
+/// after a kill storm). iceoryx2 sets a global config only from a file: this writes the
+/// namespace's config to `<root>.toml` (atomically, by rename) and loads it. Best effort: on
+/// failure the defaults stay, as before.
+fn namespace_as_global_config() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let (root, prefix) = namespace();
+        let mut cfg = Config::default();
+        let (Ok(r), Ok(p)) = (Path::new(root.as_bytes()), FileName::new(prefix.as_bytes())) else { return };
+        cfg.global.set_root_path(&r);
+        cfg.global.prefix = p;
+        let Ok(text) = toml::to_string(&cfg) else { return };
+        let file = format!("{}.toml", root.trim_end_matches('/'));
+        let tmp = format!("{file}.{}", std::process::id());
+        if let Some(dir) = std::path::Path::new(&file).parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        if std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, &file)).is_err() {
+            let _ = std::fs::remove_file(&tmp);
+            return;
+        }
+        if let Ok(path) = FilePath::new(file.as_bytes()) {
+            let _ = Config::setup_global_config_from_file(&path);
+        }
+    });
 }
 
 /// Environment variable naming the iceoryx2 root folder of all wmr-gym nodes (an absolute path).
@@ -233,20 +277,30 @@ fn private_dir(dir: &std::path::Path) {
     }
 }
 
-/// Creates a node with the given name; creating a node also removes stale resources of dead
-/// nodes.
+/// Creates a client-side node with the given name; creating a node also removes stale resources
+/// of dead nodes.
 ///
 /// iceoryx2's own log is limited to errors (its warnings, e.g. about the missing config file,
 /// would only confuse users) unless `IOX2_LOG_LEVEL` says otherwise.
 pub fn create_node<S: Service>(name: &str) -> anyhow::Result<Node<S>> {
+    create_node_with(name, 1)
+}
+
+/// Creates the node of a server with `max_clients` client slots (see [`node_config`]).
+pub fn create_server_node<S: Service>(name: &str, max_clients: usize) -> anyhow::Result<Node<S>> {
+    create_node_with(name, max_clients)
+}
+
+fn create_node_with<S: Service>(name: &str, server_expired: usize) -> anyhow::Result<Node<S>> {
     set_log_level_from_env_or(LogLevel::Error);
     let node_name = NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
-        .config(&node_config())
+        .config(&node_config(server_expired))
         .create::<S>()
-        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))
+        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}; {}", diagnose::namespace_problem()))
         .context("iceoryx2 node")?;
+    diagnose::restrict_global_files();
     Ok(node)
 }
 

@@ -1,0 +1,108 @@
+"""Clients killed with SIGKILL at every moment of their life (1500 of them, 0-40 ms after they
+start) neither wedge nor take down the server, and leave no node folders behind (issue 11, F1).
+
+Before the fixes this wedged a namespace after ~100-400 kills (iceoryx2-cal retried opening a
+zero-byte connection file for ever: ``server/vendor/README.md``), or crashed the server when
+two clients died holding borrowed requests (an expired-connection buffer of 1), and left one
+node folder per killed client. Runs in a namespace of its own, so it can disturb nothing else."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+
+import pytest
+
+import wmr_gym
+
+KILLS = 1500
+STORM = pathlib.Path(__file__).with_name("kill_storm.py")
+
+
+@pytest.fixture
+def namespace() -> Iterator[dict[str, str]]:
+    """Environment of a private iceoryx2 namespace (root folder and prefix), removed after.
+
+    The root is short on purpose: iceoryx2's event sockets live under it, and a Unix socket
+    path has at most 107 bytes (pytest's ``tmp_path`` is too long)."""
+    root = tempfile.mkdtemp(prefix="wmrs", dir="/tmp")
+    prefix = f"wmrstorm{os.getpid()}_"
+    env = dict(os.environ, WMR_GYM_IPC_ROOT=f"{root}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
+    yield env
+    shutil.rmtree(root, ignore_errors=True)
+    for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
+        f.unlink(missing_ok=True)
+
+
+def _node_folders(env: dict[str, str]) -> int:
+    nodes = pathlib.Path(env["WMR_GYM_IPC_ROOT"]) / "nodes"
+    return sum(1 for p in nodes.iterdir() if p.is_dir()) if nodes.is_dir() else 0
+
+
+def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_folders(
+    namespace: dict[str, str],
+) -> None:
+    name = f"pytest-storm-{os.getpid()}"
+    server = subprocess.Popen(
+        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=namespace,
+    )
+    try:
+        assert server.stdout is not None
+        line = server.stdout.readline()
+        assert line.split() == ["ready", name, str(wmr_gym.PROTOCOL_VERSION)], line + server.stderr.read()
+        storm = subprocess.run(
+            [sys.executable, str(STORM), name, str(KILLS), "8"],
+            env=namespace,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        assert storm.returncode == 0, storm.stderr[-2000:]
+        stats = dict(kv.split("=") for kv in storm.stdout.split())
+        assert int(stats["kills"]) >= KILLS
+        # the storm is real: some clients got through the connect before they were killed
+        assert int(stats["connected"]) > 0, storm.stdout
+        assert server.poll() is None, "the server died in the storm"
+
+        # a new client connects, resets 64 envs and steps them within 10 s
+        probe = textwrap_probe(name)
+        t0 = time.monotonic()
+        out = subprocess.run(
+            [sys.executable, "-c", probe], env=namespace, capture_output=True, text=True, timeout=60
+        )
+        took = time.monotonic() - t0
+        assert out.returncode == 0 and "stepped" in out.stdout, out.stderr[-2000:]
+        assert took < 10.0 + 5.0, f"the probe took {took:.1f} s"  # 10 s, plus an interpreter start
+
+        # dead clients' node folders are removed (iceoryx2's cleanup, and the server's janitor
+        # for folders of clients killed before their node existed): only the server's remains
+        deadline = time.monotonic() + 60
+        while _node_folders(namespace) > 1 and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert _node_folders(namespace) <= 1, f"{_node_folders(namespace)} node folders left after {KILLS} kills"
+    finally:
+        server.terminate()
+        _, err = server.communicate(timeout=30)
+    assert server.returncode == 0, err[-3000:]
+    assert "panic" not in err, err[-3000:]
+
+
+def textwrap_probe(name: str) -> str:
+    """A client that steps 64 envs once and says so (the connect itself bounded by 10 s)."""
+    return (
+        "import gymnasium as gym, numpy as np, wmr_gym\n"
+        f"v = gym.make_vec('WMR/PoseRegulation-v0', num_envs=64, server_name={name!r}, spawn_server=False, timeout_s=10)\n"
+        "v.reset(seed=1)\n"
+        "v.step(np.zeros((64, 2), np.float32))\n"
+        "print('stepped')\n"
+    )

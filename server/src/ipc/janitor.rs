@@ -1,0 +1,134 @@
+//! Removes the node folders that iceoryx2's dead-node cleanup never sees or cannot finish.
+//!
+//! iceoryx2 0.10 creates a node's folder (`<root>/nodes/<id>/`, with its details file) before
+//! the node's monitor token (`<root>/nodes/<prefix><id>.node_monitor`), and finds nodes, alive
+//! or dead, by their tokens alone. A process killed between the two leaves a folder that no
+//! cleanup ever looks at: a kill storm of 3,000 clients left ~2,800 of them. Without a token no
+//! node can be alive.
+//!
+//! A process killed while it created a service or port tag, or while it cleaned up another
+//! dead node, leaves files iceoryx2's cleanup of that node then fails on at every try ("the
+//! node itself could not be removed"; ~140 of 1,500 nodes in a storm), and one killed while it
+//! made its monitor leaves a monitor iceoryx2 calls corrupted or still starting, for ever.
+//!
+//! So every node that iceoryx2 does not list as alive (or as another user's), whose folder and
+//! monitor files have not changed for [`MIN_AGE`], is removed: folder and monitor files. By
+//! then iceoryx2's own cleanup, retried every liveness tick, has had some 40 tries.
+
+use iceoryx2::prelude::*;
+use std::path::Path;
+use std::time::{Duration, SystemTime};
+
+/// A node file younger than this may belong to a node being created or cleaned up right now;
+/// iceoryx2 retries its own cleanup every liveness tick (250 ms) meanwhile.
+pub const MIN_AGE: Duration = Duration::from_secs(10);
+
+const MONITOR_SUFFIXES: [&str; 3] = ["node_monitor", "node_monitor_context", "node_monitor_owner_lock"];
+
+/// Removes the leftovers of dead nodes in this process's namespace, after iceoryx2's own
+/// cleanup had its tries; returns how many nodes' leftovers went.
+pub fn sweep<S: Service>(config: &Config) -> usize {
+    let (root, prefix) = super::namespace();
+    let mut keep = std::collections::HashSet::new();
+    let listed = Node::<S>::list(config, |state| {
+        match state {
+            // iceoryx2 cleans these itself, or they are somebody else's: never touched
+            NodeState::Alive(_) | NodeState::Inaccessible(_) => {
+                keep.insert(state.node_id().value());
+            }
+            // dead (iceoryx2 could not finish) or undefined (a corrupted monitor): leftovers
+            NodeState::Dead(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    });
+    if listed.is_err() {
+        return 0; // without the list nothing is known to be dead
+    }
+    sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep)
+}
+
+/// Removes, in the nodes folder `nodes`, the folder `<id>/` and the monitor files
+/// `<prefix><id>.node_monitor*` of every node id not in `keep`, when none of them changed for
+/// `min_age` and the folder holds only files of `prefix`. Anything else is left alone.
+pub fn sweep_in(nodes: &Path, prefix: &str, min_age: Duration, keep: &std::collections::HashSet<u128>) -> usize {
+    let Ok(entries) = std::fs::read_dir(nodes) else { return 0 };
+    let mut ids = std::collections::BTreeSet::new();
+    for e in entries.filter_map(Result::ok) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let id = match name.strip_prefix(prefix) {
+            Some(rest) => rest.split('.').next().unwrap_or_default().to_owned(),
+            None => name,
+        };
+        if let Ok(id) = id.parse::<u128>() {
+            ids.insert(id);
+        }
+    }
+    let now = SystemTime::now();
+    let old = |p: &Path| match std::fs::symlink_metadata(p) {
+        Ok(m) => m.modified().ok().and_then(|m| now.duration_since(m).ok()).is_some_and(|a| a >= min_age),
+        Err(_) => true, // absent: nothing young there
+    };
+    let mut removed = 0;
+    for id in ids.into_iter().filter(|id| !keep.contains(id)) {
+        let dir = nodes.join(id.to_string());
+        let monitors: Vec<_> = MONITOR_SUFFIXES.iter().map(|s| nodes.join(format!("{prefix}{id}.{s}"))).collect();
+        if !old(&dir) || !monitors.iter().all(|m| old(m)) {
+            continue;
+        }
+        if dir.exists() && !only_prefixed_files(&dir, prefix) {
+            continue;
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        for m in &monitors {
+            let _ = std::fs::remove_file(m);
+        }
+        removed += 1;
+    }
+    removed
+}
+
+fn only_prefixed_files(dir: &Path, prefix: &str) -> bool {
+    let Ok(entries) = std::fs::read_dir(dir) else { return false };
+    entries
+        .filter_map(Result::ok)
+        .all(|f| f.file_name().to_string_lossy().starts_with(prefix) && f.file_type().is_ok_and(|t| t.is_file()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn only_old_leftovers_of_nodes_not_kept_and_of_the_prefix_go() {
+        let nodes = std::env::temp_dir().join(format!("wmr-janitor-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&nodes);
+        let mk = |id: &str, files: &[&str]| {
+            let d = nodes.join(id);
+            std::fs::create_dir_all(&d).unwrap();
+            for f in files {
+                std::fs::write(d.join(f), b"").unwrap();
+            }
+        };
+        let touch = |f: &str| std::fs::write(nodes.join(f), b"").unwrap();
+        mk("111", &["p_node.details"]); // a folder, no monitor
+        mk("222", &["p_node.details"]); // kept (alive)
+        touch("p_222.node_monitor");
+        mk("333", &["p_node.details", "other.txt"]); // a file not of the prefix
+        mk("444", &[]); // an empty folder
+        touch("p_555.node_monitor_context"); // monitor files, no folder
+        touch("p_555.node_monitor");
+        mk("not-an-id", &[]);
+        touch("q_666.node_monitor"); // another prefix
+        let keep: HashSet<u128> = [222].into();
+        assert_eq!(sweep_in(&nodes, "p_", Duration::from_secs(3600), &keep), 0, "young leftovers stay");
+        assert_eq!(sweep_in(&nodes, "p_", Duration::ZERO, &keep), 3);
+        assert!(!nodes.join("111").exists() && !nodes.join("444").exists());
+        assert!(!nodes.join("p_555.node_monitor").exists() && !nodes.join("p_555.node_monitor_context").exists());
+        assert!(nodes.join("222").exists() && nodes.join("p_222.node_monitor").exists());
+        assert!(
+            nodes.join("333").exists() && nodes.join("not-an-id").exists() && nodes.join("q_666.node_monitor").exists()
+        );
+        std::fs::remove_dir_all(&nodes).unwrap();
+    }
+}
