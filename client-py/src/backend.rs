@@ -17,16 +17,8 @@ pub enum Error {
     Interrupted,
 }
 
-/// Output buffers of a batched step, each K (or K x D, K x 2) long.
-pub struct StepOut<'a> {
-    pub obs: &'a mut [f32],
-    pub reward: &'a mut [f32],
-    pub terminated: &'a mut [bool],
-    pub truncated: &'a mut [bool],
-    /// The pose after the step is within the success tolerance (`info["is_success"]`).
-    pub success: &'a mut [bool],
-    pub applied: &'a mut [f32],
-}
+/// Output buffers of a batched step: the engine's own type.
+pub use wmr_server::session::StepOut;
 
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
 pub use wmr_server::wire::STATE_COLUMNS;
@@ -48,7 +40,8 @@ pub trait Backend: Send {
         with_info: bool,
         obs: &mut [f32],
     ) -> Result<Vec<String>, Error>;
-    /// Steps all K envs; `modes[i]` 0 = agent action, 1 = PI, 2 = STC.
+    /// Steps all K envs; `modes[i]` a [`wmr_server::wire::Mode`] code. The batch is checked
+    /// whole (modes, finite agent actions, every env mid-episode) before any env steps.
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
     /// Metrics of the finished episodes of envs `indices` (checked in range), as one JSON
     /// array with `null` for an env whose episode runs: one round trip for any number of envs.

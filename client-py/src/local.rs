@@ -1,17 +1,26 @@
-//! The in-process backend: the task of `wmr_envs::task` stepped directly, no IPC.
+//! The in-process backend: the server's own batch engine (`wmr_server::session::Sessions`,
+//! rayon-parallel stepping included) driven directly, without IPC. The same validation, the
+//! same lifecycle and the same stepping as a server, so `backend="local"` measures what the
+//! transport costs and nothing else.
 
-use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
-use wmr_envs::controller::ControllerKind;
-use wmr_envs::task::{space_spec, Action, PoseEnv, ResetOptions, TaskConfig};
+use crate::backend::{Backend, Error, StepOut};
+use wmr_envs::task::{ResetOptions, TaskConfig};
+use wmr_server::session::{Failure, ResetBatch, Sessions, StepIn};
 
-/// K environments in this process.
+/// The owner id of the one in-process client.
+const OWNER: u128 = 0;
+
+/// K environments in this process: one session of an engine of its own.
 pub struct Local {
-    envs: Vec<PoseEnv>,
-    /// Envs whose last reset was refused: they must be reset before the next step (as on a
-    /// server).
-    refused: Vec<bool>,
-    spec: String,
+    engine: Sessions,
+    id: u64,
+    n_envs: usize,
     obs_dim: usize,
+    spec: String,
+}
+
+fn request(f: Failure) -> Error {
+    Error::Request(f.message)
 }
 
 /// JSON of a reply, refusing non-finite numbers as the server does.
@@ -25,49 +34,17 @@ impl Local {
     /// K envs of the task configured by `config_json` (unknown keys are rejected by name).
     pub fn new(num_envs: usize, config_json: &str) -> Result<Self, Error> {
         let cfg = TaskConfig::from_json(config_json).map_err(Error::Request)?;
+        let mut engine = Sessions::new(num_envs);
+        let o = engine.open(OWNER, num_envs, cfg).map_err(request)?;
         // the same spec the server serves, resolved config included
-        let spec = json("spec", &space_spec(&cfg))?;
-        let env = PoseEnv::new(cfg).map_err(|e| Error::Request(e.to_string()))?;
-        let obs_dim = env.obs_dim();
-        Ok(Self { envs: vec![env; num_envs], refused: vec![false; num_envs], spec, obs_dim })
-    }
-}
-
-fn mode_action(mode: u8, a: [f32; 2], i: usize) -> Result<Action, Error> {
-    match mode {
-        0 => Ok(Action::Agent(a)),
-        1 => Ok(Action::Baseline(ControllerKind::Pi)),
-        2 => Ok(Action::Baseline(ControllerKind::Stc)),
-        m => Err(Error::Request(format!("env {i}: unknown step mode {m} (0 agent, 1 PI, 2 STC)"))),
-    }
-}
-
-impl Local {
-    fn reset_envs(
-        &mut self,
-        indices: &[u32],
-        seeds: &[u64],
-        options: &[Option<String>],
-        with_info: bool,
-        obs: &mut [f32],
-    ) -> Result<Vec<String>, Error> {
-        let d = self.obs_dim;
-        let mut infos = Vec::with_capacity(indices.len());
-        for (j, &i) in indices.iter().enumerate() {
-            let opts = ResetOptions::from_json(options[j].as_deref().unwrap_or("")).map_err(Error::Request)?;
-            let env = &mut self.envs[i as usize];
-            env.reset(seeds[j], &opts, &mut obs[j * d..(j + 1) * d]).map_err(|e| Error::Request(e.to_string()))?;
-            if with_info {
-                infos.push(json("reset info", &env.episode_info())?);
-            }
-        }
-        Ok(infos)
+        let spec = json("spec", engine.spec(OWNER, o.session).map_err(request)?)?;
+        Ok(Self { engine, id: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim, spec })
     }
 }
 
 impl Backend for Local {
     fn num_envs(&self) -> usize {
-        self.envs.len()
+        self.n_envs
     }
     fn obs_dim(&self) -> usize {
         self.obs_dim
@@ -83,47 +60,32 @@ impl Backend for Local {
         with_info: bool,
         obs: &mut [f32],
     ) -> Result<Vec<String>, Error> {
-        let r = self.reset_envs(indices, seeds, options, with_info, obs);
-        for &i in indices {
-            self.refused[i as usize] = r.is_err();
-        }
-        r
+        let opts =
+            options.iter().map(|o| ResetOptions::from_json(o.as_deref().unwrap_or(""))).collect::<Result<Vec<_>, _>>();
+        let opts = match opts {
+            Ok(o) => o,
+            Err(m) => {
+                // as a server does: the envs asked to replace their episodes do not go on
+                self.engine.refuse_reset(OWNER, self.id, Some(indices)).map_err(request)?;
+                return Err(Error::Request(m));
+            }
+        };
+        let batch = ResetBatch { envs: Some(indices), seeds, options: &opts, with_info };
+        let r = self.engine.reset(OWNER, self.id, batch).map_err(request)?;
+        obs.copy_from_slice(&r.obs);
+        r.info.iter().map(|i| json("reset info", i)).collect()
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
-        if let Some(i) = self.refused.iter().position(|&r| r) {
-            return Err(Error::Request(format!(
-                "env {i} stepped after its last reset was refused; reset it (with valid options) first"
-            )));
-        }
-        let d = self.obs_dim;
-        for (i, env) in self.envs.iter_mut().enumerate() {
-            let act = mode_action(modes[i], [actions[2 * i], actions[2 * i + 1]], i)?;
-            let o =
-                env.step(act, &mut out.obs[i * d..(i + 1) * d]).map_err(|e| Error::Request(format!("env {i}: {e}")))?;
-            out.reward[i] = o.reward;
-            out.terminated[i] = o.terminated;
-            out.truncated[i] = o.truncated;
-            out.success[i] = o.success;
-            out.applied[2 * i] = o.applied[0];
-            out.applied[2 * i + 1] = o.applied[1];
-        }
-        Ok(())
+        self.engine.step(OWNER, self.id, StepIn { actions, modes }, |_, _| Ok(out)).map_err(request)
     }
     fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
-        let m: Vec<_> = indices.iter().map(|&i| self.envs[i as usize].episode_metrics()).collect();
+        let m = self.engine.metrics(OWNER, self.id, Some(indices)).map_err(request)?;
         json("metrics", &m)
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
-        let c = STATE_COLUMNS.len();
-        for (row, env) in out.chunks_exact_mut(c).zip(&mut self.envs) {
-            match env.state_row() {
-                Some(r) => row.copy_from_slice(&r),
-                None => row.fill(f64::NAN),
-            }
-        }
-        Ok(())
+        self.engine.state(OWNER, self.id, out).map_err(request)
     }
     fn close(&mut self) {
-        self.envs.clear();
+        let _ = self.engine.close(OWNER, self.id);
     }
 }

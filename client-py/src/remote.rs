@@ -14,7 +14,7 @@ use crate::backend::{Backend, Error, StepOut};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use wmr_server::client::{Client, ClientError, ConnectOptions, SessionInfo, StepBuffers, WaitHook};
+use wmr_server::client::{Client, ClientError, ConnectOptions, SessionInfo, WaitHook};
 use wmr_server::wire::Status;
 
 pub use wmr_server::wire::PROTOCOL_VERSION;
@@ -26,9 +26,6 @@ pub struct Remote {
     spec: String,
     /// The exception a signal handler raised during the last wait.
     signal: Arc<Mutex<Option<PyErr>>>,
-    term: Vec<u8>,
-    trunc: Vec<u8>,
-    succ: Vec<u8>,
     /// Set once the server is known to be gone: `close` then skips the (pointless) request.
     dead: bool,
 }
@@ -93,16 +90,7 @@ pub fn open(
     let session = client.open(num_envs, config).map_err(|e| take(map(e)))?;
     let spec = client.spec(&session).map_err(|e| take(map(e)))?;
     let spec = serde_json::to_string(&spec).map_err(|e| (Error::Died(format!("cannot encode the spec: {e}")), None))?;
-    Ok(Box::new(Remote {
-        client,
-        session: Some(session),
-        spec,
-        signal,
-        term: vec![0; num_envs],
-        trunc: vec![0; num_envs],
-        succ: vec![0; num_envs],
-        dead: false,
-    }))
+    Ok(Box::new(Remote { client, session: Some(session), spec, signal, dead: false }))
 }
 
 impl Remote {
@@ -171,27 +159,7 @@ impl Backend for Remote {
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         let s = self.s()?;
-        let bufs = StepBuffers {
-            obs: out.obs,
-            reward: out.reward,
-            applied: out.applied,
-            terminated: &mut self.term,
-            truncated: &mut self.trunc,
-            success: &mut self.succ,
-        };
-        if let Err(e) = self.client.step(&s, actions, modes, bufs) {
-            return Err(self.fail(e));
-        }
-        for (o, &b) in out.terminated.iter_mut().zip(&self.term) {
-            *o = b != 0;
-        }
-        for (o, &b) in out.truncated.iter_mut().zip(&self.trunc) {
-            *o = b != 0;
-        }
-        for (o, &b) in out.success.iter_mut().zip(&self.succ) {
-            *o = b != 0;
-        }
-        Ok(())
+        self.client.step(&s, actions, modes, out).map_err(|e| self.fail(e))
     }
     fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
         let s = self.s()?;

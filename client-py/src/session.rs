@@ -126,19 +126,6 @@ impl Inputs {
     }
 }
 
-impl Session {
-    /// Rejects non-finite agent actions (before anything is sent, for both backends: the
-    /// message names the env), then steps with the GIL released.
-    fn step_checked(&self, py: Python<'_>, a: &[f32], md: &[u8], out: StepOut<'_>) -> PyResult<()> {
-        for (i, (&m, a)) in md.iter().zip(a.chunks_exact(2)).enumerate() {
-            if m == 0 && !(a[0].is_finite() && a[1].is_finite()) {
-                return Err(request(format!("action of env {i} is not finite: [{}, {}]", a[0], a[1])));
-            }
-        }
-        without_gil(py, &self.backend, |b| b.step(a, md, out))
-    }
-}
-
 #[pymethods]
 impl Session {
     /// Opens a session of `num_envs` environments on the server `name`: finding the server,
@@ -277,7 +264,7 @@ impl Session {
                 success: succ.as_slice_mut().expect("contiguous"),
             }
         };
-        self.step_checked(py, a, md, out)?;
+        without_gil(py, &self.backend, |b| b.step(a, md, out))?;
         Ok((obs, rew, term, trunc, app, succ))
     }
 
@@ -317,7 +304,7 @@ impl Session {
                 success: &mut succ,
             }
         };
-        self.step_checked(py, &a, &[mode], out)?;
+        without_gil(py, &self.backend, |b| b.step(&a, &[mode], out))?;
         Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0]))
     }
 

@@ -23,6 +23,7 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
+use crate::session::StepOut;
 use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
 use crate::wire::{
     f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest,
@@ -152,23 +153,6 @@ pub struct SessionInfo {
     pub n_envs: usize,
     /// Observation length per env.
     pub obs_dim: usize,
-}
-
-/// Caller buffers a step's results are copied into.
-#[derive(Debug)]
-pub struct StepBuffers<'a> {
-    /// `n_envs * obs_dim` observations.
-    pub obs: &'a mut [f32],
-    /// `n_envs` rewards.
-    pub reward: &'a mut [f32],
-    /// `2 * n_envs` applied normalised actions.
-    pub applied: &'a mut [f32],
-    /// `n_envs` terminated flags (0/1).
-    pub terminated: &'a mut [u8],
-    /// `n_envs` truncated flags (0/1).
-    pub truncated: &'a mut [u8],
-    /// `n_envs` success flags (0/1).
-    pub success: &'a mut [u8],
 }
 
 /// A connection to one server.
@@ -396,8 +380,8 @@ impl Client {
     }
 
     /// Steps every env with `actions` (`2 * n_envs`, normalised) and `modes` (one
-    /// [`crate::wire::BaselineMode`] byte per env), copying the results into `out`.
-    pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepBuffers<'_>) -> ClientResult<()> {
+    /// [`crate::wire::Mode`] byte per env), copying the results into `out`.
+    pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> ClientResult<()> {
         let n = s.n_envs;
         if actions.len() != 2 * n || modes.len() != n {
             return Err(ClientError::Protocol(format!(
@@ -407,32 +391,25 @@ impl Client {
                 modes.len()
             )));
         }
-        if out.obs.len() != n * s.obs_dim
-            || out.reward.len() != n
-            || out.applied.len() != 2 * n
-            || out.terminated.len() != n
-            || out.truncated.len() != n
-            || out.success.len() != n
-        {
+        if out.envs(s.obs_dim) != Some(n) {
             return Err(ClientError::Protocol(format!(
                 "step output buffers do not match {n} envs of obs_dim {}",
                 s.obs_dim
             )));
         }
-        self.step_with(
-            s,
-            |req| {
-                req.actions.copy_from_slice(actions);
-                req.modes.copy_from_slice(modes);
+        let layout = StepLayout { n, obs_dim: s.obs_dim };
+        self.call(
+            RequestKind::Step,
+            s.id,
+            n as u32,
+            layout.request_len(),
+            |p| {
+                if let Ok(req) = layout.request_mut(p) {
+                    req.actions.copy_from_slice(actions);
+                    req.modes.copy_from_slice(modes);
+                }
             },
-            |r| {
-                out.obs.copy_from_slice(r.obs);
-                out.reward.copy_from_slice(r.reward);
-                out.applied.copy_from_slice(r.applied);
-                out.terminated.copy_from_slice(r.terminated);
-                out.truncated.copy_from_slice(r.truncated);
-                out.success.copy_from_slice(r.success);
-            },
+            |_, payload| layout.copy_response(payload, out).map_err(|e| ClientError::Protocol(e.0)),
         )
     }
 

@@ -25,9 +25,11 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
-use crate::session::{Failure, Sessions};
+use crate::session::{Failure, ResetBatch, Sessions, StepIn};
+use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
-    HelloReply, HelloRequest, RequestHeader, RequestKind, ResponseHeader, Status, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
+    ResetRequest, ResponseHeader, Status, StepLayout, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use anyhow::{anyhow, bail};
 use iceoryx2::active_request::ActiveRequest;
@@ -485,41 +487,83 @@ impl Host {
                 self.json_reply(req, h, &reply, 0, 0)
             }
             RequestKind::Open => {
-                let reply = self.sessions.open(origin, payload)?;
-                let (n, d) = (reply.n_envs as u32, reply.obs_dim as u32);
-                self.json_reply(req, h, &reply, n, d)
+                let open: OpenRequest = parse("open", payload, MAX_OPEN_REQUEST_BYTES)?;
+                let config: TaskConfig = if open.config.is_null() {
+                    TaskConfig::default()
+                } else {
+                    serde_json::from_value(open.config)
+                        .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?
+                };
+                let o = self.sessions.open(origin, open.n_envs, config)?;
+                let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
+                self.json_reply(req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
             }
             RequestKind::Spec => {
-                let bytes = self.sessions.spec(origin, h.session)?;
-                send_bytes(req, h, &bytes, 0, 0)
+                self.scratch.clear();
+                let spec = self.sessions.spec(origin, h.session)?;
+                crate::finite::to_writer(&mut self.scratch, spec)
+                    .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
+                send_bytes(req, h, &self.scratch, 0, 0)
             }
             RequestKind::Reset => {
-                let (bytes, d) = self.sessions.reset(origin, h.session, payload)?;
-                let n = (bytes.len() / (4 * d.max(1))) as u32;
-                send_bytes(req, h, &bytes, n, d as u32)
+                let r: ResetRequest = parse("reset", payload, MAX_JSON_REQUEST_BYTES)?;
+                let options = match reset_options(&r) {
+                    Ok(o) => o,
+                    Err(f) => {
+                        // the client asked to replace these episodes: none of them goes on
+                        self.sessions.refuse_reset(origin, h.session, r.envs.as_deref())?;
+                        return Err(f);
+                    }
+                };
+                let batch =
+                    ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: false };
+                let reset = self.sessions.reset(origin, h.session, batch)?;
+                let d = reset.obs_dim;
+                send_bytes(req, h, bytemuck::cast_slice(&reset.obs), (reset.obs.len() / d.max(1)) as u32, d as u32)
             }
             RequestKind::Step => {
-                let layout = self.sessions.step_layout(origin, h.session, h.n_envs as usize)?;
-                self.sessions.check_step(origin, h.session, layout, payload)?;
-                let mut resp = req
-                    .loan_slice(layout.response_len())
-                    .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
-                self.sessions.step(origin, h.session, layout, payload, resp.payload_mut())?;
-                *resp.user_header_mut() = ok_header(h, layout.n as u32, layout.obs_dim as u32);
+                let n = h.n_envs as usize;
+                let view = StepLayout { n, obs_dim: 0 }
+                    .request(payload)
+                    .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+                let input = StepIn { actions: view.actions, modes: view.modes };
+                let mut resp = None;
+                let slot = &mut resp;
+                self.sessions.step(origin, h.session, input, move |n, d| {
+                    let layout = StepLayout { n, obs_dim: d };
+                    let r = slot.insert(
+                        req.loan_slice(layout.response_len())
+                            .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?,
+                    );
+                    *r.user_header_mut() = ok_header(h, n as u32, d as u32);
+                    layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
+                })?;
+                let resp = resp.expect("a step that succeeded loaned its response");
                 resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
             }
             RequestKind::Metrics => {
-                let bytes = self.sessions.metrics(origin, h.session, payload)?;
-                send_bytes(req, h, &bytes, 0, 0)
+                let m: MetricsRequest = if payload.is_empty() {
+                    MetricsRequest { envs: None }
+                } else {
+                    parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
+                };
+                let metrics = self.sessions.metrics(origin, h.session, m.envs.as_deref())?;
+                self.json_reply(req, h, &metrics, 0, 0)
             }
             RequestKind::State => {
-                let bytes = self.sessions.state(origin, h.session)?;
-                let n = (bytes.len() / (8 * crate::wire::STATE_COLUMNS.len())) as u32;
-                send_bytes(req, h, &bytes, n, 0)
+                let (n, _) = self.sessions.shape(origin, h.session)?;
+                let mut out = vec![0f64; n * crate::wire::STATE_COLUMNS.len()];
+                self.sessions.state(origin, h.session, &mut out)?;
+                send_bytes(req, h, bytemuck::cast_slice(&out), n as u32, 0)
             }
             RequestKind::Info => {
-                let bytes = self.sessions.info(origin, h.session, payload)?;
-                send_bytes(req, h, &bytes, 0, 0)
+                let i: InfoRequest = if payload.is_empty() {
+                    InfoRequest { envs: None }
+                } else {
+                    parse("info", payload, MAX_JSON_REQUEST_BYTES)?
+                };
+                let info = self.sessions.info(origin, h.session, i.envs.as_deref())?;
+                self.json_reply(req, h, &info, 0, 0)
             }
             RequestKind::Close => {
                 self.sessions.close(origin, h.session)?;
@@ -538,9 +582,45 @@ impl Host {
     ) -> Result<(), Failure> {
         self.scratch.clear();
         crate::finite::to_writer(&mut self.scratch, value)
-            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode reply: {e}")))?;
+            .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reply: {e}")))?;
         send_bytes(req, h, &self.scratch, n, d)
     }
+}
+
+/// Largest JSON request (reset, metrics, info: they grow with the number of envs), bytes.
+pub const MAX_JSON_REQUEST_BYTES: usize = 16 << 20;
+
+/// Largest open request (one task config), bytes.
+pub const MAX_OPEN_REQUEST_BYTES: usize = 1 << 20;
+
+/// Parses a JSON request of at most `limit` bytes.
+fn parse<T: serde::de::DeserializeOwned>(what: &str, payload: &[u8], limit: usize) -> Result<T, Failure> {
+    if payload.len() > limit {
+        return Err(Failure::new(
+            Status::BadRequest,
+            format!("{what} request of {} bytes is larger than the limit of {limit} bytes", payload.len()),
+        ));
+    }
+    serde_json::from_slice(payload)
+        .map_err(|e| Failure::new(Status::BadRequest, format!("invalid {what} request: {e}")))
+}
+
+/// The typed reset options of a reset request (`null` = none), or the first that does not
+/// decode, naming its env.
+fn reset_options(r: &ResetRequest) -> Result<Vec<ResetOptions>, Failure> {
+    r.options
+        .iter()
+        .enumerate()
+        .map(|(j, v)| {
+            if v.is_null() {
+                return Ok(ResetOptions::default());
+            }
+            serde_json::from_value(v.clone()).map_err(|e| {
+                let env = r.envs.as_ref().map_or(j, |e| e.get(j).map_or(j, |&i| i as usize));
+                Failure::new(Status::BadOption, format!("invalid reset options for env {env}: {e}"))
+            })
+        })
+        .collect()
 }
 
 fn ok_header(h: &RequestHeader, n: u32, d: u32) -> ResponseHeader {

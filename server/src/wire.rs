@@ -22,11 +22,12 @@
 //! field offsets and of the step layout rules), and the server answers a mismatch with
 //! [`Status::VersionMismatch`] naming both sides' values.
 
+use crate::session::StepOut;
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
 pub use crate::task::STATE_COLUMNS;
@@ -218,29 +219,8 @@ pub const LAYOUT_FINGERPRINT: u64 = {
     ])
 };
 
-/// Per-env choice of who acts in a step (one `u8` per env in the step request).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum BaselineMode {
-    /// Apply the client's (normalised) action.
-    Agent = 0,
-    /// Apply the PI controller server-side, on the reference planned at reset.
-    Pi = 1,
-    /// Apply the super-twisting controller server-side.
-    Stc = 2,
-}
-
-impl BaselineMode {
-    /// Decodes a mode byte; `None` for an unknown value.
-    pub fn from_u8(v: u8) -> Option<Self> {
-        match v {
-            0 => Some(Self::Agent),
-            1 => Some(Self::Pi),
-            2 => Some(Self::Stc),
-            _ => None,
-        }
-    }
-}
+/// Step mode codes, one `u8` per env in the step request: the task's own table.
+pub use crate::task::Mode;
 
 /// Byte layout of a step request and response for `n` envs with observations of `obs_dim`.
 ///
@@ -260,7 +240,7 @@ pub struct StepLayout {
 pub struct StepRequestView<'a> {
     /// `[v, w]` normalised actions, env-major.
     pub actions: &'a [f32],
-    /// [`BaselineMode`] bytes, one per env.
+    /// [`Mode`] bytes, one per env.
     pub modes: &'a [u8],
 }
 
@@ -269,7 +249,7 @@ pub struct StepRequestView<'a> {
 pub struct StepRequestMut<'a> {
     /// `[v, w]` normalised actions, env-major.
     pub actions: &'a mut [f32],
-    /// [`BaselineMode`] bytes, one per env.
+    /// [`Mode`] bytes, one per env.
     pub modes: &'a mut [u8],
 }
 
@@ -288,23 +268,6 @@ pub struct StepResponseView<'a> {
     pub truncated: &'a [u8],
     /// 1 when the pose after the step is within the success tolerance (`info["is_success"]`).
     pub success: &'a [u8],
-}
-
-/// Mutable view of a step response payload, for the server to fill in place.
-#[derive(Debug)]
-pub struct StepResponseMut<'a> {
-    /// Observations, env-major, `obs_dim` per env.
-    pub obs: &'a mut [f32],
-    /// Rewards, one per env.
-    pub reward: &'a mut [f32],
-    /// Normalised `[v, w]` actually applied.
-    pub applied: &'a mut [f32],
-    /// 1 when the episode terminated at this step.
-    pub terminated: &'a mut [u8],
-    /// 1 when the episode was truncated at this step.
-    pub truncated: &'a mut [u8],
-    /// 1 when the pose after the step is within the success tolerance.
-    pub success: &'a mut [u8],
 }
 
 /// Why a payload could not be viewed with a layout.
@@ -382,16 +345,22 @@ impl StepLayout {
         })
     }
 
-    /// Views a step response payload mutably.
-    pub fn response_mut<'a>(&self, bytes: &'a mut [u8]) -> Result<StepResponseMut<'a>, LayoutError> {
+    /// The engine's output buffers over a step response payload, for the server to fill in
+    /// place. The flag regions are zeroed first (so their bytes are valid `bool`s).
+    pub fn step_out<'a>(&self, bytes: &'a mut [u8]) -> Result<StepOut<'a>, LayoutError> {
         self.check("response", bytes.len(), self.response_len())?;
         let n = self.n;
         let (obs, rest) = bytes.split_at_mut(4 * n * self.obs_dim);
         let (reward, rest) = rest.split_at_mut(4 * n);
-        let (applied, rest) = rest.split_at_mut(8 * n);
-        let (terminated, rest) = rest.split_at_mut(n);
+        let (applied, flags) = rest.split_at_mut(8 * n);
+        flags.fill(0);
+        // SAFETY: every byte of `flags` is 0, a valid `bool`; `bool` has the size and alignment
+        // of `u8`, and the engine writes only `bool`s through the view, which lives as long as
+        // the borrow of `bytes`.
+        let flags: &mut [bool] = unsafe { std::slice::from_raw_parts_mut(flags.as_mut_ptr().cast(), flags.len()) };
+        let (terminated, rest) = flags.split_at_mut(n);
         let (truncated, success) = rest.split_at_mut(n);
-        Ok(StepResponseMut {
+        Ok(StepOut {
             obs: f32s_mut(obs)?,
             reward: f32s_mut(reward)?,
             applied: f32s_mut(applied)?,
@@ -399,6 +368,21 @@ impl StepLayout {
             truncated,
             success,
         })
+    }
+
+    /// Copies a step response payload into the engine's output type (on the client).
+    pub fn copy_response(&self, bytes: &[u8], out: StepOut<'_>) -> Result<(), LayoutError> {
+        let v = self.response(bytes)?;
+        if out.envs(self.obs_dim) != Some(self.n) {
+            return Err(LayoutError(format!("step output buffers do not hold {} envs of {}", self.n, self.obs_dim)));
+        }
+        out.obs.copy_from_slice(v.obs);
+        out.reward.copy_from_slice(v.reward);
+        out.applied.copy_from_slice(v.applied);
+        for (flags, bytes) in [(out.terminated, v.terminated), (out.truncated, v.truncated), (out.success, v.success)] {
+            flags.iter_mut().zip(bytes).for_each(|(f, &b)| *f = b != 0);
+        }
+        Ok(())
     }
 }
 
@@ -508,19 +492,36 @@ mod tests {
         // u64 backing store gives the alignment the service guarantees.
         let mut store = vec![0u64; l.response_len().div_ceil(8)];
         let bytes = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut store)[..l.response_len()];
+        bytes.fill(0xff); // a flag region full of bytes that are not bools until step_out zeroes it
         {
-            let m = l.response_mut(bytes).unwrap();
+            let m = l.step_out(bytes).unwrap();
             assert_eq!(m.obs.len(), 21);
+            assert!(!m.terminated.iter().chain(m.truncated.iter()).chain(m.success.iter()).any(|&f| f));
             m.obs[20] = 1.5;
             m.reward[2] = -2.0;
             m.applied[5] = 0.25;
-            m.terminated[1] = 1;
-            m.truncated[2] = 1;
-            m.success[0] = 1;
+            m.terminated[1] = true;
+            m.truncated[2] = true;
+            m.success[0] = true;
         }
         let v = l.response(bytes).unwrap();
         assert_eq!((v.obs[20], v.reward[2], v.applied[5]), (1.5, -2.0, 0.25));
         assert_eq!((v.terminated, v.truncated, v.success), (&[0, 1, 0][..], &[0, 0, 1][..], &[1, 0, 0][..]));
+        let (mut obs, mut rew, mut app) = (vec![0.0; 21], vec![0.0; 3], vec![0.0; 6]);
+        let (mut t, mut u, mut c) = ([false; 3], [false; 3], [false; 3]);
+        let out = StepOut {
+            obs: &mut obs,
+            reward: &mut rew,
+            applied: &mut app,
+            terminated: &mut t,
+            truncated: &mut u,
+            success: &mut c,
+        };
+        l.copy_response(bytes, out).unwrap();
+        assert_eq!(
+            (obs[20], rew[2], app[5], t, u, c),
+            (1.5, -2.0, 0.25, [false, true, false], [false, false, true], [true, false, false])
+        );
         let e = l.response(&bytes[..10]).unwrap_err();
         assert!(e.0.contains("10 bytes"), "{e}");
         let mut rq = vec![0u64; l.request_len().div_ceil(8)];
@@ -549,7 +550,7 @@ mod tests {
         for s in 0..=11 {
             assert_eq!(Status::from_u32(s) as u32, s);
         }
-        assert_eq!(BaselineMode::from_u8(3), None);
-        assert_eq!(BaselineMode::from_u8(2), Some(BaselineMode::Stc));
+        assert_eq!(Mode::from_code(3), None);
+        assert_eq!(Mode::from_code(2), Some(Mode::Stc));
     }
 }

@@ -2,40 +2,27 @@
 
 use std::time::Duration;
 use wmr_e2e::{test_name, ServerProcess};
-use wmr_server::client::{Client, SessionInfo, StepBuffers};
+use wmr_server::client::{Client, SessionInfo};
+use wmr_server::session::{StepBuffers, StepOut};
 use wmr_server::wire::{Status, PROTOCOL_VERSION};
 
 const T: Duration = Duration::from_secs(10);
 
-struct Out {
-    obs: Vec<f32>,
-    reward: Vec<f32>,
-    applied: Vec<f32>,
-    terminated: Vec<u8>,
-    truncated: Vec<u8>,
-    success: Vec<u8>,
-}
+struct Out(StepBuffers);
 
 impl Out {
     fn new(s: &SessionInfo) -> Self {
-        Self {
-            obs: vec![0.0; s.n_envs * s.obs_dim],
-            reward: vec![0.0; s.n_envs],
-            applied: vec![0.0; 2 * s.n_envs],
-            terminated: vec![0; s.n_envs],
-            truncated: vec![0; s.n_envs],
-            success: vec![0; s.n_envs],
-        }
+        Self(StepBuffers::new(s.n_envs, s.obs_dim))
     }
-    fn bufs(&mut self) -> StepBuffers<'_> {
-        StepBuffers {
-            obs: &mut self.obs,
-            reward: &mut self.reward,
-            applied: &mut self.applied,
-            terminated: &mut self.terminated,
-            truncated: &mut self.truncated,
-            success: &mut self.success,
-        }
+    fn bufs(&mut self) -> StepOut<'_> {
+        self.0.out()
+    }
+}
+
+impl std::ops::Deref for Out {
+    type Target = StepBuffers;
+    fn deref(&self) -> &StepBuffers {
+        &self.0
     }
 }
 
@@ -342,7 +329,7 @@ fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
     loop {
         c.step(&s, &actions, &modes, o.bufs()).unwrap();
         steps += 1;
-        let ended = o.terminated.iter().filter(|&&t| t != 0).count();
+        let ended = o.terminated.iter().filter(|&&t| t).count();
         if ended == s.n_envs {
             break;
         }

@@ -44,6 +44,83 @@ pub enum Action {
     Baseline(ControllerKind),
 }
 
+impl Action {
+    /// The action of step mode `code` ([`Mode`]) with the agent's action `agent` (ignored by a
+    /// baseline); an unknown code or a non-finite agent action is refused by name.
+    pub fn from_mode(code: u8, agent: [f32; 2]) -> Result<Self, TaskError> {
+        let action = match Mode::from_code(code) {
+            Some(Mode::Agent) => Action::Agent(agent),
+            Some(Mode::Pi) => Action::Baseline(ControllerKind::Pi),
+            Some(Mode::Stc) => Action::Baseline(ControllerKind::Stc),
+            None => return Err(TaskError::UnknownMode(code)),
+        };
+        action.check()?;
+        Ok(action)
+    }
+
+    /// `Ok` unless an agent action holds NaN or an infinity: the one finiteness check of an
+    /// action, run by [`PoseEnv::step`] and, for a whole batch before any env steps, by hosts.
+    pub fn check(&self) -> Result<(), TaskError> {
+        if let Action::Agent(a) = self {
+            if let Some(index) = a.iter().position(|v| !v.is_finite()) {
+                return Err(TaskError::NonFiniteAction { index, action: *a });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Step mode of one env of a batch: who drives its step. The codes are the wire's and Python's
+/// (`wmr_gym.Mode`), defined here once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Mode {
+    /// Apply the client's (normalised) action.
+    Agent = 0,
+    /// Apply the PI controller (6) on the reference planned at reset.
+    Pi = 1,
+    /// Apply the super-twisting controller (13).
+    Stc = 2,
+}
+
+impl Mode {
+    /// Every mode, in code order.
+    pub const ALL: [Mode; 3] = [Mode::Agent, Mode::Pi, Mode::Stc];
+
+    /// Decodes a mode byte; `None` for an unknown value.
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.get(usize::from(code)).copied()
+    }
+
+    /// Upper-case name (`AGENT`, `PI`, `STC`), as Python's `Mode` members are called.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Agent => "AGENT",
+            Mode::Pi => "PI",
+            Mode::Stc => "STC",
+        }
+    }
+
+    /// `0 = AGENT, 1 = PI, 2 = STC`: the table for error messages.
+    pub fn table() -> String {
+        Self::ALL.iter().map(|m| format!("{} = {}", *m as u8, m.name())).collect::<Vec<_>>().join(", ")
+    }
+}
+
+/// Where an env is in its episode: the one record of its lifecycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Never reset: stepping is refused.
+    Fresh,
+    /// Mid-episode.
+    Running,
+    /// The episode ended (terminated); metrics may be read; reset to go on.
+    Ended,
+    /// The last reset was refused (by the env or by its host): stepping is refused until a
+    /// reset succeeds.
+    Refused,
+}
+
 /// Result of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome {
@@ -59,12 +136,16 @@ pub struct StepOutcome {
 /// Why a reset or step was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TaskError {
-    #[error("step before reset: call reset first")]
+    #[error("stepped before reset; reset it first")]
     NotReset,
-    #[error("step after the episode ended: call reset")]
+    #[error("stepped after its episode ended; reset it first")]
     EpisodeOver,
-    #[error("action {index} is not finite ({value})")]
-    NonFiniteAction { index: usize, value: f32 },
+    #[error("stepped after its last reset was refused; reset it (with valid options) first")]
+    ResetRefused,
+    #[error("action is not finite: [{}, {}] (entry {index})", action[0], action[1])]
+    NonFiniteAction { index: usize, action: [f32; 2] },
+    #[error("unknown step mode {0} ({table})", table = Mode::table())]
+    UnknownMode(u8),
     #[error("observation buffer has length {got}, expected {expected}")]
     BadBuffer { got: usize, expected: usize },
     #[error("{0}")]
@@ -172,7 +253,7 @@ pub struct PoseEnv {
     pose_now: GoalPose,
     /// The heading tolerance as a heading distance (see `reward::heading_tolerance`).
     heading_tol: f32,
-    ended: bool,
+    phase: Phase,
     left_arena: bool,
     metrics: Option<EpisodeMetrics>,
     /// Start pose of the current episode.
@@ -196,7 +277,7 @@ impl PoseEnv {
             measured_velocity: [0.0; 2],
             goal_sc: (0.0, 1.0),
             pose_now: reward::ORIGIN,
-            ended: false,
+            phase: Phase::Fresh,
             left_arena: false,
             metrics: None,
             start: None,
@@ -208,9 +289,26 @@ impl PoseEnv {
         self.obs_dim
     }
 
-    /// The session configuration.
-    pub fn config(&self) -> &TaskConfig {
-        &self.cfg
+    /// Where the env is in its episode.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// `Ok` when the env may step; else why not ([`TaskError::NotReset`],
+    /// [`TaskError::EpisodeOver`] or [`TaskError::ResetRefused`]).
+    pub fn check_steppable(&self) -> Result<(), TaskError> {
+        match self.phase {
+            Phase::Running => Ok(()),
+            Phase::Fresh => Err(TaskError::NotReset),
+            Phase::Ended => Err(TaskError::EpisodeOver),
+            Phase::Refused => Err(TaskError::ResetRefused),
+        }
+    }
+
+    /// Marks a reset its host refused before reaching the env (bad options, wrong number of
+    /// seeds): the client asked to replace the episode, so the old one does not go on.
+    pub fn refuse_reset(&mut self) {
+        self.phase = Phase::Refused;
     }
 
     /// The current episode, if reset (planned now if the reset deferred it).
@@ -292,7 +390,14 @@ impl PoseEnv {
     /// Why: a server steps a batch on several threads, so the plans of the envs that reset
     /// between two batch steps are then made in parallel with the other envs' steps instead of
     /// one by one in the reset request. The episode is the same either way.
+    /// A refused reset leaves the env [`Phase::Refused`].
     pub fn reset(&mut self, seed: u64, opts: &ResetOptions, obs: &mut [f32]) -> Result<(), TaskError> {
+        let r = self.start_episode(seed, opts, obs);
+        self.phase = if r.is_ok() { Phase::Running } else { Phase::Refused };
+        r
+    }
+
+    fn start_episode(&mut self, seed: u64, opts: &ResetOptions, obs: &mut [f32]) -> Result<(), TaskError> {
         self.check_buffer(obs)?;
         let s = self.scenario_for(seed, opts)?;
         let mode = opts.reference.unwrap_or(self.cfg.reference);
@@ -300,7 +405,6 @@ impl PoseEnv {
         self.stc.reset();
         self.applied = [0.0; 2];
         self.measured_velocity = [0.0; 2];
-        self.ended = false;
         self.left_arena = false;
         self.metrics = None;
         self.goal_sc = s.goal.theta.sin_cos();
@@ -325,23 +429,14 @@ impl PoseEnv {
     /// Applies one control period and writes the next observation.
     pub fn step(&mut self, action: Action, obs: &mut [f32]) -> Result<StepOutcome, TaskError> {
         self.check_buffer(obs)?;
+        self.check_steppable()?;
+        action.check()?;
         self.plan_deferred();
-        if self.episode.is_none() {
-            return Err(TaskError::NotReset);
-        }
-        if self.ended {
-            return Err(TaskError::EpisodeOver);
-        }
         let (v_max, w_max) = (self.cfg.v_max, self.cfg.w_max);
         let ep = self.episode.as_mut().expect("checked");
         let mut correction = None;
         let (v, w) = match action {
             Action::Agent(a) => {
-                for (index, &value) in a.iter().enumerate() {
-                    if !value.is_finite() {
-                        return Err(TaskError::NonFiniteAction { index, value });
-                    }
-                }
                 let (a0, a1) = (f64::from(a[0]).clamp(-1.0, 1.0), f64::from(a[1]).clamp(-1.0, 1.0));
                 match self.cfg.residual {
                     None => (a0 * v_max, a1 * w_max),
@@ -369,7 +464,7 @@ impl PoseEnv {
         if terminated {
             let m = ep.metrics().unwrap_or_else(|| ep.metrics_now());
             self.metrics = Some(EpisodeMetrics::new(&m, ep, left));
-            self.ended = true;
+            self.phase = Phase::Ended;
             self.left_arena = left;
         }
         let exact = ep.exact_measurement();

@@ -15,7 +15,8 @@ use crate::client::{Client, ConnectOptions, SessionInfo};
 use crate::host::{self, ServeOptions};
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, ServiceNames};
-use crate::session::Sessions;
+use crate::session::{ResetBatch, Sessions, StepBuffers, StepIn};
+use crate::task::TaskConfig;
 use crate::wire::{RequestHeader, ResponseHeader, StepLayout};
 use anyhow::anyhow;
 use clap::Args;
@@ -70,8 +71,14 @@ fn latency(mut samples: Vec<Duration>) -> Lat {
 type S = iceoryx2::service::ipc::Service;
 type CS = crate::client::ClientService;
 
-/// The bare echo server: answers every request with `resp_len` zero bytes, waking the client
-/// through the same event pair and adaptive spin as `wmr-server serve`.
+/// Observation length of the default task, which the echo's payloads are sized for.
+fn default_obs_dim() -> usize {
+    crate::task::space_spec(&TaskConfig::default()).observation.len()
+}
+
+/// The bare echo server: answers every request with a zeroed step response for the header's
+/// `n_envs` envs of the default task, waking the client through the same event pair and adaptive
+/// spin as `wmr-server serve`.
 fn echo_server(
     name: String,
     spin: Duration,
@@ -94,11 +101,12 @@ fn echo_server(
     let done = done_ev.notifier_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let _ = ready.send(());
     let mut s = AdaptiveSpin::new(Duration::from_micros(5), spin);
+    let obs_dim = default_obs_dim();
     while !stop.load(Ordering::Relaxed) {
         let mut served = false;
         while let Ok(Some(req)) = server.receive() {
             let h: RequestHeader = *req.user_header();
-            let len = h.reserved as usize;
+            let len = StepLayout { n: h.n_envs as usize, obs_dim }.response_len();
             if let Ok(mut resp) = req.loan_slice(len) {
                 *resp.user_header_mut() = ResponseHeader { seq: h.seq, ..Default::default() };
                 let _ = resp.send();
@@ -158,10 +166,12 @@ impl EchoClient {
         })
     }
 
-    fn round_trip(&mut self, req_len: usize, resp_len: usize) -> anyhow::Result<()> {
+    /// One step-sized round trip of `l` (its `n` goes in the header, as in a real step).
+    fn round_trip(&mut self, l: StepLayout) -> anyhow::Result<()> {
         self.seq += 1;
-        let mut req = self.port.loan_slice(req_len).map_err(|e| anyhow!("{e:?}"))?;
-        *req.user_header_mut() = RequestHeader { seq: self.seq, reserved: resp_len as u32, ..Default::default() };
+        let resp_len = l.response_len();
+        let mut req = self.port.loan_slice(l.request_len()).map_err(|e| anyhow!("{e:?}"))?;
+        *req.user_header_mut() = RequestHeader { seq: self.seq, n_envs: l.n as u32, ..Default::default() };
         let pending = req.send().map_err(|e| anyhow!("{e:?}"))?;
         self.wake.notify().map_err(|e| anyhow!("{e:?}"))?;
         let resp = match self.spin.spin(|| pending.receive().ok().flatten()) {
@@ -216,68 +226,67 @@ fn step_rate(c: &mut Client, s: &SessionInfo, iters: usize) -> anyhow::Result<(f
     Ok(((iters * s.n_envs) as f64 / el, lat))
 }
 
-fn in_process_rate(n: usize, iters: usize, threads: usize) -> anyhow::Result<f64> {
+/// A session of `n` default envs on an in-process engine, reset with seeds `0..n`.
+fn engine(n: usize) -> anyhow::Result<(Sessions, u64, Vec<u64>)> {
     let mut t = Sessions::new(n);
-    let open = t.open(1, format!(r#"{{"n_envs": {n}}}"#).as_bytes()).map_err(|f| anyhow!(f.message))?;
+    let open = t.open(1, n, TaskConfig::default()).map_err(|f| anyhow!(f.message))?;
     let seeds: Vec<u64> = (0..n as u64).collect();
-    let reset = serde_json::to_vec(&serde_json::json!({ "seeds": seeds })).expect("json");
-    t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
-    let layout = StepLayout { n, obs_dim: open.obs_dim };
-    let mut rq = vec![0u64; layout.request_len().div_ceil(8)];
-    let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
-    let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
-    let resp = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..layout.response_len()];
+    reset_all(&mut t, open.session, &seeds)?;
+    Ok((t, open.session, seeds))
+}
+
+fn reset_all(t: &mut Sessions, id: u64, seeds: &[u64]) -> anyhow::Result<()> {
+    let batch = ResetBatch { envs: None, seeds, options: &[], with_info: false };
+    t.reset(1, id, batch).map(|_| ()).map_err(|f| anyhow!(f.message))
+}
+
+/// One in-process batch step of every env of session `id` (validation + step, no IPC);
+/// returns whether an episode ended.
+fn engine_step(
+    t: &mut Sessions,
+    id: u64,
+    actions: &[f32],
+    modes: &[u8],
+    out: &mut StepBuffers,
+) -> anyhow::Result<bool> {
+    t.step(1, id, StepIn { actions, modes }, |_, _| Ok(out.out())).map_err(|f| anyhow!(f.message))?;
+    Ok(out.terminated.iter().any(|&v| v))
+}
+
+fn in_process_rate(n: usize, iters: usize, threads: usize) -> anyhow::Result<f64> {
+    let (mut t, id, seeds) = engine(n)?;
+    let (mut actions, modes) = (vec![0f32; 2 * n], vec![0u8; n]);
+    let mut out = StepBuffers::new(n, default_obs_dim());
     // on a pool like the server's, so the rate is what the server's threads reach without IPC
     let pool = host::worker_pool(threads)?;
     pool.install(|| -> anyhow::Result<f64> {
         let start = Instant::now();
         for k in 0..iters {
-            {
-                let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
-                for (i, a) in r.actions.iter_mut().enumerate() {
-                    *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
-                }
+            for (i, a) in actions.iter_mut().enumerate() {
+                *a = ((i + k) % 5) as f32 * 0.2 - 0.4;
             }
-            t.step_layout(1, open.session, n).map_err(|f| anyhow!(f.message))?;
-            t.check_step(1, open.session, layout, req).map_err(|f| anyhow!(f.message))?;
-            t.step(1, open.session, layout, req, resp).map_err(|f| anyhow!(f.message))?;
-            let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
-            if ended {
-                t.reset(1, open.session, &reset).map_err(|f| anyhow!(f.message))?;
+            if engine_step(&mut t, id, &actions, &modes, &mut out)? {
+                reset_all(&mut t, id, &seeds)?;
             }
         }
         Ok((iters * n) as f64 / start.elapsed().as_secs_f64())
     })
 }
 
-/// Per-step latency of a one-env step done in-process on [`Sessions`] (header checks,
+/// Per-step latency of a one-env step done in-process on [`Sessions`] (session lookup,
 /// validation and the env step, as the server does them; no IPC): what the server adds to a
 /// bare echo for the env work itself.
 fn in_process_latency_1(iters: usize) -> anyhow::Result<Lat> {
-    let mut t = Sessions::new(1);
-    let open = t.open(1, br#"{"n_envs": 1}"#).map_err(|f| anyhow!(f.message))?;
-    let reset = br#"{"seeds": [0]}"#;
-    t.reset(1, open.session, reset).map_err(|f| anyhow!(f.message))?;
-    let layout = StepLayout { n: 1, obs_dim: open.obs_dim };
-    let mut rq = vec![0u64; layout.request_len().div_ceil(8)];
-    let mut rs = vec![0u64; layout.response_len().div_ceil(8)];
-    let req = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..layout.request_len()];
-    let resp = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rs)[..layout.response_len()];
+    let (mut t, id, seeds) = engine(1)?;
+    let mut out = StepBuffers::new(1, default_obs_dim());
     let mut lat = Vec::with_capacity(iters);
     for k in 0..iters {
-        {
-            let r = layout.request_mut(req).map_err(|e| anyhow!(e.0))?;
-            r.actions[0] = (k % 5) as f32 * 0.2 - 0.4;
-            r.actions[1] = ((k + 1) % 5) as f32 * 0.2 - 0.4;
-        }
+        let a = [(k % 5) as f32 * 0.2 - 0.4, ((k + 1) % 5) as f32 * 0.2 - 0.4];
         let t0 = Instant::now();
-        let l = t.step_layout(1, open.session, 1).map_err(|f| anyhow!(f.message))?;
-        t.check_step(1, open.session, l, req).map_err(|f| anyhow!(f.message))?;
-        t.step(1, open.session, l, req, resp).map_err(|f| anyhow!(f.message))?;
+        let ended = engine_step(&mut t, id, &a, &[0], &mut out)?;
         lat.push(t0.elapsed());
-        let ended = layout.response(resp).map_err(|e| anyhow!(e.0))?.terminated.iter().any(|&v| v != 0);
         if ended {
-            t.reset(1, open.session, reset).map_err(|f| anyhow!(f.message))?;
+            reset_all(&mut t, id, &seeds)?;
         }
     }
     Ok(latency(lat))
@@ -301,16 +310,16 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     };
     rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("echo server did not start"))?;
     let mut ec = EchoClient::connect(&echo_name, spin)?;
-    let one = StepLayout { n: 1, obs_dim: 11 };
-    let big = StepLayout { n: a.batch, obs_dim: 11 };
+    let one = StepLayout { n: 1, obs_dim: default_obs_dim() };
+    let big = StepLayout { n: a.batch, obs_dim: default_obs_dim() };
     let mut measure_echo = |l: StepLayout, iters: usize| -> anyhow::Result<Lat> {
         for _ in 0..iters / 10 {
-            ec.round_trip(l.request_len(), l.response_len())?;
+            ec.round_trip(l)?;
         }
         let mut v = Vec::with_capacity(iters);
         for _ in 0..iters {
             let t = Instant::now();
-            ec.round_trip(l.request_len(), l.response_len())?;
+            ec.round_trip(l)?;
             v.push(t.elapsed());
         }
         Ok(latency(v))
