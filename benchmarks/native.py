@@ -51,13 +51,13 @@ def open_raw(n: int):
     from wmr_gym import _core
 
     if BACKEND == "local":
-        session = _core.Session.local(n, "{}")
+        session = _core.Session.local(n, {})
         return session, session.close
     launcher = getattr(wmr_gym, "_launcher", None)
     if launcher is not None and hasattr(launcher, "open_session"):
-        session = launcher.open_session(None, n, "{}")
+        session = launcher.open_session(None, n, {})
         return session, session.close
-    session = _core.Session(_core.default_server_name(), n, "{}")
+    session = _core.Session(_core.default_server_name(), n, {})
     return session, session.close
 
 
@@ -93,7 +93,7 @@ def local(n: int):
     def make():
         from wmr_gym import _core
 
-        session = _core.Session.local(n, "{}")
+        session = _core.Session.local(n, {})
         return _raw_batch(session, n, session.close)
 
     return make

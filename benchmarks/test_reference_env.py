@@ -187,10 +187,8 @@ def _local_core():
 def test_constants_and_spaces_are_the_served_tasks():
     """Observation names and bounds, physics, reward weights and success tolerance as the served
     task's spec states them (its defaults). Skipped without wmr_gym."""
-    import json
-
-    session = _local_core().Session.local(1, "{}")
-    spec = json.loads(session.spec_json)
+    session = _local_core().Session.local(1, {})
+    spec = session.spec
     session.close()
     low, high = ref.observation_bounds()
     assert [e["name"] for e in spec["observation"]] == list(ref.OBS_NAMES)
@@ -217,8 +215,6 @@ def test_agrees_with_the_served_task_in_process():
     design (a simpler planner, see reference_env.py). Case 0 drives out of the arena, case 1 rests
     at the goal (the success bonus). Skipped without wmr_gym."""
     core = _local_core()
-    import json
-
     n = ref.BASE_LEN
     rng = np.random.default_rng(11)
     for case in range(5):
@@ -227,8 +223,8 @@ def test_agrees_with_the_served_task_in_process():
         d = [float(v) for v in rng.uniform(-0.15, 0.15, 2)]
         if case == 1:
             start_deg, d = [0.01, -0.02, goal_deg[2] + 2.0], [0.0, 0.0]
-        session = core.Session.local(1, "{}")
-        opts = json.dumps({"start": start_deg, "goal": goal_deg, "disturbance": d})
+        session = core.Session.local(1, {})
+        opts = {"start": start_deg, "goal": goal_deg, "disturbance": d}
         served, _ = session.reset(np.zeros(1, np.uint32), np.zeros(1, np.uint64), [opts])
         rad = lambda p: (p[0], p[1], math.radians(p[2]))  # noqa: E731
         env = ref.ReferenceEnv()

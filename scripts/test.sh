@@ -18,9 +18,13 @@ cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test"
-cargo test --workspace --locked 2>&1 | tee target/cargo-test.log | grep -E '^(test result|running|error|failures:|    [a-z_:]+$)|panicked' || true
-if grep -qE '^test result: FAILED|^error' target/cargo-test.log || ! grep -q '^test result: ok' target/cargo-test.log; then
-  echo "cargo test failed:"
+# cargo's exit status decides; the log is only read for the summary (tests may print anything,
+# error paths included)
+cargo_status=0
+cargo test --workspace --locked > target/cargo-test.log 2>&1 || cargo_status=$?
+grep -E '^(test result|running)|panicked|^failures:' target/cargo-test.log || true
+if [ "$cargo_status" -ne 0 ]; then
+  echo "cargo test failed (exit $cargo_status):"
   tail -n 60 target/cargo-test.log
   exit 1
 fi

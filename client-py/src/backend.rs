@@ -23,29 +23,33 @@ pub use wmr_server::session::StepOut;
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
 pub use wmr_server::wire::STATE_COLUMNS;
 
-/// A batch of K environments.
+/// A batch of K environments. The config, options, spec, reset info and metrics cross this
+/// trait in the JSON data model (`serde_json::Value`), never as JSON text: `pyvalue` converts
+/// them from and to Python objects, the server backend encodes and decodes each once on the
+/// wire, the local backend converts them to and from the engine's types.
 pub trait Backend: Send {
     fn num_envs(&self) -> usize;
     fn obs_dim(&self) -> usize;
-    /// The space spec (observation and action entries with names, units, bounds) as JSON.
-    fn spec_json(&self) -> String;
-    /// Resets envs `indices` with `seeds` and options JSON; writes their obs (M x D) and, when
-    /// `with_info`, returns one reset-info JSON object per env (else an empty list: the vector
-    /// env's autoreset does not need them, and for the server they cost a round trip).
+    /// The space spec (observation and action entries with names, units, bounds; the resolved
+    /// config).
+    fn spec(&self) -> &serde_json::Value;
+    /// Resets envs `indices` with `seeds` and options (`Null`: none); writes their obs (M x D)
+    /// and, when `with_info`, returns one reset-info object per env from the same reply (else an
+    /// empty list: the vector env's autoreset does not need them).
     fn reset(
         &mut self,
         indices: &[u32],
         seeds: &[u64],
-        options: &[Option<String>],
+        options: &[serde_json::Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<String>, Error>;
+    ) -> Result<Vec<serde_json::Value>, Error>;
     /// Steps all K envs; `modes[i]` a [`wmr_server::wire::Mode`] code. The batch is checked
     /// whole (modes, finite agent actions, every env mid-episode) before any env steps.
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
-    /// Metrics of the finished episodes of envs `indices` (checked in range), as one JSON
-    /// array with `null` for an env whose episode runs: one round trip for any number of envs.
-    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error>;
+    /// Metrics of the finished episodes of envs `indices` (checked in range), `Null` for an env
+    /// whose episode runs: one round trip for any number of envs.
+    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<serde_json::Value>, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.

@@ -8,6 +8,7 @@
 mod backend;
 mod errors;
 mod local;
+mod pyvalue;
 mod remote;
 mod session;
 mod signals;
@@ -28,6 +29,27 @@ fn run_server(py: Python<'_>, argv: Vec<String>) -> i32 {
     py.detach(|| remote::run_server(argv))
 }
 
+/// The task's facts Python must not restate, served from their Rust definitions: the step
+/// mode codes, the paper cases, the metric names, the state columns, the seed rule and the
+/// default task's spec (limits, bounds, reward weights).
+fn served_facts(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use wmr_envs::task::{space_spec, Mode, TaskConfig, SEED_BOUND};
+    let py = m.py();
+    let modes = pyo3::types::PyDict::new(py);
+    for mode in Mode::ALL {
+        modes.set_item(mode.name(), mode as u8)?;
+    }
+    m.add("MODES", modes)?;
+    m.add("PAPER_CASES", wmr_envs::scenario::PAPER_NAMES.to_vec())?;
+    m.add("METRIC_NAMES", wmr_envs::metrics::HorizonMetrics::NAMES.to_vec())?;
+    m.add("STATE_COLUMNS", backend::STATE_COLUMNS.to_vec())?;
+    m.add("SEED_BOUND", SEED_BOUND)?;
+    let spec = serde_json::to_value(space_spec(&TaskConfig::default()))
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(format!("cannot encode the default spec: {e}")))?;
+    m.add("DEFAULT_SPEC", pyvalue::to_python(py, &spec)?)?;
+    Ok(())
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
@@ -35,10 +57,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_server_name, m)?)?;
     m.add_function(wrap_pyfunction!(run_server, m)?)?;
     m.add("PROTOCOL_VERSION", remote::PROTOCOL_VERSION)?;
-    m.add("MODE_AGENT", 0u8)?;
-    m.add("MODE_PI", 1u8)?;
-    m.add("MODE_STC", 2u8)?;
-    m.add("STATE_COLUMNS", backend::STATE_COLUMNS.to_vec())?;
+    served_facts(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! transport costs and nothing else.
 
 use crate::backend::{Backend, Error, StepOut};
+use serde_json::Value;
 use wmr_envs::task::{ResetOptions, TaskConfig};
 use wmr_server::session::{Failure, ResetBatch, Sessions, StepIn};
 
@@ -16,28 +17,37 @@ pub struct Local {
     id: u64,
     n_envs: usize,
     obs_dim: usize,
-    spec: String,
+    spec: Value,
 }
 
 fn request(f: Failure) -> Error {
     Error::Request(f.message)
 }
 
-/// JSON of a reply, refusing non-finite numbers as the server does.
-fn json<T: serde::Serialize>(what: &str, v: &T) -> Result<String, Error> {
-    wmr_server::finite::to_vec(v)
-        .map(|b| String::from_utf8(b).expect("JSON is UTF-8"))
-        .map_err(|e| Error::Request(format!("cannot encode the {what}: {e}")))
+/// `v` in the JSON data model, refusing non-finite numbers as the server does (they would
+/// become `null`).
+fn value<T: serde::Serialize>(what: &str, v: &T) -> Result<Value, Error> {
+    wmr_server::finite::check(v).map_err(|e| Error::Request(format!("cannot encode the {what}: {e}")))?;
+    serde_json::to_value(v).map_err(|e| Error::Request(format!("cannot encode the {what}: {e}")))
+}
+
+/// A typed value from the JSON data model (`Null`: its default), naming `what` in errors.
+fn typed<T: serde::de::DeserializeOwned + Default>(what: &str, v: &Value) -> Result<T, String> {
+    if v.is_null() {
+        return Ok(T::default());
+    }
+    T::deserialize(v).map_err(|e| format!("invalid {what}: {e}"))
 }
 
 impl Local {
-    /// K envs of the task configured by `config_json` (unknown keys are rejected by name).
-    pub fn new(num_envs: usize, config_json: &str) -> Result<Self, Error> {
-        let cfg = TaskConfig::from_json(config_json).map_err(Error::Request)?;
+    /// K envs of the task configured by `config` (`Null`: defaults; unknown keys are rejected
+    /// by name).
+    pub fn new(num_envs: usize, config: &Value) -> Result<Self, Error> {
+        let cfg: TaskConfig = typed("task config", config).map_err(Error::Request)?;
         let mut engine = Sessions::new(num_envs);
         let o = engine.open(OWNER, num_envs, cfg).map_err(request)?;
         // the same spec the server serves, resolved config included
-        let spec = json("spec", engine.spec(OWNER, o.session).map_err(request)?)?;
+        let spec = value("spec", engine.spec(OWNER, o.session).map_err(request)?)?;
         Ok(Self { engine, id: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim, spec })
     }
 }
@@ -49,19 +59,22 @@ impl Backend for Local {
     fn obs_dim(&self) -> usize {
         self.obs_dim
     }
-    fn spec_json(&self) -> String {
-        self.spec.clone()
+    fn spec(&self) -> &Value {
+        &self.spec
     }
     fn reset(
         &mut self,
         indices: &[u32],
         seeds: &[u64],
-        options: &[Option<String>],
+        options: &[Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<String>, Error> {
-        let opts =
-            options.iter().map(|o| ResetOptions::from_json(o.as_deref().unwrap_or(""))).collect::<Result<Vec<_>, _>>();
+    ) -> Result<Vec<Value>, Error> {
+        let opts = options
+            .iter()
+            .enumerate()
+            .map(|(j, o)| typed::<ResetOptions>(&format!("reset options for env {}", indices[j]), o))
+            .collect::<Result<Vec<_>, _>>();
         let opts = match opts {
             Ok(o) => o,
             Err(m) => {
@@ -73,14 +86,14 @@ impl Backend for Local {
         let batch = ResetBatch { envs: Some(indices), seeds, options: &opts, with_info };
         let r = self.engine.reset(OWNER, self.id, batch).map_err(request)?;
         obs.copy_from_slice(&r.obs);
-        r.info.iter().map(|i| json("reset info", i)).collect()
+        r.info.iter().map(|i| value("reset info", i)).collect()
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         self.engine.step(OWNER, self.id, StepIn { actions, modes }, |_, _| Ok(out)).map_err(request)
     }
-    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<Value>, Error> {
         let m = self.engine.metrics(OWNER, self.id, Some(indices)).map_err(request)?;
-        json("metrics", &m)
+        m.iter().map(|m| value("metrics", m)).collect()
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         self.engine.state(OWNER, self.id, out).map_err(request)

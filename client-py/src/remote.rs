@@ -23,7 +23,7 @@ pub use wmr_server::wire::PROTOCOL_VERSION;
 pub struct Remote {
     client: Client,
     session: Option<SessionInfo>,
-    spec: String,
+    spec: serde_json::Value,
     /// The exception a signal handler raised during the last wait.
     signal: Arc<Mutex<Option<PyErr>>>,
     /// Set once the server is known to be gone: `close` then skips the (pointless) request.
@@ -45,17 +45,15 @@ fn map(e: ClientError) -> Error {
 
 /// Opens a session of `num_envs` envs on server `name`, waiting up to `timeout_s` for the
 /// server to appear and answer the hello; later requests wait up to `request_timeout_s`.
-/// `config_json` is a `TaskConfig` JSON object (unknown keys are refused by name by the
-/// server). A failure comes with the exception a signal handler raised while it waited, if any.
+/// `config` holds `TaskConfig` fields (unknown keys are refused by name by the server). A
+/// failure comes with the exception a signal handler raised while it waited, if any.
 pub fn open(
     name: &str,
     num_envs: usize,
-    config_json: &str,
+    config: serde_json::Value,
     timeout_s: f64,
     request_timeout_s: f64,
 ) -> Result<Box<dyn Backend>, (Error, Option<PyErr>)> {
-    let config: serde_json::Value = serde_json::from_str(config_json)
-        .map_err(|e| (Error::Request(format!("invalid task config JSON: {e}")), None))?;
     crate::signals::keep_host_handlers();
     let signal = Arc::new(Mutex::new(None));
     let slot = signal.clone();
@@ -88,9 +86,15 @@ pub fn open(
         })
     })?;
     let session = client.open(num_envs, config).map_err(|e| take(map(e)))?;
-    let spec = client.spec(&session).map_err(|e| take(map(e)))?;
-    let spec = serde_json::to_string(&spec).map_err(|e| (Error::Died(format!("cannot encode the spec: {e}")), None))?;
+    let spec = client.spec_json(&session).map_err(|e| take(map(e)))?;
+    let spec = parse("spec", &spec).map_err(|e| (e, None))?;
     Ok(Box::new(Remote { client, session: Some(session), spec, signal, dead: false }))
+}
+
+/// A JSON reply of the server in the JSON data model (a reply that does not parse means a
+/// server of another build: the session ends).
+fn parse<T: serde::de::DeserializeOwned>(what: &str, bytes: &[u8]) -> Result<T, Error> {
+    serde_json::from_slice(bytes).map_err(|e| Error::Died(format!("bad {what} reply from the server: {e}")))
 }
 
 impl Remote {
@@ -118,56 +122,37 @@ impl Backend for Remote {
     fn obs_dim(&self) -> usize {
         self.session.map_or(0, |s| s.obs_dim)
     }
-    fn spec_json(&self) -> String {
-        self.spec.clone()
+    fn spec(&self) -> &serde_json::Value {
+        &self.spec
     }
     fn reset(
         &mut self,
         indices: &[u32],
         seeds: &[u64],
-        options: &[Option<String>],
+        options: &[serde_json::Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<String>, Error> {
+    ) -> Result<Vec<serde_json::Value>, Error> {
         let s = self.s()?;
-        let opts = options
-            .iter()
-            .map(|o| match o {
-                None => Ok(serde_json::Value::Null),
-                Some(t) => {
-                    serde_json::from_str(t).map_err(|e| Error::Request(format!("invalid reset options JSON: {e}")))
-                }
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let opts = if opts.iter().all(serde_json::Value::is_null) { Vec::new() } else { opts };
+        let opts = if options.iter().all(serde_json::Value::is_null) { &[][..] } else { options };
         let all = indices.len() == s.n_envs && indices.iter().enumerate().all(|(j, &i)| i as usize == j);
         let envs = if all { None } else { Some(indices) };
-        if let Err(e) = self.client.reset(&s, envs, seeds, &opts, obs) {
-            return Err(self.fail(e));
+        match self.client.reset_json(&s, envs, seeds, opts, with_info, obs) {
+            Ok(info) if with_info => parse("reset", &info),
+            Ok(_) => Ok(Vec::new()),
+            Err(e) => Err(self.fail(e)),
         }
-        if !with_info {
-            return Ok(Vec::new());
-        }
-        let infos = match self.client.info(&s, envs) {
-            Ok(v) => v,
-            Err(e) => return Err(self.fail(e)),
-        };
-        infos
-            .into_iter()
-            .map(|i| serde_json::to_string(&i).map_err(|e| Error::Died(format!("cannot encode reset info: {e}"))))
-            .collect()
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         let s = self.s()?;
         self.client.step(&s, actions, modes, out).map_err(|e| self.fail(e))
     }
-    fn metrics(&mut self, indices: &[u32]) -> Result<String, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<serde_json::Value>, Error> {
         let s = self.s()?;
-        let m = match self.client.metrics(&s, Some(indices)) {
-            Ok(m) => m,
-            Err(e) => return Err(self.fail(e)),
-        };
-        serde_json::to_string(&m).map_err(|e| Error::Died(format!("cannot encode metrics: {e}")))
+        match self.client.metrics_json(&s, Some(indices)) {
+            Ok(m) => parse("metrics", &m),
+            Err(e) => Err(self.fail(e)),
+        }
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let s = self.s()?;

@@ -4,6 +4,7 @@
 
 use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
 use crate::errors::{err, request, Kind};
+use crate::pyvalue::{from_python, to_python};
 use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
 use numpy::{
     Element, IntoPyArray, PyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArray,
@@ -11,6 +12,7 @@ use numpy::{
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
+use pyo3::types::PyList;
 use std::sync::Mutex;
 
 fn to_py(e: Error) -> PyErr {
@@ -64,23 +66,37 @@ pub struct Session {
     num_envs: usize,
     #[pyo3(get)]
     obs_dim: usize,
-    #[pyo3(get)]
-    spec_json: String,
+    /// The space spec as Python objects, converted once at open.
+    spec: Py<PyAny>,
     #[pyo3(get)]
     backend_name: &'static str,
 }
 
 impl Session {
     /// Wraps an opened backend.
-    pub fn from_backend(b: Box<dyn Backend>, backend_name: &'static str) -> Self {
-        Self {
+    pub fn from_backend(py: Python<'_>, b: Box<dyn Backend>, backend_name: &'static str) -> PyResult<Self> {
+        Ok(Self {
             num_envs: b.num_envs(),
             obs_dim: b.obs_dim(),
-            spec_json: b.spec_json(),
+            spec: to_python(py, b.spec())?.unbind(),
             backend: Mutex::new(Some(b)),
             backend_name,
-        }
+        })
     }
+}
+
+/// Python objects of JSON-model values, as a list.
+fn py_list<'py>(py: Python<'py>, values: &[serde_json::Value]) -> PyResult<Bound<'py, PyList>> {
+    let l = PyList::empty(py);
+    for v in values {
+        l.append(to_python(py, v)?)?;
+    }
+    Ok(l)
+}
+
+/// `config` (a dict of `TaskConfig` fields, or None) in the JSON data model.
+fn config_value(config: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value> {
+    config.map_or(Ok(serde_json::Value::Null), |c| from_python(c, "config"))
 }
 
 /// `arg` as a NumPy array of element `T` and dimension `D`, else a TypeError naming what was
@@ -132,12 +148,12 @@ impl Session {
     /// connecting and the hello take at most `timeout_s`, every later request at most
     /// `request_timeout_s` (then `ServerTimeout`).
     #[new]
-    #[pyo3(signature = (name, num_envs, config_json = "{}", timeout_s = 1.0, request_timeout_s = 10.0))]
+    #[pyo3(signature = (name, num_envs, config = None, timeout_s = 1.0, request_timeout_s = 10.0))]
     fn new(
         py: Python<'_>,
         name: &str,
         num_envs: usize,
-        config_json: &str,
+        config: Option<&Bound<'_, PyAny>>,
         timeout_s: f64,
         request_timeout_s: f64,
     ) -> PyResult<Self> {
@@ -150,10 +166,11 @@ impl Session {
         if !(request_timeout_s.is_finite() && request_timeout_s > 0.0 && request_timeout_s <= 1e6) {
             return Err(request(format!("request_timeout_s must be in (0, 1e6] seconds, got {request_timeout_s}")));
         }
+        let config = config_value(config)?;
         let b = py
-            .detach(|| crate::remote::open(name, num_envs, config_json, timeout_s, request_timeout_s))
+            .detach(|| crate::remote::open(name, num_envs, config, timeout_s, request_timeout_s))
             .map_err(|(e, sig)| sig.unwrap_or_else(|| to_py(e)))?;
-        Ok(Self::from_backend(b, "server"))
+        Self::from_backend(py, b, "server")
     }
 
     /// Process id of the server this session runs on (None for the local backend).
@@ -164,27 +181,34 @@ impl Session {
 
     /// An in-process session: the same task stepped in this process without a server.
     #[staticmethod]
-    #[pyo3(signature = (num_envs, config_json = "{}"))]
-    fn local(num_envs: usize, config_json: &str) -> PyResult<Self> {
+    #[pyo3(signature = (num_envs, config = None))]
+    fn local(py: Python<'_>, num_envs: usize, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(request("num_envs must be >= 1"));
         }
-        let b = crate::local::Local::new(num_envs, config_json).map_err(to_py)?;
-        Ok(Self::from_backend(Box::new(b), "local"))
+        let b = crate::local::Local::new(num_envs, &config_value(config)?).map_err(to_py)?;
+        Self::from_backend(py, Box::new(b), "local")
     }
 
-    /// Resets envs `indices` (u32, M) with `seeds` (u64, M) and per-env options JSON (or None).
-    /// Returns their observations (M, D) float32 and, with `with_info`, one reset-info JSON
-    /// string per env (else an empty list, which saves the server a round trip).
+    /// The space spec: observation and action entries (names, units, bounds), episode length,
+    /// the resolved config. The same dict on every call.
+    #[getter]
+    fn spec(&self, py: Python<'_>) -> Py<PyAny> {
+        self.spec.clone_ref(py)
+    }
+
+    /// Resets envs `indices` (u32, M) with `seeds` (u64, M) and per-env options (a dict, or
+    /// None). Returns their observations (M, D) float32 and, with `with_info`, one reset-info
+    /// dict per env from the same reply (else an empty list).
     #[pyo3(signature = (indices, seeds, options, with_info = true))]
     fn reset<'py>(
         &self,
         py: Python<'py>,
         indices: PyReadonlyArray1<'py, u32>,
         seeds: PyReadonlyArray1<'py, u64>,
-        options: Vec<Option<String>>,
+        options: Vec<Bound<'py, PyAny>>,
         with_info: bool,
-    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Vec<String>)> {
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyList>)> {
         let idx = indices.as_slice()?.to_vec();
         let sd = seeds.as_slice()?.to_vec();
         let m = idx.len();
@@ -198,11 +222,16 @@ impl Session {
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
             return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
         }
+        let options = options
+            .iter()
+            .enumerate()
+            .map(|(j, o)| from_python(o, &format!("options[{j}]")))
+            .collect::<PyResult<Vec<_>>>()?;
         let d = self.obs_dim;
         let mut obs = vec![0f32; m * d];
         let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, with_info, &mut obs))?;
         let obs = Array2::from_shape_vec((m, d), obs).expect("shape").into_pyarray(py);
-        Ok((obs, infos))
+        Ok((obs, py_list(py, &infos)?))
     }
 
     /// Steps all K envs: `actions` float32 (K, 2), `modes` uint8 (K,) (0 agent, 1 PI, 2 STC).
@@ -308,25 +337,23 @@ impl Session {
         Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0]))
     }
 
-    /// Metrics JSON of env `index`'s last finished episode, or None while it runs.
-    fn metrics(&self, py: Python<'_>, index: usize) -> PyResult<Option<String>> {
+    /// Metrics (a dict) of env `index`'s last finished episode, or None while it runs.
+    fn metrics<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyAny>> {
         if index >= self.num_envs {
             return Err(request(format!("env index {index} out of range (num_envs {})", self.num_envs)));
         }
-        let all = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
-        let mut v: Vec<Option<serde_json::Value>> =
-            serde_json::from_str(&all).map_err(|e| request(format!("bad metrics reply: {e}")))?;
-        Ok(v.pop().flatten().map(|m| m.to_string()))
+        let mut all = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
+        to_python(py, &all.pop().unwrap_or(serde_json::Value::Null))
     }
 
     /// Metrics of the last finished episodes of envs `indices` (u32, M) in one round trip, as
-    /// a JSON array of M objects (`null` for an env whose episode runs).
-    fn metrics_many(&self, py: Python<'_>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<String> {
+    /// a list of M dicts (None for an env whose episode runs).
+    fn metrics_many<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<Bound<'py, PyList>> {
         let idx = indices.as_slice()?.to_vec();
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
             return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
         }
-        without_gil(py, &self.backend, |b| b.metrics(&idx))
+        py_list(py, &without_gil(py, &self.backend, |b| b.metrics(&idx))?)
     }
 
     /// True state of every env, float64 (K, len(STATE_COLUMNS)), world frame, SI units.

@@ -8,7 +8,11 @@ on the in-process debugging backend. The default is set here, once: test modules
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
+from typing import Any, Callable
 
 import pytest
 
@@ -23,3 +27,21 @@ os.environ["WMR_GYM_SERVER"] = f"pytest-{os.getpid()}"
 def backend() -> str:
     """The backend name passed to every env the tests make."""
     return BACKEND
+
+
+@pytest.fixture(scope="session")
+def offline_baseline() -> Callable[..., list[dict[str, Any]]]:
+    """``wmr-server baseline --suite paper --controller both --json ARGS...`` run offline, as
+    rows: the package's own server CLI (``python -m wmr_gym.server``, the Rust code of the
+    installed native module), so no test builds anything. Each distinct ARGS runs once per
+    test session."""
+    runs: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+
+    def run(*args: str) -> list[dict[str, Any]]:
+        if args not in runs:
+            cmd = [sys.executable, "-m", "wmr_gym.server", "baseline", "--suite", "paper", "--controller", "both", "--json", *args]
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=True)
+            runs[args] = [json.loads(line) for line in done.stdout.splitlines() if line.strip()]
+        return runs[args]
+
+    return run

@@ -8,26 +8,19 @@ import io
 import json
 import os
 import struct
-import subprocess
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
+import wmr_gym
 from wmr_gym.benchmark import cli
 from wmr_gym.benchmark.records import COLUMNS, read_csv
 from wmr_gym.registration import PAPER_CASES
 
-ROOT = Path(__file__).resolve().parents[2]
 #: The metrics both tools report, compared exactly: the env and the offline runner share the
 #: same Rust episode code, so the same run definition gives bit-identical floats.
-COMPARED = (
-    "final_point_error_m",
-    "final_centre_error_m",
-    "final_orientation_error_deg",
-    "tracking_mse_m2",
-    "peak_v",
-    "peak_w",
-)
+COMPARED = wmr_gym.METRIC_NAMES
 
 
 #: The backend of the env tests (see conftest.py); read here because module-scoped fixtures
@@ -49,12 +42,9 @@ def paper_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
 
 
 @pytest.fixture(scope="module")
-def offline() -> list[dict]:
+def offline(offline_baseline: Callable[..., list[dict]]) -> list[dict]:
     """``wmr-server baseline --suite paper --controller both --reference paper --json``."""
-    cmd = ["cargo", "run", "--release", "--locked", "--quiet", "-p", "wmr-server", "--",
-           "baseline", "--suite", "paper", "--controller", "both", "--reference", "paper", "--json"]
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900, check=True)
-    runs = [json.loads(line) for line in done.stdout.splitlines() if line.strip()]
+    runs = offline_baseline("--reference", "paper")
     assert len(runs) == 16
     return runs
 

@@ -6,9 +6,10 @@ use crate::robot::{virtual_point, Pose};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-/// The metrics of one run over [0, tau].
+/// The metrics of a run over its horizon [0, tau]: what every run reports, the env's
+/// episodes included (`task::EpisodeMetrics` flattens them).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RunMetrics {
+pub struct HorizonMetrics {
     /// |z(tau) - z^f|, m.
     pub final_point_error_m: f64,
     /// |centre(tau) - goal position|, m.
@@ -20,12 +21,28 @@ pub struct RunMetrics {
     /// Peak |v| (m/s) and |w| (rad/s) of the applied command over [0, tau].
     pub peak_v: f64,
     pub peak_w: f64,
+    /// Integral of v^2 + w^2 over [0, tau], m^2/s + rad^2/s.
+    pub control_effort: f64,
+}
+
+/// The metrics of one offline run: those over [0, tau] (flattened: top-level fields, which
+/// [`std::ops::Deref`] reads directly) and the settling second after tau, which only an
+/// offline run (`sim::run`) simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    #[serde(flatten)]
+    pub horizon: HorizonMetrics,
     /// Applied command averaged over the settling second after tau, the reference held at
     /// the goal (it settles at -d).
     pub settled_v: f64,
     pub settled_w: f64,
-    /// Integral of v^2 + w^2 over [0, tau], m^2/s + rad^2/s.
-    pub control_effort: f64,
+}
+
+impl std::ops::Deref for RunMetrics {
+    type Target = HorizonMetrics;
+    fn deref(&self) -> &HorizonMetrics {
+        &self.horizon
+    }
 }
 
 /// Step-by-step accumulator for [`RunMetrics`].
@@ -67,22 +84,36 @@ impl MetricsAccumulator {
         let z = virtual_point(final_pose, plan.direction, plan.l);
         let n = self.settle_n.max(1) as f64;
         RunMetrics {
-            final_point_error_m: (z - plan.goal_point).norm(),
-            final_centre_error_m: (final_pose.position() - plan.goal.position()).norm(),
-            final_orientation_error_deg: wrap(final_pose.theta - plan.goal.theta).to_degrees(),
-            tracking_mse_m2: self.sq_sum / self.samples.max(1) as f64,
-            peak_v: self.peak_v,
-            peak_w: self.peak_w,
+            horizon: HorizonMetrics {
+                final_point_error_m: (z - plan.goal_point).norm(),
+                final_centre_error_m: (final_pose.position() - plan.goal.position()).norm(),
+                final_orientation_error_deg: wrap(final_pose.theta - plan.goal.theta).to_degrees(),
+                tracking_mse_m2: self.sq_sum / self.samples.max(1) as f64,
+                peak_v: self.peak_v,
+                peak_w: self.peak_w,
+                control_effort: self.effort,
+            },
             settled_v: self.settle_sum[0] / n,
             settled_w: self.settle_sum[1] / n,
-            control_effort: self.effort,
         }
     }
 }
 
-impl RunMetrics {
-    /// True when every figure is finite.
-    pub fn is_finite(&self) -> bool {
+impl HorizonMetrics {
+    /// The field names, in declaration order: what `baseline --json`, the env's metrics and the
+    /// Python package (`wmr_gym.METRIC_NAMES`) call them.
+    pub const NAMES: [&'static str; 7] = [
+        "final_point_error_m",
+        "final_centre_error_m",
+        "final_orientation_error_deg",
+        "tracking_mse_m2",
+        "peak_v",
+        "peak_w",
+        "control_effort",
+    ];
+
+    /// The figures in the order of [`Self::NAMES`].
+    pub fn values(&self) -> [f64; 7] {
         [
             self.final_point_error_m,
             self.final_centre_error_m,
@@ -90,11 +121,42 @@ impl RunMetrics {
             self.tracking_mse_m2,
             self.peak_v,
             self.peak_w,
-            self.settled_v,
-            self.settled_w,
             self.control_effort,
         ]
-        .iter()
-        .all(|v| v.is_finite())
+    }
+}
+
+impl RunMetrics {
+    /// True when every figure is finite.
+    pub fn is_finite(&self) -> bool {
+        self.horizon.values().iter().chain(&[self.settled_v, self.settled_w]).all(|v| v.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod names_tests {
+    use super::HorizonMetrics;
+
+    /// `NAMES` and `values` follow the serialised fields exactly: a field added, removed or
+    /// renamed fails here.
+    #[test]
+    fn names_and_values_are_the_serialised_fields() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        let m = HorizonMetrics {
+            final_point_error_m: v[0],
+            final_centre_error_m: v[1],
+            final_orientation_error_deg: v[2],
+            tracking_mse_m2: v[3],
+            peak_v: v[4],
+            peak_w: v[5],
+            control_effort: v[6],
+        };
+        assert_eq!(m.values(), v);
+        let json = serde_json::to_value(m).unwrap();
+        let obj = json.as_object().unwrap();
+        assert_eq!(obj.len(), HorizonMetrics::NAMES.len());
+        for (name, value) in HorizonMetrics::NAMES.iter().zip(v) {
+            assert_eq!(obj[*name].as_f64(), Some(value), "{name}");
+        }
     }
 }

@@ -9,17 +9,20 @@ use crate::robot::virtual_point;
 use crate::scenario::Scenario;
 use serde::Serialize;
 
-/// One row of a run's time series.
+/// One row of a run's time series: the columns of [`crate::task::STATE_COLUMNS`] (same names)
+/// and the applied command.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TraceRow {
     pub t: f64,
     pub x: f64,
     pub y: f64,
     pub theta: f64,
-    pub z1: f64,
-    pub z2: f64,
-    pub zd1: f64,
-    pub zd2: f64,
+    /// The virtual point z (2), world frame.
+    pub z_x: f64,
+    pub z_y: f64,
+    /// The reference z^d.
+    pub zd_x: f64,
+    pub zd_y: f64,
     pub v: f64,
     pub w: f64,
 }
@@ -83,5 +86,5 @@ fn row(ep: &Episode, v: f64, w: f64) -> TraceRow {
     let p = ep.plant.pose;
     let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
     let (zd, _) = ep.reference();
-    TraceRow { t: ep.t(), x: p.x, y: p.y, theta: p.theta, z1: z.x, z2: z.y, zd1: zd.x, zd2: zd.y, v, w }
+    TraceRow { t: ep.t(), x: p.x, y: p.y, theta: p.theta, z_x: z.x, z_y: z.y, zd_x: zd.x, zd_y: zd.y, v, w }
 }

@@ -66,7 +66,7 @@ fn degenerate_geometries_never_give_nan() {
                 assert!(
                     trace[..trace.len() - 1]
                         .iter()
-                        .all(|r| [r.x, r.y, r.theta, r.zd1, r.zd2, r.v, r.w].iter().all(|v| v.is_finite())),
+                        .all(|r| [r.x, r.y, r.theta, r.zd_x, r.zd_y, r.v, r.w].iter().all(|v| v.is_finite())),
                     "{}",
                     s.name
                 );

@@ -311,7 +311,12 @@ impl Client {
 
     /// The observation and action spaces of a session.
     pub fn spec(&mut self, s: &SessionInfo) -> ClientResult<SpaceSpec> {
-        self.json_call(RequestKind::Spec, s.id, 0, &[])
+        decode(RequestKind::Spec, &self.spec_json(s)?)
+    }
+
+    /// [`Self::spec`] as the server wrote it (JSON).
+    pub fn spec_json(&mut self, s: &SessionInfo) -> ClientResult<Vec<u8>> {
+        self.call(RequestKind::Spec, s.id, 0, 0, |_| {}, |_, p| Ok(p.to_vec()))
     }
 
     /// Resets envs (`envs = None`: all, in order) with one seed each and either no options or
@@ -325,10 +330,26 @@ impl Client {
         options: &[serde_json::Value],
         obs: &mut [f32],
     ) -> ClientResult<()> {
+        self.reset_json(s, envs, seeds, options, false, obs).map(|_| ())
+    }
+
+    /// [`Self::reset`] that, with `with_info`, also returns the reset info of the envs from the
+    /// same answer, as the server wrote it: a JSON array of `EpisodeInfo` (empty bytes without
+    /// `with_info`). One round trip either way.
+    pub fn reset_json(
+        &mut self,
+        s: &SessionInfo,
+        envs: Option<&[u32]>,
+        seeds: &[u64],
+        options: &[serde_json::Value],
+        with_info: bool,
+        obs: &mut [f32],
+    ) -> ClientResult<Vec<u8>> {
         let req = serde_json::to_vec(&ResetRequest {
             envs: envs.map(<[u32]>::to_vec),
             seeds: seeds.to_vec(),
             options: options.to_vec(),
+            with_info,
         })
         .map_err(|e| ClientError::Protocol(e.to_string()))?;
         self.call(
@@ -337,8 +358,18 @@ impl Client {
             0,
             req.len(),
             |p| p.copy_from_slice(&req),
-            |_, payload| {
-                let got = f32_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
+            |h, payload| {
+                let n = 4 * h.n_envs as usize * h.obs_dim as usize;
+                if n > payload.len() || h.obs_dim as usize != s.obs_dim {
+                    return Err(ClientError::Protocol(format!(
+                        "reset answer of {} bytes does not hold {} observations of {}",
+                        payload.len(),
+                        h.n_envs,
+                        s.obs_dim
+                    )));
+                }
+                let (got, info) = payload.split_at(n);
+                let got = f32_payload(got).map_err(|e| ClientError::Protocol(e.0))?;
                 if got.len() != obs.len() {
                     return Err(ClientError::Protocol(format!(
                         "reset returned {} observation values, the buffer holds {}",
@@ -347,7 +378,7 @@ impl Client {
                     )));
                 }
                 obs.copy_from_slice(got);
-                Ok(())
+                Ok(info.to_vec())
             },
         )
     }
@@ -415,9 +446,15 @@ impl Client {
 
     /// Metrics of the envs' finished episodes (`None` for an env whose episode has not ended).
     pub fn metrics(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
+        decode(RequestKind::Metrics, &self.metrics_json(s, envs)?)
+    }
+
+    /// [`Self::metrics`] as the server wrote it: a JSON array with `null` for an env whose
+    /// episode has not ended.
+    pub fn metrics_json(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<u8>> {
         let req = serde_json::to_vec(&MetricsRequest { envs: envs.map(<[u32]>::to_vec) })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        self.json_call(RequestKind::Metrics, s.id, 0, &req)
+        self.call(RequestKind::Metrics, s.id, 0, req.len(), |p| p.copy_from_slice(&req), |_, p| Ok(p.to_vec()))
     }
 
     /// True state of every env of the session, copied into `out` (`n_envs *
@@ -475,14 +512,7 @@ impl Client {
         n_envs: u32,
         req: &[u8],
     ) -> ClientResult<T> {
-        self.call(
-            kind,
-            session,
-            n_envs,
-            req.len(),
-            |p| p.copy_from_slice(req),
-            |_, p| serde_json::from_slice(p).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}"))),
-        )
+        self.call(kind, session, n_envs, req.len(), |p| p.copy_from_slice(req), |_, p| decode(kind, p))
     }
 
     /// One request/response; maps error statuses to [`ClientError::Server`].
@@ -601,6 +631,11 @@ impl Client {
         }
         read(&h, resp.payload())
     }
+}
+
+/// A JSON reply decoded, or a protocol error naming the request kind.
+fn decode<T: serde::de::DeserializeOwned>(kind: RequestKind, bytes: &[u8]) -> ClientResult<T> {
+    serde_json::from_slice(bytes).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
 }
 
 /// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds

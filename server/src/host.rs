@@ -85,6 +85,29 @@ impl ServeOptions {
     }
 }
 
+/// Why [`serve`] refused to start: another live server serves the name. A typed error, so
+/// `serve` can announce it on stdout (`taken <name> <protocol>`) and exit with
+/// [`crate::commands::serve::EXIT_NAME_TAKEN`] for starters to act on without reading prose.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NameTaken {
+    /// The server name.
+    pub name: String,
+    /// Its request/response service.
+    pub service: String,
+}
+
+impl std::fmt::Display for NameTaken {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "a wmr-server is already serving the name '{}' (service {}); stop it or pick another --name",
+            self.name, self.service
+        )
+    }
+}
+
+impl std::error::Error for NameTaken {}
+
 /// Why [`serve`] returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Shutdown {
@@ -336,12 +359,7 @@ fn create_rpc_or_explain(
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
     };
-    let refused = || {
-        anyhow!(
-            "a wmr-server is already serving the name '{name}' (service {}); stop it or pick another --name",
-            names.rpc
-        )
-    };
+    let refused = || anyhow::Error::new(NameTaken { name: name.to_string(), service: names.rpc.to_string() });
     match ipc::create_rpc(node, names, limits) {
         Ok(rpc) => {
             let server = make_server(&rpc).map_err(|e| anyhow!("cannot create the server port: {e:?}"))?;
@@ -516,10 +534,16 @@ impl Host {
                     }
                 };
                 let batch =
-                    ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: false };
+                    ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: r.with_info };
                 let reset = self.sessions.reset(origin, h.session, batch)?;
                 let d = reset.obs_dim;
-                send_bytes(req, h, bytemuck::cast_slice(&reset.obs), (reset.obs.len() / d.max(1)) as u32, d as u32)
+                self.scratch.clear();
+                self.scratch.extend_from_slice(bytemuck::cast_slice(&reset.obs));
+                if r.with_info {
+                    crate::finite::to_writer(&mut self.scratch, &reset.info)
+                        .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reset info: {e}")))?;
+                }
+                send_bytes(req, h, &self.scratch, (reset.obs.len() / d.max(1)) as u32, d as u32)
             }
             RequestKind::Step => {
                 let n = h.n_envs as usize;

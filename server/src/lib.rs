@@ -3,9 +3,10 @@
 //!
 //! * [`wire`]: the protocol, defined once (headers, step layout, cold-path messages).
 //! * [`ipc`]: iceoryx2 services and the adaptive wait strategy shared by both sides.
-//! * [`session`]: env hosting without I/O (validation, stepping, reset, metrics).
+//! * [`session`]: the typed batch engine, without I/O or encoding (validation, stepping,
+//!   reset, metrics), behind the server, the Python module's local backend and the bench.
 //! * [`finite`]: JSON replies that refuse non-finite numbers instead of writing `null`.
-//! * [`host`]: `wmr-server serve`'s event loop.
+//! * [`host`]: `wmr-server serve`'s event loop; it alone decodes requests and encodes replies.
 //! * [`client`]: the Rust client used by the end-to-end tests and the Python module.
 
 pub mod cli;

@@ -10,9 +10,13 @@
 //!   terminated and truncated flags out) for the whole batch. Both sides read and write those
 //!   regions in place in shared memory: no serialization and no allocation per step.
 //! * Cold path (hello, open, spec, reset, metrics, info, state, close): JSON text (serde_json)
-//!   in the byte payload, so unknown option names are reported by name. A reset answers with
-//!   the observations of the reset envs as a raw `f32` region, a state request with the true
-//!   state of every env as a raw `f64` region ([`STATE_COLUMNS`] per env).
+//!   in the byte payload, so unknown option names are reported by name. The config and reset
+//!   options are encoded once by the client and decoded once, typed, by the server; the spec,
+//!   reset info and metrics are encoded once by the server and decoded once by the client (the
+//!   Python module straight into Python objects). A reset answers with the observations of the
+//!   reset envs as a raw `f32` region, followed, when the request asked `with_info`, by their
+//!   reset info (a JSON array): one round trip. A state request answers with the true state of
+//!   every env as a raw `f64` region ([`STATE_COLUMNS`] per env).
 //! * Errors: a response whose header has `status != 0` ([`Status`]) carries a UTF-8 message
 //!   naming the problem.
 //!
@@ -46,7 +50,9 @@ pub enum RequestKind {
     Open = 2,
     /// Space spec of a session; empty -> JSON `SpaceSpec`.
     Spec = 3,
-    /// Resets some envs of a session; JSON [`ResetRequest`] -> raw `f32` observations.
+    /// Resets some envs of a session; JSON [`ResetRequest`] -> raw `f32` observations (header
+    /// `n_envs` x `obs_dim`), then, with [`ResetRequest::with_info`], a JSON
+    /// `Vec<EpisodeInfo>` of the same envs.
     Reset = 4,
     /// Steps every env of a session; [`StepLayout`] request -> [`StepLayout`] response.
     Step = 5,
@@ -462,6 +468,9 @@ pub struct ResetRequest {
     /// Empty (no options), or one `ResetOptions` JSON object (or `null`) per reset env.
     #[serde(default)]
     pub options: Vec<serde_json::Value>,
+    /// Also answer with the reset info of each reset env, after the observations.
+    #[serde(default)]
+    pub with_info: bool,
 }
 
 /// Metrics request: which envs (`None` = all).

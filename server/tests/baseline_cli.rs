@@ -20,21 +20,9 @@ fn json_has_one_object_per_run_with_the_documented_fields() {
     let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(rows.len(), 16);
-    for key in [
-        "scenario",
-        "controller",
-        "reference",
-        "direction",
-        "trajectory",
-        "final_point_error_m",
-        "final_centre_error_m",
-        "final_orientation_error_deg",
-        "tracking_mse_m2",
-        "peak_v",
-        "peak_w",
-        "settled_v",
-        "settled_w",
-    ] {
+    let plan = ["scenario", "controller", "reference", "direction", "trajectory"];
+    let keys = plan.into_iter().chain(wmr_envs::metrics::HorizonMetrics::NAMES).chain(["settled_v", "settled_w"]);
+    for key in keys {
         assert!(rows.iter().all(|r| r.get(key).is_some()), "missing {key}");
     }
     let first = &rows[0];
@@ -113,6 +101,6 @@ fn scenario_file_defaults_and_traces() {
     assert!((row["settled_v"].as_f64().unwrap() + 0.1).abs() < 0.01, "paper's d is the default");
     let csv = std::fs::read_to_string(traces.join("mine-pi-centre.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next().unwrap(), "t,x,y,theta,z1,z2,zd1,zd2,v,w");
+    assert_eq!(lines.next().unwrap(), "t,x,y,theta,z_x,z_y,zd_x,zd_y,v,w");
     assert_eq!(lines.count(), 6000 + 200 + 1, "[0, tau] plus the settling second, both ends");
 }

@@ -56,7 +56,8 @@ pub struct ServerProcess {
 }
 
 impl ServerProcess {
-    /// Starts `wmr-server serve --name NAME EXTRA...` and waits for its `ready` line.
+    /// Starts `wmr-server serve --name NAME EXTRA...` and waits for its `ready` line; any other
+    /// first line (`taken ...`) or none is an error with the exit status and stderr.
     pub fn start(name: &str, extra: &[&str]) -> anyhow::Result<Self> {
         let mut child = Command::new(server_binary())
             .args(["serve", "--name", name])
@@ -67,9 +68,14 @@ impl ServerProcess {
         let stdout = child.stdout.take().expect("piped stdout");
         let mut line = String::new();
         BufReader::new(stdout).read_line(&mut line)?;
-        if line.is_empty() {
+        if !line.starts_with("ready ") {
             let out = child.wait_with_output()?;
-            anyhow::bail!("server exited before ready ({}): {}", out.status, String::from_utf8_lossy(&out.stderr));
+            anyhow::bail!(
+                "server exited before ready ({}), saying '{}': {}",
+                out.status,
+                line.trim_end(),
+                String::from_utf8_lossy(&out.stderr)
+            );
         }
         Ok(Self { name: name.to_string(), child, ready_line: line.trim_end().to_string() })
     }

@@ -64,6 +64,9 @@ fn second_server_on_a_served_name_is_refused() {
     let e = ServerProcess::start(&name, &[]).err().expect("second server must fail");
     let msg = e.to_string();
     assert!(msg.contains("already serving") && msg.contains(&name), "{msg}");
+    // typed for starters: a `taken` line instead of `ready`, and exit code 3
+    assert!(msg.contains(&format!("saying 'taken {name} {PROTOCOL_VERSION}'")), "{msg}");
+    assert!(msg.contains("exit status: 3"), "{msg}");
 }
 
 #[test]
@@ -336,21 +339,12 @@ fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
         assert_eq!(ended, 0, "all paper episodes end together at tau (step {steps})");
     }
     let metrics = c.metrics(&s, None).unwrap();
-    let fields = [
-        "final_point_error_m",
-        "final_centre_error_m",
-        "final_orientation_error_deg",
-        "tracking_mse_m2",
-        "peak_v",
-        "peak_w",
-        "control_effort",
-        "direction",
-        "trajectory",
-    ];
+    let fields: Vec<&str> =
+        wmr_envs::metrics::HorizonMetrics::NAMES.into_iter().chain(["direction", "trajectory"]).collect();
     for ((sc, k, _), m) in cases.iter().zip(metrics) {
         let m = serde_json::to_value(m.expect("metrics after the episode")).unwrap();
         let off = &offline[&(sc.clone(), k.to_string())];
-        for f in fields {
+        for &f in &fields {
             assert_eq!(m[f], off[f], "{sc} {k}: field {f}");
         }
     }
@@ -379,8 +373,15 @@ fn state_info_and_the_resolved_config_are_served() {
         serde_json::json!({"start": [1.0, -2.0, 30.0], "goal": [0.5, 0.5, 90.0], "disturbance": [0.1, -0.2]}),
         serde_json::Value::Null,
     ];
-    c.reset(&s, None, &[3, 4], &opts, &mut obs).unwrap();
+    // the reset answers with the reset info in the same reply, equal to what info serves
+    let in_reply = c.reset_json(&s, None, &[3, 4], &opts, true, &mut obs).unwrap();
+    let in_reply: Vec<wmr_server::task::EpisodeInfo> = serde_json::from_slice(&in_reply).unwrap();
     let info = c.info(&s, None).unwrap();
+    assert_eq!(in_reply.len(), 2);
+    assert_eq!(info, in_reply.into_iter().map(Some).collect::<Vec<_>>());
+    let mut again = vec![0.0; s.obs_dim];
+    assert!(c.reset_json(&s, Some(&[1]), &[4], &[], false, &mut again).unwrap().is_empty());
+    assert_eq!(again, obs[s.obs_dim..], "same seed, same first observation");
     let i0 = info[0].as_ref().expect("info after reset");
     assert_eq!(i0.start, [1.0, -2.0, 30f64.to_radians()]);
     assert_eq!(i0.goal, [0.5, 0.5, 90f64.to_radians()]);

@@ -36,6 +36,8 @@ from .vector import PoseRegulationVectorEnv
 
 __version__: str = _core.__version__
 PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION
+#: Names of the metrics of a finished episode (``info["metrics"]``), as the server reports them.
+METRIC_NAMES: tuple[str, ...] = tuple(_core.METRIC_NAMES)
 
 register_all()
 
@@ -55,4 +57,5 @@ __all__ = [
     "PAPER_CASES",
     "paper_id",
     "PROTOCOL_VERSION",
+    "METRIC_NAMES",
 ]

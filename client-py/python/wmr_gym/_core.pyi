@@ -1,17 +1,19 @@
 """Type stub of the private native module ``wmr_gym._core`` (checked against the binary by
 ``tests/test_stub.py``)."""
 
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
 PROTOCOL_VERSION: int
-MODE_AGENT: int
-MODE_PI: int
-MODE_STC: int
+MODES: dict[str, int]
+PAPER_CASES: list[str]
+METRIC_NAMES: list[str]
 STATE_COLUMNS: list[str]
+SEED_BOUND: int
+DEFAULT_SPEC: dict[str, Any]
 
 class WmrError(Exception): ...
 class RequestError(WmrError, ValueError): ...
@@ -25,7 +27,7 @@ def run_server(argv: list[str]) -> int: ...
 class Session:
     num_envs: int
     obs_dim: int
-    spec_json: str
+    spec: dict[str, Any]
     backend_name: str
     closed: bool
     server_pid: Optional[int]
@@ -33,19 +35,19 @@ class Session:
         self,
         name: str,
         num_envs: int,
-        config_json: str = "{}",
+        config: Optional[dict[str, Any]] = None,
         timeout_s: float = 1.0,
         request_timeout_s: float = 10.0,
     ) -> None: ...
     @staticmethod
-    def local(num_envs: int, config_json: str = "{}") -> Session: ...
+    def local(num_envs: int, config: Optional[dict[str, Any]] = None) -> Session: ...
     def reset(
         self,
         indices: NDArray[np.uint32],
         seeds: NDArray[np.uint64],
-        options: list[Optional[str]],
+        options: list[Optional[dict[str, Any]]],
         with_info: bool = True,
-    ) -> tuple[NDArray[np.float32], list[str]]: ...
+    ) -> tuple[NDArray[np.float32], list[dict[str, Any]]]: ...
     def step(
         self, actions: NDArray[np.float32], modes: NDArray[np.uint8]
     ) -> tuple[
@@ -59,7 +61,7 @@ class Session:
     def step1(
         self, action: NDArray[np.float32], mode: int = 0
     ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32], bool]: ...
-    def metrics(self, index: int) -> Optional[str]: ...
-    def metrics_many(self, indices: NDArray[np.uint32]) -> str: ...
+    def metrics(self, index: int) -> Optional[dict[str, Any]]: ...
+    def metrics_many(self, indices: NDArray[np.uint32]) -> list[Optional[dict[str, Any]]]: ...
     def state(self) -> NDArray[np.float64]: ...
     def close(self) -> None: ...

@@ -202,8 +202,8 @@ def _run_until_ready(name: str, cmd: list[str], log_fd: int, log_path: str | Non
         for raw in iter(proc.stdout.readline, b""):
             line = raw.decode(errors="replace").rstrip("\n")
             lines.append(line)
-            if line.startswith("ready "):
-                result["ready"] = line
+            if line.startswith(("ready ", "taken ")):
+                result[line.split()[0]] = line
                 return
 
     t = threading.Thread(target=reader, daemon=True)
@@ -223,6 +223,9 @@ def _run_until_ready(name: str, cmd: list[str], log_fd: int, log_path: str | Non
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+    if "taken" in result:
+        # the typed answer of `serve` (exit code 3) when another server holds the name
+        raise _NameTaken(f"another wmr-gym server already serves '{name}' ({result['taken']})")
     if "ready" not in result or pid is None:
         out = " | ".join(x for x in lines if not x.startswith("pid ")) or ""
         log = _log_since(log_fd, offset)
@@ -239,6 +242,10 @@ def _run_until_ready(name: str, cmd: list[str], log_fd: int, log_path: str | Non
             f"'ready {name} {_core.PROTOCOL_VERSION}'"
         )
     return pid
+
+
+class _NameTaken(ServerError):
+    """The started server found its name served by another (its ``taken`` line)."""
 
 
 def _kill(pid: int) -> None:
@@ -267,7 +274,7 @@ def _alive(pid: int) -> bool:
 def open_session(
     name: str | None,
     num_envs: int,
-    config_json: str,
+    config: dict[str, Any] | None,
     *,
     timeout_s: float = 1.0,
     request_timeout_s: float | None = None,
@@ -285,9 +292,9 @@ def open_session(
     name = name or default_name()
     rt = resolve_request_timeout(request_timeout_s)
     if not spawn:
-        return _core.Session(name, num_envs, config_json, timeout_s, rt)
+        return _core.Session(name, num_envs, config, timeout_s, rt)
     try:
-        return _core.Session(name, num_envs, config_json, min(timeout_s, PROBE_TIMEOUT_S), rt)
+        return _core.Session(name, num_envs, config, min(timeout_s, PROBE_TIMEOUT_S), rt)
     except _core.ServerUnavailable:
         pass
     with _lock:  # one start per name at a time in this process
@@ -296,12 +303,11 @@ def open_session(
             try:
                 started = _start(name, list(server_args or []))
                 _spawned[name] = started
-            except ServerError as e:
-                if "already serving" not in str(e):
-                    raise
+            except _NameTaken:
                 # another process started a server on the name meanwhile: attach to it
+                pass
             try:
-                return _core.Session(name, num_envs, config_json, timeout_s, rt)
+                return _core.Session(name, num_envs, config, timeout_s, rt)
             except _core.ServerUnavailable as e:
                 # the server that held the name went away in between (its idle exit): once more
                 gone = "no wmr-server is serving" in str(e) or "is gone" in str(e)

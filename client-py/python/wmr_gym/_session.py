@@ -9,7 +9,6 @@ then exits by itself after its idle grace period, see :mod:`wmr_gym._launcher`).
 
 from __future__ import annotations
 
-import json
 import weakref
 from typing import Any
 
@@ -52,22 +51,21 @@ class Session:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
         self.num_envs = int(num_envs)
-        config_json = json.dumps(config or {})
         if backend == "server":
             self._native = _launcher.open_session(
                 server_name,
                 self.num_envs,
-                config_json,
+                config,
                 timeout_s=timeout_s,
                 request_timeout_s=request_timeout_s,
                 spawn=spawn_server,
             )
         elif backend == "local":
-            self._native = _core.Session.local(self.num_envs, config_json)
+            self._native = _core.Session.local(self.num_envs, config)
         else:
             raise ValueError(f"backend must be 'server' or 'local', got {backend!r}")
         self._finalizer = weakref.finalize(self, _close, self._native)
-        self.spec: dict[str, Any] = json.loads(self._native.spec_json)
+        self.spec: dict[str, Any] = self._native.spec
         self.obs_dim = int(self._native.obs_dim)
         self._modes = np.zeros(self.num_envs, dtype=np.uint8)
         self._shape = (self.num_envs, 2)
@@ -103,11 +101,9 @@ class Session:
         """Resets the environments `indices` with `seeds` and per-env `options`.
 
         Returns their first observations (M, D) and, with `with_info`, the reset info of each
-        (start, goal, realised disturbance, plan; JSON from the server), else an empty list.
+        (start, goal, realised disturbance, plan), from the same reply, else an empty list.
         """
-        opts = [None if o is None else json.dumps(o) for o in options]
-        obs, infos = self._native.reset(indices, seeds, opts, with_info)
-        return obs, [json.loads(s) for s in infos]
+        return self._native.reset(indices, seeds, options, with_info)
 
     def step(
         self, actions: Any, modes: NDArray[np.uint8] | None = None
@@ -136,12 +132,11 @@ class Session:
 
     def metrics(self, index: int) -> dict[str, float] | None:
         """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them."""
-        s = self._native.metrics(index)
-        return None if s is None else json.loads(s)
+        return self._native.metrics(index)
 
     def metrics_many(self, indices: NDArray[np.uint32]) -> list[dict[str, Any] | None]:
         """Metrics of the envs `indices`' last finished episodes, in one round trip."""
-        return json.loads(self._native.metrics_many(indices))
+        return self._native.metrics_many(indices)
 
     def state(self) -> NDArray[np.float64]:
         """True state of every env in float64, columns as ``spec["state"]`` names them."""

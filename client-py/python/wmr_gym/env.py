@@ -8,11 +8,10 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from . import modes, spaces
+from . import _core, modes, spaces
 from ._session import Session
 from .errors import RequestError
 
-_U63 = 2**63
 _F32 = np.dtype(np.float32)
 
 
@@ -179,7 +178,7 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """Starts an episode; the server seed is drawn from ``self.np_random``."""
         super().reset(seed=seed)
         merged = {**self._default_options, **(options or {})}
-        server_seed = int(self.np_random.integers(0, _U63))
+        server_seed = int(self.np_random.integers(0, _core.SEED_BOUND))
         # a refused reset ends the old episode too: the next step must follow a good reset
         self._done = True
         try:
@@ -244,8 +243,6 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def state(self) -> dict[str, float]:
         """True state in float64 (``t``, ``x``, ``y``, ``theta``, virtual point ``z_*`` and
         reference ``zd_*``, world frame), for checks and plots; one extra round trip."""
-        from . import _core
-
         row = self._session.state()[0]
         return {c: float(v) for c, v in zip(_core.STATE_COLUMNS, row)}
 

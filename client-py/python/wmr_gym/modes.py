@@ -25,11 +25,14 @@ from . import _core
 
 
 class Mode(enum.IntEnum):
-    """Step mode of one env; values are the server's wire codes."""
+    """Step mode of one env; values are the server's wire codes (``_core.MODES``)."""
 
-    AGENT = _core.MODE_AGENT
-    PI = _core.MODE_PI
-    STC = _core.MODE_STC
+    AGENT = _core.MODES["AGENT"]
+    PI = _core.MODES["PI"]
+    STC = _core.MODES["STC"]
+
+
+assert {m.name: m.value for m in Mode} == _core.MODES, "Mode and the server's codes differ"
 
 
 class BaselineAction(np.ndarray):

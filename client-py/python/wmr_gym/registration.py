@@ -16,17 +16,10 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-#: The paper's eight cases, in the order of Figs. 4 and 7.
-PAPER_CASES = (
-    "fig4-theta0",
-    "fig4-theta150",
-    "fig4-theta220",
-    "fig4-theta315",
-    "fig7-p1",
-    "fig7-p2",
-    "fig7-p3",
-    "fig7-p4",
-)
+from . import _core
+
+#: The paper's eight cases, in the order of Figs. 4 and 7 (the server's own list).
+PAPER_CASES: tuple[str, ...] = tuple(_core.PAPER_CASES)
 
 ENV_ID = "WMR/PoseRegulation-v0"
 GOAL_ENV_ID = "WMR/PoseRegulationGoal-v0"

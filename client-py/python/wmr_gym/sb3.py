@@ -75,7 +75,7 @@ class SB3VecEnv(VecEnv):
                 infos[i]["terminal_observation"] = vinfo["final_obs"][i]
                 infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
                 infos[i]["metrics"] = vinfo["final_info"][i]["metrics"]
-        return obs, rew.astype(np.float32), dones, infos
+        return obs, rew, dones, infos  # float32 from the task, as SB3 wants
 
     def close(self) -> None:
         """Closes the session."""

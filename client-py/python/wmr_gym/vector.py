@@ -9,10 +9,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from . import modes, spaces
+from . import _core, modes, spaces
 from ._session import Session
 
-_U63 = 2**63
 
 
 class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
@@ -68,7 +67,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         self._all = np.arange(self.num_envs, dtype=np.uint32)
 
     def _seeds(self, idx: NDArray[np.uint32]) -> NDArray[np.uint64]:
-        return np.array([self._rngs[i].integers(0, _U63) for i in idx], dtype=np.uint64)
+        return np.array([self._rngs[i].integers(0, _core.SEED_BOUND) for i in idx], dtype=np.uint64)
 
     def reset(
         self,
@@ -90,12 +89,33 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         )
         return obs, self._batch_infos(infos, self._all)
 
+    def reset_each(
+        self, seeds: list[int | None], options: list[dict[str, Any]]
+    ) -> tuple[NDArray[np.float32], list[dict[str, Any]]]:
+        """Resets env i with its own seed ``seeds[i]`` (as :meth:`reset` seeds it; later
+        autoresets of env i draw from the same generator) and its own options ``options[i]``
+        over the defaults, in one round trip. Returns the observations and one reset-info dict
+        per env."""
+        if len(seeds) != self.num_envs or len(options) != self.num_envs:
+            raise ValueError(f"need {self.num_envs} seeds and options, got {len(seeds)} and {len(options)}")
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self._rngs[i] = np.random.default_rng(s)
+        merged = [{**self._default_options, **o} for o in options]
+        return self._session.reset(self._all, self._seeds(self._all), merged)
+
+    def state(self) -> NDArray[np.float64]:
+        """True state of every env, (num_envs, len(STATE_COLUMNS)) float64, world frame, SI
+        units (columns ``_core.STATE_COLUMNS``); one extra round trip."""
+        return self._session.state()
+
     def step(
         self, actions: Any
     ) -> tuple[
-        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+        NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
-        """Steps all envs in one round trip, then resets those whose episode ended."""
+        """Steps all envs in one round trip, then resets those whose episode ended. Rewards are
+        the task's own float32, unconverted."""
         batch, mode_arr = modes.split(actions, self.num_envs)
         obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
         every = np.ones(self.num_envs, bool)
@@ -122,7 +142,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
             infos.update(
                 final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask.copy()
             )
-        return obs, rew.astype(np.float64), term, trunc, infos
+        return obs, rew, term, trunc, infos
 
     def _batch_infos(self, infos: list[dict[str, Any]], idx: NDArray[np.uint32]) -> dict[str, Any]:
         out: dict[str, Any] = {}

@@ -49,14 +49,6 @@ impl ControllerKind {
             ControllerKind::Stc => "stc",
         }
     }
-    /// Parses `pi` or `stc`.
-    pub fn parse(s: &str) -> Result<Self, String> {
-        match s {
-            "pi" => Ok(Self::Pi),
-            "stc" => Ok(Self::Stc),
-            other => Err(format!("unknown controller '{other}' (expected 'pi' or 'stc')")),
-        }
-    }
 }
 
 /// What a controller needs each control period.

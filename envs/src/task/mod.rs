@@ -24,7 +24,7 @@ pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 
 use crate::controller::{ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains};
 use crate::episode::Episode;
-use crate::metrics::RunMetrics;
+use crate::metrics::{HorizonMetrics, RunMetrics};
 use crate::reference::{PlanError, PlanLimits, ReferenceMode};
 use crate::robot::Pose;
 use crate::scenario::{self, Scenario};
@@ -156,16 +156,13 @@ pub enum TaskError {
     Plan(#[from] PlanError),
 }
 
-/// Metrics of a finished episode, as `wmr-server baseline` computes them.
+/// Metrics of a finished episode: its metrics over [0, tau] as `wmr-server baseline` computes
+/// them ([`HorizonMetrics`], flattened: each is a top-level field, as in `baseline --json`),
+/// and what the episode was.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
-    pub final_point_error_m: f64,
-    pub final_centre_error_m: f64,
-    pub final_orientation_error_deg: f64,
-    pub tracking_mse_m2: f64,
-    pub peak_v: f64,
-    pub peak_w: f64,
-    pub control_effort: f64,
+    #[serde(flatten)]
+    pub run: HorizonMetrics,
     /// Control periods stepped.
     pub steps: usize,
     pub left_arena: bool,
@@ -178,13 +175,7 @@ pub struct EpisodeMetrics {
 impl EpisodeMetrics {
     fn new(m: &RunMetrics, ep: &Episode, left_arena: bool) -> Self {
         Self {
-            final_point_error_m: m.final_point_error_m,
-            final_centre_error_m: m.final_centre_error_m,
-            final_orientation_error_deg: m.final_orientation_error_deg,
-            tracking_mse_m2: m.tracking_mse_m2,
-            peak_v: m.peak_v,
-            peak_w: m.peak_w,
-            control_effort: m.control_effort,
+            run: m.horizon,
             steps: ep.k,
             left_arena,
             reference: ep.plan.mode.name().into(),
@@ -193,6 +184,11 @@ impl EpisodeMetrics {
         }
     }
 }
+
+/// Server seeds are drawn below this bound (`rng.integers(0, SEED_BOUND)` in Python): every
+/// seed is then a non-negative int64 too, which NumPy and JSON readers hold exactly. The seed
+/// rule, defined here once and served to Python.
+pub const SEED_BOUND: u64 = 1 << 63;
 
 /// Names of the columns of [`PoseEnv::state_row`]: time, true pose of the robot centre, the
 /// virtual point z and the baseline reference z^d, world frame, SI units (s, m, rad).

@@ -2,6 +2,7 @@
 //! Python never restates a bound.
 
 use super::config::TaskConfig;
+use index as ix;
 use serde::{Deserialize, Serialize};
 
 /// One entry of a Box space.
@@ -66,6 +67,12 @@ fn entry(name: &str, unit: &str, low: f32, high: f32, description: &str) -> Spac
     SpaceEntry { name: name.into(), unit: unit.into(), low, high, description: description.into() }
 }
 
+/// Appends `e` to `obs` as entry `i`, which must be the next one.
+fn place(obs: &mut Vec<SpaceEntry>, i: usize, e: SpaceEntry) {
+    assert_eq!(obs.len(), i, "observation entry {} is not at its index {i}", e.name);
+    obs.push(e);
+}
+
 /// Position bound of the observation: twice the arena radius (values are clipped to it).
 pub fn position_bound(cfg: &TaskConfig) -> f32 {
     (2.0 * cfg.arena_radius) as f32
@@ -74,36 +81,34 @@ pub fn position_bound(cfg: &TaskConfig) -> f32 {
 /// The spaces for a configuration.
 pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
     let p = position_bound(cfg);
-    let mut observation = vec![
+    // each entry is placed at its `index` constant: the names and the indices the env writes
+    // are bound here, once (a mismatch panics on the first spec built, in every test)
+    let mut observation = Vec::with_capacity(ix::REFERENCE + 4);
+    let mut at = |i: usize, e: SpaceEntry| place(&mut observation, i, e);
+    at(
+        ix::X_GOAL,
         entry("x_goal", "m", -p, p, "robot centre x in the goal frame (goal at the origin, x along the goal heading)"),
-        entry("y_goal", "m", -p, p, "robot centre y in the goal frame"),
-        entry("cos_heading_error", "1", -1.0, 1.0, "cos(theta - theta_goal)"),
-        entry("sin_heading_error", "1", -1.0, 1.0, "sin(theta - theta_goal)"),
-        entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"),
-        entry("v_applied", "1", -1.0, 1.0, "translational velocity applied over the last step / v_max"),
-        entry("w_applied", "1", -1.0, 1.0, "rotational velocity applied over the last step / w_max"),
-        entry(
-            "v_measured",
-            "1",
-            -ODOMETRY_BOUND,
-            ODOMETRY_BOUND,
-            "translational velocity measured over the last step (odometry, v + d1) / v_max",
-        ),
-        entry(
-            "w_measured",
-            "1",
-            -ODOMETRY_BOUND,
-            ODOMETRY_BOUND,
-            "rotational velocity measured over the last step (odometry, w + d2) / w_max",
-        ),
-    ];
+    );
+    at(ix::Y_GOAL, entry("y_goal", "m", -p, p, "robot centre y in the goal frame"));
+    at(ix::COS_HEADING, entry("cos_heading_error", "1", -1.0, 1.0, "cos(theta - theta_goal)"));
+    at(ix::SIN_HEADING, entry("sin_heading_error", "1", -1.0, 1.0, "sin(theta - theta_goal)"));
+    at(ix::TIME_TO_GO, entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"));
+    at(ix::V_APPLIED, entry("v_applied", "1", -1.0, 1.0, "translational velocity applied over the last step / v_max"));
+    at(ix::W_APPLIED, entry("w_applied", "1", -1.0, 1.0, "rotational velocity applied over the last step / w_max"));
+    let (ob, desc) = (ODOMETRY_BOUND, "velocity measured over the last step (odometry");
+    at(ix::V_MEASURED, entry("v_measured", "1", -ob, ob, &format!("translational {desc}, v + d1) / v_max")));
+    at(ix::W_MEASURED, entry("w_measured", "1", -ob, ob, &format!("rotational {desc}, w + d2) / w_max")));
+    assert_eq!(observation.len(), ix::BASE_LEN);
     if cfg.include_reference {
-        observation.extend([
-            entry("ref_dx_goal", "m", -p, p, "baseline reference z^d(t) minus the virtual point z, goal frame x"),
+        let (r, vb) = (ix::REFERENCE, REF_SPEED_BOUND);
+        let mut at = |i: usize, e: SpaceEntry| place(&mut observation, i, e);
+        at(r, entry("ref_dx_goal", "m", -p, p, "baseline reference z^d(t) minus the virtual point z, goal frame x"));
+        at(
+            r + 1,
             entry("ref_dy_goal", "m", -p, p, "baseline reference z^d(t) minus the virtual point z, goal frame y"),
-            entry("ref_vx_goal", "m/s", -REF_SPEED_BOUND, REF_SPEED_BOUND, "dz^d/dt, goal frame x"),
-            entry("ref_vy_goal", "m/s", -REF_SPEED_BOUND, REF_SPEED_BOUND, "dz^d/dt, goal frame y"),
-        ]);
+        );
+        at(r + 2, entry("ref_vx_goal", "m/s", -vb, vb, "dz^d/dt, goal frame x"));
+        at(r + 3, entry("ref_vy_goal", "m/s", -vb, vb, "dz^d/dt, goal frame y"));
     }
     let action = vec![
         entry("v", "v_max", -1.0, 1.0, "translational velocity command, scaled by v_max (m/s)"),

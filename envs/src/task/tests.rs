@@ -55,6 +55,7 @@ fn baseline_through_the_task_equals_the_offline_run() {
             let s = crate::scenario::by_name(name).unwrap();
             // the task saturates baselines to v_max, w_max; the paper runs stay well inside them
             let off = run(&s, Controller::paper(kind), &RunOptions { mode, ..Default::default() }).unwrap().metrics;
+            let m = &m.run;
             assert_eq!(m.final_point_error_m, off.final_point_error_m, "{name}");
             assert_eq!(m.final_centre_error_m, off.final_centre_error_m);
             assert_eq!(m.final_orientation_error_deg, off.final_orientation_error_deg);
@@ -204,7 +205,7 @@ fn residual_mode_with_zero_action_is_the_baseline() {
             }
         }
         assert_eq!(base.episode_metrics(), res.episode_metrics());
-        assert!(base.episode_metrics().unwrap().final_centre_error_m < 0.01, "{kind:?} reaches the goal");
+        assert!(base.episode_metrics().unwrap().run.final_centre_error_m < 0.01, "{kind:?} reaches the goal");
     }
     // a correction changes the command by at most residual_scale of the limits
     let cfg = TaskConfig { residual: Some(ControllerKind::Stc), residual_scale: 0.1, ..TaskConfig::default() };
@@ -236,7 +237,7 @@ fn success_flags_the_true_pose_within_tolerance_and_the_bonus_pays_for_it() {
         }
     };
     let m = e.episode_metrics().unwrap();
-    assert!(last.success && m.final_centre_error_m < 0.05 && m.final_orientation_error_deg.abs() < 5.0);
+    assert!(last.success && m.run.final_centre_error_m < 0.05 && m.run.final_orientation_error_deg.abs() < 5.0);
     assert!((1..600).contains(&bonus_steps), "{bonus_steps}");
     // a tighter tolerance than the final error is not a success
     let tight =

@@ -1,15 +1,85 @@
 //! `wmr-server baseline`: the paper's experiments (or user scenarios) run offline with PI and STC.
 
-use crate::cli::{BaselineArgs, ControllerChoice, ReferenceChoice, SuiteChoice};
 use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
 use serde::Serialize;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use wmr_envs::controller::{Controller, ControllerKind};
 use wmr_envs::metrics::RunMetrics;
 use wmr_envs::reference::ReferenceMode;
 use wmr_envs::scenario::{self, Scenario};
 use wmr_envs::sim::{run as run_scenario, RunOptions, RunOutcome};
+
+/// Which baseline controllers to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerChoice {
+    /// PI controller with integral action, eq. (6).
+    Pi,
+    /// Super-twisting controller, eq. (13).
+    Stc,
+    /// Both, PI first.
+    Both,
+}
+
+/// Which reference construction to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReferenceChoice {
+    /// The paper's parabolas (22)/(24) for the virtual point, chosen by Algorithm 1.
+    Paper,
+    /// A planned path for the robot centre with its heading fed forward (beyond the paper).
+    Centre,
+}
+
+/// Built-in scenario suites.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SuiteChoice {
+    /// The paper's eight cases (Figs. 4 and 7).
+    Paper,
+    /// `--count` seeded random starts in [-5, 5]^2, any heading, goal at the origin with any heading.
+    Random,
+}
+
+/// Arguments of `wmr-server baseline`.
+#[derive(Debug, Args)]
+pub struct BaselineArgs {
+    /// A built-in suite (default `paper` when no scenario is named).
+    #[arg(long, value_enum)]
+    pub suite: Option<SuiteChoice>,
+    /// A paper scenario by name (repeatable): fig4-theta0, fig4-theta150, fig4-theta220,
+    /// fig4-theta315, fig7-p1, fig7-p2, fig7-p3, fig7-p4.
+    #[arg(long = "scenario", value_name = "NAME")]
+    pub scenarios: Vec<String>,
+    /// A JSON scenario file: {"scenarios": [{"name", "start": [x, y, theta_deg], "goal": [x, y,
+    /// theta_deg], "tau", "disturbance": [d1, d2]}, ...]}; missing fields take the paper's defaults.
+    #[arg(long = "scenarios", value_name = "FILE")]
+    pub scenario_file: Option<PathBuf>,
+    /// Controller(s) to run.
+    #[arg(long, value_enum, default_value = "both")]
+    pub controller: ControllerChoice,
+    /// Reference construction (repeat for both, e.g. `--reference paper --reference centre`).
+    #[arg(long, value_enum, default_values = ["paper"])]
+    pub reference: Vec<ReferenceChoice>,
+    /// Number of scenarios of the random suite.
+    #[arg(long, default_value_t = 1000)]
+    pub count: usize,
+    /// Seed of the random suite and of the disturbance and noise draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Success tolerance on the final position error, cm (summary line).
+    #[arg(long, default_value_t = 1.0)]
+    pub tolerance_cm: f64,
+    /// Success tolerance on the final orientation error, degrees (summary line).
+    #[arg(long, default_value_t = 1.0)]
+    pub tolerance_deg: f64,
+    /// Write a CSV time series (t, x, y, theta, z_x, z_y, zd_x, zd_y: the env's state columns;
+    /// v, w: the command) per run into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub trace: Option<PathBuf>,
+    /// Print one JSON object per run instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// One run as printed by `--json`: the scenario, the plan chosen and the metrics (flattened,
 /// so every metric is a top-level field).

@@ -9,7 +9,8 @@ use std::time::Duration;
 /// Arguments of `serve`.
 #[derive(Debug, Args)]
 #[command(after_help = "Prints exactly one line `ready <name> <protocol version>` on stdout once \
-it accepts requests. SIGINT or SIGTERM shut it down and release its shared memory; SIGSTOP, \
+it accepts requests, or `taken <name> <protocol version>` (exit code 3) when another server \
+already serves the name. SIGINT or SIGTERM shut it down and release its shared memory; SIGSTOP, \
 SIGCONT and SIGTSTP do not. With --idle-exit-s it also exits once no client has been connected \
 for that long (what a server auto-started by the Python client gets); without, it runs until \
 stopped. A second server on a name already served is refused; stale resources of a killed \
@@ -47,6 +48,18 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Exit code of `serve` when another live server already serves the name.
+pub const EXIT_NAME_TAKEN: i32 = 3;
+
+/// The exit code of a failed command: [`EXIT_NAME_TAKEN`] for a taken name, else 2.
+pub fn exit_code(e: &anyhow::Error) -> i32 {
+    if e.downcast_ref::<host::NameTaken>().is_some() {
+        EXIT_NAME_TAKEN
+    } else {
+        2
+    }
+}
+
 /// Runs `serve`.
 pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
     let name = a.name.clone().unwrap_or_else(crate::ipc::default_server_name);
@@ -59,10 +72,15 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
         idle_exit: a.idle_exit_s.map(Duration::from_secs_f64),
         ..ServeOptions::new(&name)
     };
-    let how = host::serve(&opts, || {
+    let announce = |word: &str| {
         let mut out = std::io::stdout().lock();
-        let _ = writeln!(out, "ready {name} {PROTOCOL_VERSION}");
+        let _ = writeln!(out, "{word} {name} {PROTOCOL_VERSION}");
         let _ = out.flush();
+    };
+    let how = host::serve(&opts, || announce("ready")).inspect_err(|e| {
+        if e.downcast_ref::<host::NameTaken>().is_some() {
+            announce("taken");
+        }
     })?;
     match how {
         host::Shutdown::Idle => crate::log_line!(

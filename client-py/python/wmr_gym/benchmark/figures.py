@@ -1,4 +1,4 @@
-"""Which figures a benchmark writes, and their file names (drawing is :mod:`wmr_gym.plots`).
+"""Which figures a benchmark writes, and their file names (drawing is :mod:`wmr_gym.benchmark.plots`).
 
 Per policy: ``paper-fig4-<policy>.png`` and ``paper-fig7-<policy>.png`` (the paths of Figs. 4
 and 7), ``case-<case>-<policy>.png`` for each paper case (path, pose and velocities against
@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .. import plots
+from . import plots
 
 if TYPE_CHECKING:
     from .run import Benchmark

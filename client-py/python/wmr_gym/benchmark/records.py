@@ -12,23 +12,37 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
+from numpy.typing import NDArray
 
-from .runner import EpisodeResult
+from .. import _core
+from .suites import Episode
 
-#: Metrics copied from the env's ``info["metrics"]`` into each record, in column order.
-METRICS = (
-    "final_point_error_m",
-    "final_centre_error_m",
-    "final_orientation_error_deg",
-    "tracking_mse_m2",
-    "peak_v",
-    "peak_w",
-    "control_effort",
-)
+#: Columns of a trace: the true state (``_core.STATE_COLUMNS``) then the applied command.
+TRACE_COLUMNS: tuple[str, ...] = (*_core.STATE_COLUMNS, "v", "w")
+
+
+@dataclass
+class EpisodeResult:
+    """What one episode produced: its definition, reset info, metrics and optional trace."""
+
+    episode: Episode
+    reset_info: dict[str, Any]
+    metrics: dict[str, Any]
+    #: (steps, len(TRACE_COLUMNS)) float64: the state at t_k and the command held over
+    #: [t_k, t_k + dt], k = 0 .. steps - 1 (world frame, m, rad, m/s, rad/s); None if untraced.
+    trace: NDArray[np.float64] | None = None
+    #: Sum of the rewards the env served over the episode.
+    episode_return: float = 0.0
+
+
+#: Metrics copied from the env's ``info["metrics"]`` into each record, in column order: every
+#: metric the server reports.
+METRICS: tuple[str, ...] = tuple(_core.METRIC_NAMES)
 
 COLUMNS = (
     "suite",

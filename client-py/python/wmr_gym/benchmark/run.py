@@ -13,16 +13,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .. import __version__, _core
 from . import records as rec
 from .policies import Policy
-from .runner import EpisodeResult, EpisodeVectorEnv, run_policy
+from .records import EpisodeResult
+from .runner import EpisodeVectorEnv, run_policy
 from .suites import Suite
 from .table import episode_table, suite_header, summary_table
 
-#: Velocity limits of the benchmark sessions (the task's defaults; the baselines stay far
-#: below them on the paper's cases, so those runs match the unsaturated offline baseline).
-V_MAX, W_MAX = 1.0, 3.0
+#: Velocity limits of the benchmark sessions, read from the default task's spec (the baselines
+#: stay far below them on the paper's cases, so those runs match the unsaturated offline
+#: baseline).
+LIMITS: dict[str, float] = {k: float(_core.DEFAULT_SPEC["config"][k]) for k in ("v_max", "w_max")}
 #: Suites with at most this many episodes also get a per-episode table.
 EPISODE_TABLE_MAX = 16
 
@@ -58,8 +60,7 @@ class Benchmark:
             "seed": self.seed,
             "tolerance_cm": self.tolerance_cm,
             "tolerance_deg": self.tolerance_deg,
-            "v_max": V_MAX,
-            "w_max": W_MAX,
+            **LIMITS,
             "success": "final centre error < tolerance_cm and |final orientation error| < tolerance_deg, arena not left",
             "success_point": "the same with the final virtual point error instead of the centre error",
             "suites": [
@@ -115,7 +116,7 @@ def run_benchmark(
     from tqdm import tqdm
 
     bench = Benchmark(suites, policies, tolerance_cm, tolerance_deg, seed)
-    configs = {(s.name, p.name): p.session_config({"v_max": V_MAX, "w_max": W_MAX, **s.config}) for s in suites for p in policies}
+    configs = {(s.name, p.name): p.session_config({**LIMITS, **s.config}) for s in suites for p in policies}
     total = sum(_steps(s, configs[(s.name, p.name)]) for s in suites for p in policies)
     bar = tqdm(total=total, unit="step", unit_scale=True, delay=1.0, disable=not progress, dynamic_ncols=True)
     # Every env stays open until the end, so a server started for the first keeps serving.

@@ -13,34 +13,16 @@ trained at, see :meth:`Policy.options`); the results then hold the episodes as t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
 from ..vector import PoseRegulationVectorEnv
 from .policies import Policy
+from .records import EpisodeResult
 from .suites import Episode, Suite
-
-#: Columns of a trace: the true state (``_core.STATE_COLUMNS``) then the applied command.
-TRACE_COLUMNS: tuple[str, ...] = (*_core.STATE_COLUMNS, "v", "w")
-
-
-@dataclass
-class EpisodeResult:
-    """What one episode produced: its definition, reset info, metrics and optional trace."""
-
-    episode: Episode
-    reset_info: dict[str, Any]
-    metrics: dict[str, Any]
-    #: (steps, len(TRACE_COLUMNS)) float64: the state at t_k and the command held over
-    #: [t_k, t_k + dt], k = 0 .. steps - 1 (world frame, m, rad, m/s, rad/s); None if untraced.
-    trace: NDArray[np.float64] | None = None
-    #: Sum of the rewards the env served over the episode.
-    episode_return: float = 0.0
-
 
 class EpisodeVectorEnv(PoseRegulationVectorEnv):
     """The package's vector env, with per-env reset options and the true state of the batch.
@@ -59,14 +41,11 @@ class EpisodeVectorEnv(PoseRegulationVectorEnv):
         """
         if len(episodes) != self.num_envs:
             raise ValueError(f"need {self.num_envs} episodes, got {len(episodes)}")
-        self._rngs = [np.random.default_rng(e.seed) for e in episodes]
-        seeds = self._seeds(self._all)
-        options = [{**self._default_options, **e.options} for e in episodes]
-        return self._session.reset(self._all, seeds, options)
+        return self.reset_each([e.seed for e in episodes], [e.options for e in episodes])
 
     def true_state(self) -> NDArray[np.float64]:
         """True state of every env, (num_envs, len(STATE_COLUMNS)), world frame."""
-        return self._session.state()
+        return self.state()
 
 
 def _batches(episodes: tuple[Episode, ...], size: int) -> list[list[Episode]]:

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _core
 from ..registration import PAPER_CASES
 
 #: The paper's settings (Sec. V).
@@ -105,7 +106,7 @@ def _episode_rng(seed: int, index: int) -> np.random.Generator:
 
 
 def _reset_seed(rng: np.random.Generator) -> int:
-    return int(rng.integers(0, 2**63))
+    return int(rng.integers(0, _core.SEED_BOUND))
 
 
 def build_suite(

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..benchmark.policies import detect_algorithm
-from ..benchmark.run import V_MAX, W_MAX
+from ..benchmark.run import LIMITS
 from . import recipes
 from . import record as records
 from .algos import parse_config, parse_hyper
@@ -70,7 +70,7 @@ def resolve(args: argparse.Namespace) -> Settings:
         previous = records.read(resume)
     name = args.recipe or args.algo or (previous or {}).get("recipe") or "sac"
     recipe = recipes.load(name)
-    base_config = dict(previous["config"]) if previous else {"v_max": V_MAX, "w_max": W_MAX, **recipe.config}
+    base_config = dict(previous["config"]) if previous else {**LIMITS, **recipe.config}
     config = {**base_config, **_task_flags(args), **parse_config(args.config)}
     overrides = parse_hyper(args.hyper)
     if args.tensorboard_log is not None:

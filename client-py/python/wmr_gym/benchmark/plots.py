@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core
+from .. import _core
 
 _COLS = {n: i for i, n in enumerate((*_core.STATE_COLUMNS, "v", "w"))}
 _DPI = 110
