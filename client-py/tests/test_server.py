@@ -218,6 +218,28 @@ def test_run_server_cli_exit_codes() -> None:
     assert name.returncode == 2 and b"bad/name" in name.stderr
 
 
+def test_a_taken_name_is_answered_typed_and_the_launcher_attaches() -> None:
+    """A second server on a served name says ``taken NAME VERSION`` and exits with 3; the
+    launcher reads that (no words of the message) and attaches to the server that serves."""
+    name = _private("taken")
+    first = _serve(name)
+    try:
+        second = subprocess.run(
+            [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name], capture_output=True, text=True, timeout=30
+        )
+        assert second.returncode == 3, second
+        assert second.stdout.split() == ["taken", name, str(wmr_gym.PROTOCOL_VERSION)], second.stdout
+        with pytest.raises(_launcher._NameTaken):
+            _launcher._start(name, [])
+        env = wmr_gym.PoseRegulationEnv(server_name=name)
+        try:
+            assert env._session.server_pid == first.pid
+        finally:
+            env.close()
+    finally:
+        _finish(first, signal.SIGTERM)
+
+
 def test_a_started_server_nobody_uses_exits_after_its_grace_period() -> None:
     # the starter is killed before it could close anything, let alone stop the server
     name = _private("orphan")
