@@ -26,9 +26,9 @@ use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
 use crate::session::StepOut;
 use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
 use crate::wire::{
-    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest,
-    RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView,
-    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, LayoutError, MetricsRequest, OpenReply,
+    OpenRequest, RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut,
+    StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -369,15 +369,7 @@ impl Client {
                     )));
                 }
                 let (got, info) = payload.split_at(n);
-                let got = f32_payload(got).map_err(|e| ClientError::Protocol(e.0))?;
-                if got.len() != obs.len() {
-                    return Err(ClientError::Protocol(format!(
-                        "reset returned {} observation values, the buffer holds {}",
-                        got.len(),
-                        obs.len()
-                    )));
-                }
-                obs.copy_from_slice(got);
+                copy_exact("reset observation", f32_payload(got), obs)?;
                 Ok(info.to_vec())
             },
         )
@@ -460,25 +452,7 @@ impl Client {
     /// True state of every env of the session, copied into `out` (`n_envs *
     /// STATE_COLUMNS.len()` f64, env-major, NaN rows for envs never reset).
     pub fn state(&mut self, s: &SessionInfo, out: &mut [f64]) -> ClientResult<()> {
-        self.call(
-            RequestKind::State,
-            s.id,
-            0,
-            0,
-            |_| {},
-            |_, payload| {
-                let got = f64_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
-                if got.len() != out.len() {
-                    return Err(ClientError::Protocol(format!(
-                        "state returned {} values, the buffer holds {}",
-                        got.len(),
-                        out.len()
-                    )));
-                }
-                out.copy_from_slice(got);
-                Ok(())
-            },
-        )
+        self.call(RequestKind::State, s.id, 0, 0, |_| {}, |_, payload| copy_exact("state", f64_payload(payload), out))
     }
 
     /// What the last reset of each env drew and planned (`None` for an env never reset).
@@ -631,6 +605,20 @@ impl Client {
         }
         read(&h, resp.payload())
     }
+}
+
+/// Copies a raw answer region into the caller's buffer of the same length.
+fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]) -> ClientResult<()> {
+    let got = got.map_err(|e| ClientError::Protocol(e.0))?;
+    if got.len() != out.len() {
+        return Err(ClientError::Protocol(format!(
+            "{what} answer has {} values, the buffer holds {}",
+            got.len(),
+            out.len()
+        )));
+    }
+    out.copy_from_slice(got);
+    Ok(())
 }
 
 /// A JSON reply decoded, or a protocol error naming the request kind.

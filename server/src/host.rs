@@ -25,7 +25,7 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
-use crate::session::{Failure, ResetBatch, Sessions, StepIn};
+use crate::session::{Failure, ResetBatch, Sessions};
 use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
     HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
@@ -547,10 +547,9 @@ impl Host {
             }
             RequestKind::Step => {
                 let n = h.n_envs as usize;
-                let view = StepLayout { n, obs_dim: 0 }
+                let input = StepLayout { n, obs_dim: 0 }
                     .request(payload)
                     .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
-                let input = StepIn { actions: view.actions, modes: view.modes };
                 let mut resp = None;
                 let slot = &mut resp;
                 self.sessions.step(origin, h.session, input, move |n, d| {

@@ -26,7 +26,7 @@
 //! field offsets and of the step layout rules), and the server answers a mismatch with
 //! [`Status::VersionMismatch`] naming both sides' values.
 
-use crate::session::StepOut;
+use crate::session::{StepIn, StepOut};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
@@ -241,15 +241,6 @@ pub struct StepLayout {
     pub obs_dim: usize,
 }
 
-/// Borrowed view of a step request payload.
-#[derive(Debug)]
-pub struct StepRequestView<'a> {
-    /// `[v, w]` normalised actions, env-major.
-    pub actions: &'a [f32],
-    /// [`Mode`] bytes, one per env.
-    pub modes: &'a [u8],
-}
-
 /// Mutable view of a step request payload, for the client to fill in place.
 #[derive(Debug)]
 pub struct StepRequestMut<'a> {
@@ -319,10 +310,11 @@ impl StepLayout {
     }
 
     /// Views a step request payload.
-    pub fn request<'a>(&self, bytes: &'a [u8]) -> Result<StepRequestView<'a>, LayoutError> {
+    /// The engine's step input, viewed in place.
+    pub fn request<'a>(&self, bytes: &'a [u8]) -> Result<StepIn<'a>, LayoutError> {
         self.check("request", bytes.len(), self.request_len())?;
         let (a, m) = bytes.split_at(8 * self.n);
-        Ok(StepRequestView { actions: f32s(a)?, modes: m })
+        Ok(StepIn { actions: f32s(a)?, modes: m })
     }
 
     /// Views a step request payload mutably.
