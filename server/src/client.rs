@@ -104,6 +104,25 @@ fn transport<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ClientError + 
     move |e| ClientError::Transport(format!("{what}: {e:?}"))
 }
 
+/// Copies a raw answer region into the caller's buffer of the same length.
+fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]) -> ClientResult<()> {
+    let got = got.map_err(|e| ClientError::Protocol(e.0))?;
+    if got.len() != out.len() {
+        return Err(ClientError::Protocol(format!(
+            "{what} answer has {} values, the buffer holds {}",
+            got.len(),
+            out.len()
+        )));
+    }
+    out.copy_from_slice(got);
+    Ok(())
+}
+
+/// A JSON reply decoded, or a protocol error naming the request kind.
+fn decode<T: serde::de::DeserializeOwned>(kind: RequestKind, bytes: &[u8]) -> ClientResult<T> {
+    serde_json::from_slice(bytes).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
+}
+
 /// Default [`ConnectOptions::request_timeout`]: far above any request's duration (the largest,
 /// a reset of 4096 envs, takes well under a second), low enough that a stalled server is
 /// reported while someone still looks.
@@ -605,25 +624,6 @@ impl Client {
         }
         read(&h, resp.payload())
     }
-}
-
-/// Copies a raw answer region into the caller's buffer of the same length.
-fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]) -> ClientResult<()> {
-    let got = got.map_err(|e| ClientError::Protocol(e.0))?;
-    if got.len() != out.len() {
-        return Err(ClientError::Protocol(format!(
-            "{what} answer has {} values, the buffer holds {}",
-            got.len(),
-            out.len()
-        )));
-    }
-    out.copy_from_slice(got);
-    Ok(())
-}
-
-/// A JSON reply decoded, or a protocol error naming the request kind.
-fn decode<T: serde::de::DeserializeOwned>(kind: RequestKind, bytes: &[u8]) -> ClientResult<T> {
-    serde_json::from_slice(bytes).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
 }
 
 /// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds
