@@ -23,11 +23,12 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
+use crate::session::StepOut;
 use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
 use crate::wire::{
-    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest,
-    RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut, StepResponseView,
-    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, LayoutError, MetricsRequest, OpenReply,
+    OpenRequest, RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut,
+    StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -119,6 +120,25 @@ fn transport<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ClientError + 
     move |e| ClientError::Transport(format!("{what}: {e:?}"))
 }
 
+/// Copies a raw answer region into the caller's buffer of the same length.
+fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]) -> ClientResult<()> {
+    let got = got.map_err(|e| ClientError::Protocol(e.0))?;
+    if got.len() != out.len() {
+        return Err(ClientError::Protocol(format!(
+            "{what} answer has {} values, the buffer holds {}",
+            got.len(),
+            out.len()
+        )));
+    }
+    out.copy_from_slice(got);
+    Ok(())
+}
+
+/// A JSON reply decoded, or a protocol error naming the request kind.
+fn decode<T: serde::de::DeserializeOwned>(kind: RequestKind, bytes: &[u8]) -> ClientResult<T> {
+    serde_json::from_slice(bytes).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
+}
+
 /// Default [`ConnectOptions::request_timeout`]: far above any request's duration (the largest,
 /// a reset of 4096 envs, takes well under a second), low enough that a stalled server is
 /// reported while someone still looks.
@@ -168,23 +188,6 @@ pub struct SessionInfo {
     pub n_envs: usize,
     /// Observation length per env.
     pub obs_dim: usize,
-}
-
-/// Caller buffers a step's results are copied into.
-#[derive(Debug)]
-pub struct StepBuffers<'a> {
-    /// `n_envs * obs_dim` observations.
-    pub obs: &'a mut [f32],
-    /// `n_envs` rewards.
-    pub reward: &'a mut [f32],
-    /// `2 * n_envs` applied normalised actions.
-    pub applied: &'a mut [f32],
-    /// `n_envs` terminated flags (0/1).
-    pub terminated: &'a mut [u8],
-    /// `n_envs` truncated flags (0/1).
-    pub truncated: &'a mut [u8],
-    /// `n_envs` success flags (0/1).
-    pub success: &'a mut [u8],
 }
 
 /// A connection to one server.
@@ -344,7 +347,12 @@ impl Client {
 
     /// The observation and action spaces of a session.
     pub fn spec(&mut self, s: &SessionInfo) -> ClientResult<SpaceSpec> {
-        self.json_call(RequestKind::Spec, s.id, 0, &[])
+        decode(RequestKind::Spec, &self.spec_json(s)?)
+    }
+
+    /// [`Self::spec`] as the server wrote it (JSON).
+    pub fn spec_json(&mut self, s: &SessionInfo) -> ClientResult<Vec<u8>> {
+        self.call(RequestKind::Spec, s.id, 0, 0, |_| {}, |_, p| Ok(p.to_vec()))
     }
 
     /// Resets envs (`envs = None`: all, in order) with one seed each and either no options or
@@ -358,10 +366,26 @@ impl Client {
         options: &[serde_json::Value],
         obs: &mut [f32],
     ) -> ClientResult<()> {
+        self.reset_json(s, envs, seeds, options, false, obs).map(|_| ())
+    }
+
+    /// [`Self::reset`] that, with `with_info`, also returns the reset info of the envs from the
+    /// same answer, as the server wrote it: a JSON array of `EpisodeInfo` (empty bytes without
+    /// `with_info`). One round trip either way.
+    pub fn reset_json(
+        &mut self,
+        s: &SessionInfo,
+        envs: Option<&[u32]>,
+        seeds: &[u64],
+        options: &[serde_json::Value],
+        with_info: bool,
+        obs: &mut [f32],
+    ) -> ClientResult<Vec<u8>> {
         let req = serde_json::to_vec(&ResetRequest {
             envs: envs.map(<[u32]>::to_vec),
             seeds: seeds.to_vec(),
             options: options.to_vec(),
+            with_info,
         })
         .map_err(|e| ClientError::Protocol(e.to_string()))?;
         self.call(
@@ -370,17 +394,19 @@ impl Client {
             0,
             req.len(),
             |p| p.copy_from_slice(&req),
-            |_, payload| {
-                let got = f32_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
-                if got.len() != obs.len() {
+            |h, payload| {
+                let n = 4 * h.n_envs as usize * h.obs_dim as usize;
+                if n > payload.len() || h.obs_dim as usize != s.obs_dim {
                     return Err(ClientError::Protocol(format!(
-                        "reset returned {} observation values, the buffer holds {}",
-                        got.len(),
-                        obs.len()
+                        "reset answer of {} bytes does not hold {} observations of {}",
+                        payload.len(),
+                        h.n_envs,
+                        s.obs_dim
                     )));
                 }
-                obs.copy_from_slice(got);
-                Ok(())
+                let (got, info) = payload.split_at(n);
+                copy_exact("reset observation", f32_payload(got), obs)?;
+                Ok(info.to_vec())
             },
         )
     }
@@ -413,8 +439,8 @@ impl Client {
     }
 
     /// Steps every env with `actions` (`2 * n_envs`, normalised) and `modes` (one
-    /// [`crate::wire::BaselineMode`] byte per env), copying the results into `out`.
-    pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepBuffers<'_>) -> ClientResult<()> {
+    /// [`crate::wire::Mode`] byte per env), copying the results into `out`.
+    pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> ClientResult<()> {
         let n = s.n_envs;
         if actions.len() != 2 * n || modes.len() != n {
             return Err(ClientError::Protocol(format!(
@@ -424,64 +450,45 @@ impl Client {
                 modes.len()
             )));
         }
-        if out.obs.len() != n * s.obs_dim
-            || out.reward.len() != n
-            || out.applied.len() != 2 * n
-            || out.terminated.len() != n
-            || out.truncated.len() != n
-            || out.success.len() != n
-        {
+        if out.envs(s.obs_dim) != Some(n) {
             return Err(ClientError::Protocol(format!(
                 "step output buffers do not match {n} envs of obs_dim {}",
                 s.obs_dim
             )));
         }
-        self.step_with(
-            s,
-            |req| {
-                req.actions.copy_from_slice(actions);
-                req.modes.copy_from_slice(modes);
+        let layout = StepLayout { n, obs_dim: s.obs_dim };
+        self.call(
+            RequestKind::Step,
+            s.id,
+            n as u32,
+            layout.request_len(),
+            |p| {
+                if let Ok(req) = layout.request_mut(p) {
+                    req.actions.copy_from_slice(actions);
+                    req.modes.copy_from_slice(modes);
+                }
             },
-            |r| {
-                out.obs.copy_from_slice(r.obs);
-                out.reward.copy_from_slice(r.reward);
-                out.applied.copy_from_slice(r.applied);
-                out.terminated.copy_from_slice(r.terminated);
-                out.truncated.copy_from_slice(r.truncated);
-                out.success.copy_from_slice(r.success);
-            },
+            |_, payload| layout.copy_response(payload, out).map_err(|e| ClientError::Protocol(e.0)),
         )
     }
 
     /// Metrics of the envs' finished episodes (`None` for an env whose episode has not ended).
     pub fn metrics(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
+        decode(RequestKind::Metrics, &self.metrics_json(s, envs)?)
+    }
+
+    /// [`Self::metrics`] as the server wrote it: a JSON array with `null` for an env whose
+    /// episode has not ended.
+    pub fn metrics_json(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<u8>> {
         let req = serde_json::to_vec(&MetricsRequest { envs: envs.map(<[u32]>::to_vec) })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        self.json_call(RequestKind::Metrics, s.id, 0, &req)
+        self.call(RequestKind::Metrics, s.id, 0, req.len(), |p| p.copy_from_slice(&req), |_, p| Ok(p.to_vec()))
     }
 
     /// True state of every env of the session, copied into `out` (`n_envs *
     /// STATE_COLUMNS.len()` f64, env-major, NaN rows for envs never reset).
     pub fn state(&mut self, s: &SessionInfo, out: &mut [f64]) -> ClientResult<()> {
-        self.call(
-            RequestKind::State,
-            s.id,
-            0,
-            0,
-            |_| {},
-            |_, payload| {
-                let got = f64_payload(payload).map_err(|e| ClientError::Protocol(e.0))?;
-                if got.len() != out.len() {
-                    return Err(ClientError::Protocol(format!(
-                        "state returned {} values, the buffer holds {}",
-                        got.len(),
-                        out.len()
-                    )));
-                }
-                out.copy_from_slice(got);
-                Ok(())
-            },
-        )
+        self.call(RequestKind::State, s.id, 0, 0, |_| {}, |_, payload| copy_exact("state", f64_payload(payload), out))
     }
 
     /// What the last reset of each env drew and planned (`None` for an env never reset).
@@ -515,14 +522,7 @@ impl Client {
         n_envs: u32,
         req: &[u8],
     ) -> ClientResult<T> {
-        self.call(
-            kind,
-            session,
-            n_envs,
-            req.len(),
-            |p| p.copy_from_slice(req),
-            |_, p| serde_json::from_slice(p).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}"))),
-        )
+        self.call(kind, session, n_envs, req.len(), |p| p.copy_from_slice(req), |_, p| decode(kind, p))
     }
 
     /// One request/response; maps error statuses to [`ClientError::Server`].
