@@ -69,3 +69,64 @@ def test_sb3_vecenv_terminal_observation(backend: str) -> None:
     finally:
         venv.close()
 
+
+
+def _episodes(mode: str, backend: str, steps: int) -> list[list[tuple[np.ndarray, float]]]:
+    """Runs 3 envs under `mode` with a deterministic policy of the observation; returns each
+    env's finished episodes as lists of (observation, reward) pairs, the reset observation
+    first (reward nan). A NEXT_STEP env's step after an episode end is its reset."""
+    venv = gym.make_vec(
+        "WMR/PoseRegulation-v0", num_envs=3, backend=backend, autoreset_mode=mode, **SHORT
+    )
+    try:
+        assert venv.metadata["autoreset_mode"] == AutoresetMode(mode)
+        obs, _ = venv.reset(seed=11)
+        current = [[(obs[i].copy(), np.nan)] for i in range(3)]
+        done_eps: list[list[tuple[np.ndarray, float]]] = [[] for _ in range(3)]
+        restart = np.zeros(3, bool)
+        for _ in range(steps):
+            action = np.clip(-obs[:, :2], -1, 1).astype(np.float32)
+            action[restart] = np.nan  # ignored by NEXT_STEP: must not reach the server
+            obs, rew, term, trunc, info = venv.step(action)
+            for i in range(3):
+                if restart[i]:
+                    assert rew[i] == 0.0 and not term[i] and not trunc[i]
+                    assert "start" in info and info["_start"][i]  # the reset info
+                    current[i] = [(obs[i].copy(), np.nan)]
+                    continue
+                last = info["final_obs"][i] if mode == "SameStep" and term[i] else obs[i]
+                current[i].append((np.array(last), float(rew[i])))
+                if term[i] or trunc[i]:
+                    if mode == "NextStep":
+                        assert info["_metrics"][i] and info["metrics"]["steps"][i] == 10
+                    done_eps[i].append(current[i])
+                    current[i] = [(obs[i].copy(), np.nan)]
+            restart = (term | trunc) if mode == "NextStep" else np.zeros(3, bool)
+        return done_eps
+    finally:
+        venv.close()
+
+
+def test_next_step_autoreset_serves_the_same_episodes_as_same_step(backend: str) -> None:
+    # RLlib's env runners need NEXT_STEP: the step that ends an episode returns its last
+    # observation, the next one (action ignored) the reset observation. The episodes must be
+    # exactly those of SAME_STEP: same seeds, and the ignored step leaves no trace.
+    same = _episodes("SameStep", backend, 33)  # 3 episodes of 10 steps
+    nxt = _episodes("NextStep", backend, 35)  # the same 3, plus 2 reset steps
+    for i in range(3):
+        assert len(same[i]) == len(nxt[i]) == 3
+        for ep_s, ep_n in zip(same[i], nxt[i]):
+            assert len(ep_s) == len(ep_n) == 11
+            for (o_s, r_s), (o_n, r_n) in zip(ep_s, ep_n):
+                np.testing.assert_array_equal(o_s, o_n)
+                np.testing.assert_equal(r_s, r_n)
+    # the episodes differ from env to env and from one episode to the next
+    assert not np.array_equal(nxt[0][0][0][0], nxt[0][1][0][0])
+    assert not np.array_equal(nxt[0][0][0][0], nxt[1][0][0][0])
+
+
+def test_autoreset_mode_is_checked() -> None:
+    with pytest.raises(ValueError, match="autoreset_mode must be"):
+        wmr_gym.PoseRegulationVectorEnv(2, backend="local", autoreset_mode="Disabled")
+    with pytest.raises(ValueError, match="autoreset_mode must be"):
+        wmr_gym.PoseRegulationVectorEnv(2, backend="local", autoreset_mode="sometimes")

@@ -10,7 +10,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import modes, spaces
-from ._session import Session
+from ._session import Session, check_actions
 
 _U63 = 2**63
 
@@ -19,15 +19,24 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
     """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
 
     Each ``step`` is one request for the whole batch. The server never resets an env by itself
-    (an env whose episode ended refuses to step), so the vector env does, as its declared
-    ``metadata["autoreset_mode"]`` (``SAME_STEP``) says: the envs that ended are reset within
-    the same call, in one more round trip for just those envs (only on steps where some
-    ended), so the next batch steps all of them again. The last observation of an ended env is
-    in ``infos["final_obs"]`` and its final info (with ``metrics``) in ``infos["final_info"]``,
-    masked by ``infos["_final_obs"]``.
+    (an env whose episode ended refuses to step), so the vector env does, as its
+    ``metadata["autoreset_mode"]`` says (`autoreset_mode`, one of):
+
+    - ``SAME_STEP`` (the default): the envs that ended are reset within the same call, in one
+      more round trip for just those envs (only on steps where some ended), so the next batch
+      steps all of them again. The last observation of an ended env is in
+      ``infos["final_obs"]`` and its final info (with ``metrics``) in ``infos["final_info"]``,
+      masked by ``infos["_final_obs"]``.
+    - ``NEXT_STEP`` (Gymnasium's ``SyncVectorEnv`` default, and what RLlib's env runners
+      expect): a step that ends an episode returns its last observation, with ``metrics`` in
+      ``infos`` (masked by ``infos["_metrics"]``); the next step ignores that env's action and
+      returns its reset observation and reset info, reward 0, not terminated. The episodes
+      are the same as with ``SAME_STEP`` (same seeds, same dynamics); it costs one more reset
+      round trip for the ended envs (see :meth:`step`).
+
     Episode seeds after the first reset come from each env's own generator, seeded from the
     reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
-    `num_envs`.
+    `num_envs` and `autoreset_mode` (an ``AutoresetMode`` or its value, e.g. ``"NextStep"``).
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
@@ -43,10 +52,12 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         request_timeout_s: float | None = None,
         reset_options: dict[str, Any] | None = None,
         render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         **config: Any,
     ) -> None:
         if render_mode is not None:
             raise ValueError("the vector env does not render; use the single env for that")
+        mode = _autoreset_mode(autoreset_mode)
         self._session = Session(
             num_envs,
             config,
@@ -63,6 +74,12 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        self._next_step = mode == AutoresetMode.NEXT_STEP
+        #: NEXT_STEP: the envs whose episode ended on the last step (already reset on the
+        #: server, so the batch can step) and the seeds they were reset with.
+        self._pending = np.zeros(0, dtype=np.uint32)
+        self._pending_seeds = np.zeros(0, dtype=np.uint64)
         self._default_options = dict(reset_options or {})
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._all = np.arange(self.num_envs, dtype=np.uint32)
@@ -85,6 +102,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
                 if s is not None:
                     self._rngs[i] = np.random.default_rng(s)
         merged = {**self._default_options, **(options or {})} or None
+        self._pending = np.zeros(0, dtype=np.uint32)
         obs, infos = self._session.reset(
             self._all, self._seeds(self._all), [merged] * self.num_envs
         )
@@ -95,7 +113,10 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
     ) -> tuple[
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
-        """Steps all envs in one round trip, then resets those whose episode ended."""
+        """Steps all envs in one round trip, then resets those whose episode ended (see the
+        class docs for the two autoreset modes)."""
+        if self._next_step:
+            return self._step_next(actions)
         batch, mode_arr = modes.split(actions, self.num_envs)
         obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
         every = np.ones(self.num_envs, bool)
@@ -124,6 +145,54 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
             )
         return obs, rew.astype(np.float64), term, trunc, infos
 
+    def _step_next(
+        self, actions: Any
+    ) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
+    ]:
+        """NEXT_STEP autoreset. An env that ended on the last step was reset right then (so
+        this batch can step all envs in one round trip); here it steps once with a zero action
+        and is reset again with the same seed, which restores exactly that reset state, so its
+        step is undone and its action ignored, as ``NEXT_STEP`` says. Cost: one more reset
+        round trip for the envs that ended, on the step after they did."""
+        batch, mode_arr = modes.split(actions, self.num_envs)
+        pending = self._pending
+        if pending.size:
+            batch = check_actions(batch, self.num_envs).copy()
+            batch[pending] = 0.0
+            mode_arr = mode_arr.copy()
+            mode_arr[pending] = int(modes.Mode.AGENT)
+        obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
+        rew = rew.astype(np.float64)
+        shown = np.ones(self.num_envs, bool)
+        infos: dict[str, Any] = {}
+        if pending.size:
+            merged = {**self._default_options} or None
+            new_obs, reset_infos = self._session.reset(
+                pending, self._pending_seeds, [merged] * pending.size
+            )
+            obs[pending] = new_obs
+            rew[pending] = 0.0
+            term[pending] = False
+            trunc[pending] = False
+            applied[pending] = 0.0
+            success[pending] = False
+            shown[pending] = False
+            for j, i in enumerate(pending):
+                infos = self._add_info(infos, reset_infos[j], int(i))
+        infos.update(
+            applied_action=applied, _applied_action=shown, is_success=success, _is_success=shown.copy()
+        )
+        done = np.flatnonzero(term | trunc).astype(np.uint32)
+        self._pending = done
+        if done.size:
+            for i, m in zip(done, self._session.metrics_many(done)):
+                infos = self._add_info(infos, {"metrics": m}, int(i))
+            self._pending_seeds = self._seeds(done)
+            merged = {**self._default_options} or None
+            self._session.reset(done, self._pending_seeds, [merged] * done.size, with_info=False)
+        return obs, rew, term, trunc, infos
+
     def _batch_infos(self, infos: list[dict[str, Any]], idx: NDArray[np.uint32]) -> dict[str, Any]:
         out: dict[str, Any] = {}
         for j, i in enumerate(idx):
@@ -134,6 +203,29 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         """Metrics of env `index`'s last finished episode."""
         return self._session.metrics(index)
 
+    @property
+    def server_pid(self) -> int | None:
+        """Process id of the server the envs run on (None for the local backend or once
+        closed): envs of one node that share a server report the same pid."""
+        return self._session.server_pid
+
     def close_extras(self, **kwargs: Any) -> None:
-        """Closes the session (a server it started exits after its idle grace period)."""
-        self._session.close()
+        """Closes the session (a server it started exits after its idle grace period). Safe on
+        an env whose constructor failed, which Gymnasium 1.2's ``__del__`` closes too."""
+        session = getattr(self, "_session", None)
+        if session is not None:
+            session.close()
+
+
+def _autoreset_mode(value: AutoresetMode | str) -> AutoresetMode:
+    """The autoreset mode named by `value`; ``SAME_STEP`` and ``NEXT_STEP`` are supported."""
+    try:
+        mode = AutoresetMode(value)
+    except ValueError:
+        mode = None
+    if mode not in (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP):
+        raise ValueError(
+            f"autoreset_mode must be AutoresetMode.SAME_STEP or NEXT_STEP (or 'SameStep', "
+            f"'NextStep'), got {value!r}"
+        )
+    return mode
