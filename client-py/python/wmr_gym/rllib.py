@@ -24,9 +24,9 @@ native :class:`~wmr_gym.vector.PoseRegulationVectorEnv` (one server round trip p
 with RLlib's default (``SYNC``) Gymnasium's ``SyncVectorEnv`` calls it once per env and
 steps the single envs one by one (one round trip per env). The vector env is made with
 ``NEXT_STEP`` autoreset, the mode RLlib's ``SingleAgentEnvRunner`` assumes (it reads the
-observation a step returns for an ended env as that episode's last one). Without
-:func:`register`, pass :func:`make_env` itself: ``.environment(wmr_gym.rllib.make_env,
-env_config=...)``.
+observation a step returns for an ended env as that episode's last one). RLlib takes an env
+class or a name its registry knows, not a creator function: :func:`register` is the way in
+(under another name too: ``register("my-wmr")``, then ``.environment("my-wmr", ...)``).
 
 One server per node: every env runner of a node attaches to the server named by
 ``$WMR_GYM_SERVER`` (default the per-user ``wmr-gym-u<uid>``) in the node's iceoryx2
