@@ -3,9 +3,10 @@
 ``pi`` and ``stc`` are the paper's controllers, run server-side (:mod:`wmr_gym.baselines`);
 ``random`` draws uniform actions from a generator seeded per episode (so an episode's actions
 do not depend on the batch it runs in); ``zero`` commands nothing (the disturbance alone moves
-the robot); ``pretrained:NAME`` is a model shipped in :mod:`wmr_gym.pretrained`; anything else
-is a saved Stable-Baselines3 model: ``ALGO:PATH`` or a bare ``PATH``, whose algorithm is read from
-the zip (see :func:`detect_algorithm`).
+the robot); ``pretrained:NAME`` is a model shipped in :mod:`wmr_gym.pretrained`;
+``rllib:DIR`` an RLlib policy saved by :func:`wmr_gym.rllib.save_policy` (needs the ``rllib``
+extra); anything else is a saved Stable-Baselines3 model: ``ALGO:PATH`` or a bare ``PATH``,
+whose algorithm is read from the zip (see :func:`detect_algorithm`).
 
 Fairness to learned models: a model runs in the session config it was trained in (its record
 ``NAME.json`` beside the zip: reward, observation entries, residual mode ...) and at the control
@@ -37,6 +38,8 @@ ALGORITHMS = ("sac", "td3", "ddpg", "ppo", "a2c")
 BUILTIN = ("pi", "stc", "random", "zero")
 #: Prefix of the models shipped in the package (``pretrained:sac``).
 PRETRAINED = "pretrained:"
+#: Prefix of RLlib policies saved by :func:`wmr_gym.rllib.save_policy` (``rllib:DIR``).
+RLLIB = "rllib:"
 
 
 class ControlPeriodWarning(UserWarning):
@@ -192,6 +195,8 @@ def resolve(spec: str, *, seed: int = 0) -> Policy:
 
         name = spec[len(PRETRAINED):]
         return _model_policy(f"pretrained-{name}", detect_algorithm(pretrained.path(name)), pretrained.path(name), seed)
+    if low.startswith(RLLIB):
+        return _rllib_policy(Path(spec[len(RLLIB):]), seed)
     algo, sep, rest = spec.partition(":")
     if sep and algo.lower() in ALGORITHMS:
         algo, path = algo.lower(), _model_path(rest)
@@ -209,6 +214,18 @@ def _model_policy(name: str, algo: str, path: Path, seed: int) -> Policy:
     return Policy(
         name, algo, load_model(algo, path), seed=seed, source=f"{algo.upper()} model {path}", meta=meta,
         control_period=None if period is None else float(period), path=path,
+    )
+
+
+def _rllib_policy(path: Path, seed: int) -> Policy:
+    from ..rllib import load_policy
+
+    predictor, meta = load_policy(path)
+    period = (meta.get("config") or {}).get("control_period")
+    return Policy(
+        f"rllib-{path.resolve().name}", "rllib", predictor, seed=seed,
+        source=f"RLlib {meta.get('algorithm', '')} policy {path}", meta=meta,
+        control_period=None if period is None else float(period),
     )
 
 
