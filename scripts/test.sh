@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of wmr-gym from a fresh clone: formatting and lints, then the Rust unit,
-# acceptance and end-to-end tests. Prints each test runner's summary lines.
+# acceptance and end-to-end tests, the Python client's tests (in .venv, and the Ray RLlib ones
+# with gymnasium 1.2.2 in .venv-rllib). Prints each test runner's summary lines.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,4 +30,18 @@ echo "cargo: ${passed} passed, 0 failed"
 
 echo "== python client (venv in .venv, reused when present)"
 bash scripts/venv.sh
-.venv/bin/python -m pytest client-py/tests benchmarks -W error -q -p no:cacheprovider
+.venv/bin/python -m pytest client-py/tests benchmarks -W error -q -p no:cacheprovider \
+  --ignore=client-py/tests/rllib
+
+# Ray RLlib (client-py/tests/rllib), and the client's Gymnasium-facing tests again at the
+# oldest gymnasium it supports, 1.2.2 (what ray[rllib] pins), in .venv-rllib. The SB3 tests
+# that only measure learning stay with the .venv run.
+echo "== Ray RLlib and gymnasium 1.2.2 (venv in .venv-rllib, reused when present)"
+started=$SECONDS
+bash scripts/venv-rllib.sh
+gym_tests=(vector checkers goal_env rollouts success_and_residual baselines_faults
+  benchmark_fairness benchmark_suites sb3_training)
+.venv-rllib/bin/python -m pytest -W error -q -p no:cacheprovider client-py/tests/rllib \
+  $(printf "client-py/tests/test_%s.py " "${gym_tests[@]}") \
+  -k "not test_sac_learns_better_than_random and not test_her_with_the_dict_env"
+echo "rllib and gymnasium 1.2.2 part: $((SECONDS - started)) s"

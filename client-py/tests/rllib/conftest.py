@@ -17,8 +17,6 @@ pytest.importorskip("ray.rllib", reason="needs the rllib extra: scripts/venv-rll
 
 import ray  # noqa: E402
 
-# Servers started by the env runners exit soon after the tests are done with them.
-os.environ.setdefault("WMR_GYM_SERVER_GRACE_S", "10")
 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 
 
