@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+import pytest
 import ray.cloudpickle
 from rllib_helpers import TRAIN_BATCH, alive, ppo_config, runners
 
@@ -99,12 +100,17 @@ def test_an_env_runner_killed_mid_sample_is_restarted_and_reattaches(
     assert alive(server)
 
 
+@pytest.mark.parametrize("in_place", [False, True], ids=["restart-env-runners", "recreate-envs"])
 def test_a_killed_server_is_replaced_and_the_env_runners_recover(
-    local_ray: None, tmp_path: Path
+    local_ray: None, tmp_path: Path, in_place: bool
 ) -> None:
+    # restart-env-runners: RLlib's default; the failed sample ends the env runner, Ray
+    # restarts it. recreate-envs: restart_failed_sub_environments, the env runner rebuilds
+    # its envs itself and goes on.
     marker = tmp_path / "killed"
     wmr_gym.rllib.register()
-    algo = ppo_config(on_episode_step=kill_once(marker, server_pid)).build_algo()
+    config = ppo_config(on_episode_step=kill_once(marker, server_pid))
+    algo = config.fault_tolerance(restart_failed_sub_environments=in_place).build_algo()
     try:
         before = runners(algo)
         results = train_through_the_kill(algo, marker)
@@ -113,7 +119,9 @@ def test_a_killed_server_is_replaced_and_the_env_runners_recover(
         algo.stop()
     (old,) = {pid for p in before for pid in p["server_pids"]}
     assert not alive(old)
-    # both env runners were restarted (their envs raised ServerDied) onto one new server
+    # both env runners' envs (they raised ServerDied) are on one new server
     new = {pid for p in after for pid in p["server_pids"]}
     assert len(after) == 2 and len(new) == 1 and old not in new and alive(new.pop())
+    same = {p["pid"] for p in after} == {p["pid"] for p in before}
+    assert same == in_place, (before, after)
     assert_training_went_on(results)

@@ -8,8 +8,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import ray.cloudpickle
-import torch
 from gymnasium.vector import AutoresetMode
 from rllib_helpers import SHORT, TRAIN_BATCH, alive, ppo_config, runners
 
@@ -99,11 +99,17 @@ def test_make_env_builds_single_and_vector_envs() -> None:
     finally:
         single.close()
         vec.close()
-    try:
+    with pytest.raises(ValueError, match="must not set 'autoreset_mode'.*NEXT_STEP"):
         wmr_gym.rllib.make_env({"num_envs": 2, "autoreset_mode": "SameStep"})
-    except ValueError as e:
-        assert "autoreset_mode" in str(e) and "NEXT_STEP" in str(e)
-    else:
-        raise AssertionError("autoreset_mode in env_config was accepted")
-    assert isinstance(torch.zeros(1), torch.Tensor)  # the rllib extra brings torch
-    assert gym.__version__  # noqa
+
+
+def test_runtime_env_hands_the_set_placement_variables_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    for k in wmr_gym.rllib.PLACEMENT_ENV:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("WMR_GYM_SERVER", "run-a")
+    monkeypatch.setenv("WMR_GYM_SERVER_GRACE_S", "120")
+    assert wmr_gym.rllib.runtime_env() == {
+        "env_vars": {"WMR_GYM_SERVER": "run-a", "WMR_GYM_SERVER_GRACE_S": "120"}
+    }
+    with pytest.raises(TypeError, match="not a wmr-gym env"):
+        wmr_gym.rllib.server_pids(gym.make("CartPole-v1"))
