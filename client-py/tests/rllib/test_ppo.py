@@ -3,6 +3,7 @@ vectorization, with the right episode boundaries and one server for the node."""
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Any
 
@@ -37,6 +38,11 @@ def describe_envs(env_runner: Any) -> dict[str, Any]:
     return {"type": type(base).__name__, "autoreset": str(base.metadata.get("autoreset_mode"))}
 
 
+def placement_env(env_runner: Any) -> dict[str, str | None]:
+    """The wmr-gym placement variables an env runner's process sees."""
+    return {k: os.environ.get(k) for k in wmr_gym.rllib.PLACEMENT_ENV}
+
+
 def weights(algo: Any) -> list[np.ndarray]:
     return [p.detach().cpu().numpy().copy() for p in algo.get_module().parameters()]
 
@@ -49,9 +55,13 @@ def test_ppo_trains_on_the_registered_id_with_native_vector_envs(local_ray: None
         results = [algo.train() for _ in range(2)]
         after = weights(algo)
         envs = algo.env_runner_group.foreach_env_runner(describe_envs, local_env_runner=False)
+        seen = algo.env_runner_group.foreach_env_runner(placement_env, local_env_runner=False)
         placed = runners(algo)
     finally:
         algo.stop()
+    # the env runners inherit the driver's server name and iceoryx2 namespace (test.sh sets it)
+    assert os.environ.get("WMR_GYM_SERVER")  # set by tests/conftest.py
+    assert seen == [placement_env(None)] * 2
     r = results[-1]["env_runners"]
     assert r["num_env_steps_sampled_lifetime"] == 2 * TRAIN_BATCH
     assert r["episode_len_mean"] == EPISODE_STEPS
