@@ -1,9 +1,12 @@
 """Kill storm driver (run as a script by ``test_kill_storm.py``, or by hand).
 
 Forks clients that each open ``make_vec(64)`` on server NAME and step it, and kills each with
-SIGKILL 0-40 ms after its start, PARALLEL at a time, until KILLS were killed: most die while
-connecting, some while creating their iceoryx2 ports or mid-request, the moments that once
-wedged a namespace (issue 11, F1). Prints one line: ``kills=N connected=M seconds=S``.
+SIGKILL 0-40 ms after it starts to run (it says so through a pipe, so the fork's own latency on
+a loaded machine does not count), PARALLEL at a time, until KILLS were killed: they die while
+creating their iceoryx2 node, ports or session, or mid-request, the moments that once wedged a
+namespace (issue 11, F1). Besides, every 10th child is killed 0-40 ms after it has connected
+(or 5 s after its start), with a session and mid-request (``late=L`` more kills). Prints one line:
+``kills=N late=L connected=M seconds=S``.
 
 Usage: ``python kill_storm.py NAME KILLS [PARALLEL] [SEED]``
 """
@@ -22,10 +25,15 @@ import numpy as np
 import wmr_gym  # noqa: F401  (imported before forking: a child only connects)
 
 
+def _say(w: int, what: bytes) -> None:
+    os.write(w, what + os.getpid().to_bytes(4, "little"))
+
+
 def _child(name: str, w: int) -> None:
     try:
+        _say(w, b"s")  # running
         v = gym.make_vec("WMR/PoseRegulation-v0", num_envs=64, server_name=name, spawn_server=False, timeout_s=5.0)
-        os.write(w, b"c")  # connected
+        _say(w, b"c")  # connected
         v.reset(seed=0)
         for _ in range(50):
             v.step(np.zeros((64, 2), np.float32))
@@ -39,29 +47,47 @@ def main(argv: list[str]) -> int:
     rng = random.Random(int(argv[3]) if len(argv) > 3 else 0)
     r, w = os.pipe()
     os.set_blocking(r, False)
-    live: dict[int, float] = {}
-    done = connected = 0
+    live: dict[int, float] = {}  # pid -> when to kill it
+    late: set[int] = set()
+    done = connected = late_kills = forks = 0
     t0 = time.monotonic()
+    buf = b""
     while done < kills:
         while len(live) < parallel:
             pid = os.fork()
             if pid == 0:
                 os.close(r)
                 _child(name, w)
-            live[pid] = time.monotonic() + rng.uniform(0.0, 0.040)
+            live[pid] = time.monotonic() + 5.0  # until it says it runs
+            forks += 1
+            if forks % 10 == 0:
+                late.add(pid)
+        try:
+            buf += os.read(r, 4096)
+        except BlockingIOError:
+            pass
+        while len(buf) >= 5:
+            what, pid = buf[:1], int.from_bytes(buf[1:5], "little")
+            buf = buf[5:]
+            if what == b"s" and pid in live and pid not in late:
+                live[pid] = time.monotonic() + rng.uniform(0.0, 0.040)
+            elif what == b"c":
+                connected += 1
+                if pid in live and pid in late:
+                    live[pid] = time.monotonic() + rng.uniform(0.0, 0.040)
         now = time.monotonic()
         for pid, at in list(live.items()):
             if now >= at:
                 os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
                 del live[pid]
-                done += 1
-        try:
-            connected += len(os.read(r, 4096))
-        except BlockingIOError:
-            pass
-        time.sleep(0.001)
-    print(f"kills={done} connected={connected} seconds={time.monotonic() - t0:.1f}", flush=True)
+                if pid in late:
+                    late.discard(pid)
+                    late_kills += 1
+                else:
+                    done += 1
+        time.sleep(0.0005)
+    print(f"kills={done} late={late_kills} connected={connected} seconds={time.monotonic() - t0:.1f}", flush=True)
     return 0
 
 

@@ -70,8 +70,8 @@ def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_fol
         assert storm.returncode == 0, storm.stderr[-2000:]
         stats = dict(kv.split("=") for kv in storm.stdout.split())
         assert int(stats["kills"]) >= KILLS
-        # the storm is real: some clients got through the connect before they were killed
-        assert int(stats["connected"]) > 0, storm.stdout
+        # the storm is real: besides, clients were killed with a session, mid-request
+        assert int(stats["late"]) > 0 and int(stats["connected"]) > 0, storm.stdout
         assert server.poll() is None, "the server died in the storm"
 
         # a new client connects, resets 64 envs and steps them within 10 s
