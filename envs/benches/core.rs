@@ -4,8 +4,8 @@
 use std::time::Instant;
 use wmr_envs::controller::{Controller, ControllerKind};
 use wmr_envs::episode::Episode;
-use wmr_envs::reference::{PlanLimits, ReferenceMode};
-use wmr_envs::scenario::{paper, paper_suite};
+use wmr_envs::reference::{centre_path, PlanLimits, ReferenceMode};
+use wmr_envs::scenario::{paper, paper_suite, random_suite};
 use wmr_envs::sim::{run, RunOptions};
 use wmr_envs::task::{Action, PoseEnv, ResetOptions, TaskConfig};
 
@@ -91,6 +91,28 @@ fn main() {
         "task env reset: {:.1} us, then its centre-mode planning (deferred to the first step): {:.0} us (medians of 50)",
         median(resets),
         median(plans)
+    );
+    // centre-mode planning: the planner against its exhaustive reference, interleaved, on the
+    // task's random problems (one problem is planned by both in turn, medians of 7 passes)
+    let problems = random_suite(200, 12, 5.0);
+    let (mut fast, mut slow) = (Vec::new(), Vec::new());
+    for _ in 0..7 {
+        let (mut a, mut b) = (0.0, 0.0);
+        for s in &problems {
+            let t = Instant::now();
+            std::hint::black_box(centre_path::plan(&s.start, &s.goal, s.tau, s.l, &PlanLimits::default()));
+            a += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            std::hint::black_box(centre_path::exhaustive::plan(&s.start, &s.goal, s.tau, s.l, &PlanLimits::default()));
+            b += t.elapsed().as_secs_f64();
+        }
+        fast.push(a * 1e6 / problems.len() as f64);
+        slow.push(b * 1e6 / problems.len() as f64);
+    }
+    let (fast, slow) = (median(fast), median(slow));
+    println!(
+        "centre planning: {fast:.1} us per plan, exhaustive reference {slow:.1} us: {:.2}x cheaper (medians of 7 passes)",
+        slow / fast
     );
     let mut suite_ms = Vec::new();
     for _ in 0..5 {

@@ -113,14 +113,17 @@ pub(super) fn rank(a: &Figures, b: &Figures) -> Ordering {
 /// The [`FINE_CANDIDATES`] best of `figures` in rank order, ties by index (the order a stable
 /// sort of the candidates would give).
 pub(super) fn best_few(figures: &[Figures]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..figures.len()).collect();
-    let by_rank = |a: &usize, b: &usize| rank(&figures[*a], &figures[*b]).then(a.cmp(b));
-    if order.len() > FINE_CANDIDATES {
-        order.select_nth_unstable_by(FINE_CANDIDATES - 1, by_rank);
-        order.truncate(FINE_CANDIDATES);
+    let before = |a: usize, b: usize| rank(&figures[a], &figures[b]).then(a.cmp(&b)) == Ordering::Less;
+    let mut best: Vec<usize> = Vec::with_capacity(FINE_CANDIDATES + 1);
+    for i in 0..figures.len() {
+        if best.len() == FINE_CANDIDATES && !before(i, best[FINE_CANDIDATES - 1]) {
+            continue;
+        }
+        let at = best.iter().position(|&b| before(i, b)).unwrap_or(best.len());
+        best.insert(at, i);
+        best.truncate(FINE_CANDIDATES);
     }
-    order.sort_unstable_by(by_rank);
-    order
+    best
 }
 
 /// Midpoint samples of the path parameter u in (0, 1), with what the assessment needs at each:
