@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import modes, spaces
+from ._copy import RebuiltOnUnpickle, init_arguments
 from ._session import Session
 from .errors import RequestError
 
@@ -16,7 +17,7 @@ _U63 = 2**63
 _F32 = np.dtype(np.float32)
 
 
-class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Fixed-time pose regulation of a perturbed differential-drive robot.
 
     ## Description
@@ -122,6 +123,16 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     range (``envs/src/limits.rs``); a value outside it is refused by name. A refused reset
     leaves the env needing a reset: ``step`` then says so.
 
+    ## Rendering
+    With a render mode the env records the true state after every step from each reset on (one
+    more round trip per step), so ``render()`` draws the whole episode so far: the centre's
+    path, the virtual point, the baseline reference and the goal.
+
+    ## Copying
+    ``pickle``, ``cloudpickle`` and ``copy.deepcopy`` give a new env built from the same
+    arguments on the same server (its name resolved when the env was made): a new session,
+    unreset; the episode in progress is not copied (see :mod:`wmr_gym._copy`).
+
     ## Version History
     * v0: initial release; the reward is potential-based shaping with a success bonus, the
       observation has the measured velocity (entries 7, 8), ``info["is_success"]``, residual
@@ -148,6 +159,16 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
+        self._init_arguments = init_arguments(
+            backend,
+            server_name,
+            render_mode=render_mode,
+            spawn_server=spawn_server,
+            timeout_s=timeout_s,
+            request_timeout_s=request_timeout_s,
+            reset_options=reset_options,
+            **config,
+        )
         self._session = Session(
             1,
             config,
@@ -194,8 +215,9 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._refused = None
         self._done = False
         self._reset_info = infos[0]
-        if self._renderer is not None:
-            self._renderer.reset(self._reset_info, self._session.state()[0])
+        if self.render_mode is not None:
+            # the path is recorded from the reset on, whenever render() is first called
+            self._renderer_now().reset(self._reset_info, self._session.state()[0])
         if self.render_mode == "human":
             self.render()
         return obs[0], dict(infos[0])
@@ -255,13 +277,15 @@ class PoseRegulationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode=...")
             return None
+        return self._renderer_now().draw()
+
+    def _renderer_now(self) -> Any:
+        """The renderer, made on first use (matplotlib is imported only with a render mode)."""
         if self._renderer is None:
             from .render import Renderer
 
-            self._renderer = Renderer(self.render_mode, self.metadata["render_fps"])
-            if self._reset_info:
-                self._renderer.reset(self._reset_info, self._session.state()[0])
-        return self._renderer.draw()
+            self._renderer = Renderer(self.render_mode or "rgb_array", self.metadata["render_fps"])
+        return self._renderer
 
     def close(self) -> None:
         """Closes the session; idempotent. A server the env started exits by itself after its

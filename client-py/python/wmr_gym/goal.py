@@ -10,6 +10,7 @@ from gymnasium import spaces as gspaces
 from numpy.typing import NDArray
 
 from . import spaces
+from ._copy import RebuiltOnUnpickle
 from .env import PoseRegulationEnv
 
 #: Observation entries kept in ``observation``: the pose in the episode's goal frame, time to
@@ -21,7 +22,7 @@ OBS_KEYS = (*POSE_KEYS, "time_to_go", "v_applied", "w_applied", "v_measured", "w
 ORIGIN = np.array([0.0, 0.0, 1.0, 0.0], dtype=np.float32)
 
 
-class GoalPoseRegulationEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
+class GoalPoseRegulationEnv(RebuiltOnUnpickle, gym.Env[dict[str, NDArray[np.float32]], NDArray[np.float32]]):
     """:class:`~wmr_gym.PoseRegulationEnv` with ``observation``, ``achieved_goal`` and
     ``desired_goal`` entries and the ``compute_reward``, ``compute_terminated`` and
     ``compute_truncated`` that HER re-evaluates.
@@ -67,6 +68,8 @@ class GoalPoseRegulationEnv(gym.Env[dict[str, NDArray[np.float32]], NDArray[np.f
             )
         kwargs["reward"] = reward
         self.env = PoseRegulationEnv(render_mode=render_mode, **kwargs)
+        # copies and pickles rebuild from the inner env's arguments (server name resolved)
+        self._init_arguments = dict(self.env._init_arguments)
         self.render_mode = render_mode
         spec = self.env.task_spec
         entries = {e["name"]: e for e in spec["observation"]}

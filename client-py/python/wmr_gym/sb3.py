@@ -16,20 +16,26 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import modes
+from ._copy import RebuiltOnUnpickle
 from .vector import PoseRegulationVectorEnv
 
 
-class SB3VecEnv(VecEnv):
+class SB3VecEnv(RebuiltOnUnpickle, VecEnv):
     """SB3's vectorised-env API on :class:`~wmr_gym.vector.PoseRegulationVectorEnv`.
 
-    Arguments are those of the vector env (``num_envs``, ``server_name``, task config ...).
+    Arguments are those of the vector env (``num_envs``, ``server_name``, ``render_mode``, task
+    config ...). With ``render_mode="rgb_array"``, ``render()`` and ``get_images()`` give env
+    0's image (drawing every env would cost a figure per env per step), which is what
+    ``VecVideoRecorder`` records. Copies and pickles rebuild it from its arguments.
     """
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
         self.venv = PoseRegulationVectorEnv(num_envs, **kwargs)
+        self._init_arguments = dict(self.venv._init_arguments)
         super().__init__(
             self.venv.num_envs, self.venv.single_observation_space, self.venv.single_action_space
         )
+        self.metadata = {**self.metadata, "render_fps": self.venv.metadata["render_fps"]}
         self._actions: Any = None
         self._seed: int | None = None
         self._reset_options: dict[str, Any] | None = None
@@ -102,5 +108,7 @@ class SB3VecEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[NDArray[Any] | None]:
-        """Rendering is done by the single env; the batch has no images."""
-        return [None for _ in range(self.num_envs)]
+        """Env 0's image, as the only one (see the class docstring); none without a render mode."""
+        if self.render_mode != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        return [self.venv.render()]

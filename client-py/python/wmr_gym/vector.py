@@ -4,18 +4,20 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import modes, spaces
+from ._copy import RebuiltOnUnpickle, init_arguments
 from ._session import Session
 
 _U63 = 2**63
 
 
-class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
+class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
 
     Each ``step`` is one request for the whole batch. The server never resets an env by itself
@@ -28,9 +30,17 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
     Episode seeds after the first reset come from each env's own generator, seeded from the
     reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
     `num_envs`.
+
+    With ``render_mode="rgb_array"``, ``render()`` draws env 0 as the single env draws itself,
+    its path recorded from each of its resets on (one more round trip per step). Copies and
+    pickles rebuild the vector env from its arguments, as for the single env.
     """
 
-    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata: dict[str, Any] = {
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+    }
 
     def __init__(
         self,
@@ -45,8 +55,19 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         render_mode: str | None = None,
         **config: Any,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError("the vector env does not render; use the single env for that")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"the vector env renders env 0 as 'rgb_array' only, got {render_mode!r}")
+        self._init_arguments = init_arguments(
+            backend,
+            server_name,
+            num_envs=num_envs,
+            spawn_server=spawn_server,
+            timeout_s=timeout_s,
+            request_timeout_s=request_timeout_s,
+            reset_options=reset_options,
+            render_mode=render_mode,
+            **config,
+        )
         self._session = Session(
             num_envs,
             config,
@@ -62,7 +83,8 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         self.single_action_space = spaces.action_space(self.task_spec)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._renderer: Any = None
         self._default_options = dict(reset_options or {})
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._all = np.arange(self.num_envs, dtype=np.uint32)
@@ -88,6 +110,8 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
         obs, infos = self._session.reset(
             self._all, self._seeds(self._all), [merged] * self.num_envs
         )
+        if self.render_mode is not None:
+            self._renderer_now().reset(infos[0], self._session.state()[0])
         return obs, self._batch_infos(infos, self._all)
 
     def step(
@@ -113,16 +137,40 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
                 final_obs[i] = obs[i].copy()
                 final_info[i] = {"metrics": m, "applied_action": applied[i], "is_success": bool(success[i])}
             merged = {**self._default_options} or None
-            new_obs, _ = self._session.reset(
-                done, self._seeds(done), [merged] * done.size, with_info=False
+            # env 0's new episode is drawn from its reset on: the renderer needs its reset info
+            redraw = self._renderer is not None and done[0] == 0
+            if redraw:
+                self._renderer.add(self._session.state()[0])  # the ended episode's last state
+            new_obs, new_infos = self._session.reset(
+                done, self._seeds(done), [merged] * done.size, with_info=redraw
             )
+            if redraw:
+                self._renderer.reset(new_infos[0], self._session.state()[0])
             obs[done] = new_obs
             mask = np.zeros(self.num_envs, dtype=bool)
             mask[done] = True
             infos.update(
                 final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask.copy()
             )
+        if self._renderer is not None and not (done.size and done[0] == 0):
+            self._renderer.add(self._session.state()[0])
         return obs, rew.astype(np.float64), term, trunc, infos
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """``rgb_array``: an image of env 0's episode so far (robot, path, reference, goal).
+        Without a render mode: None with a warning."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        return self._renderer_now().draw()
+
+    def _renderer_now(self) -> Any:
+        """The renderer of env 0, made on first use (matplotlib only with a render mode)."""
+        if self._renderer is None:
+            from .render import Renderer
+
+            self._renderer = Renderer("rgb_array", self.metadata["render_fps"])
+        return self._renderer
 
     def _batch_infos(self, infos: list[dict[str, Any]], idx: NDArray[np.uint32]) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -136,4 +184,7 @@ class PoseRegulationVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32]
 
     def close_extras(self, **kwargs: Any) -> None:
         """Closes the session (a server it started exits after its idle grace period)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
         self._session.close()
