@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from subjects import Subject, batch_loop, single_env_loop
+from subjects import NOREF_NS, Subject, batch_loop, single_env_loop
 
 ENV_ID = "WMR/PoseRegulation-v0"
 
@@ -107,13 +107,13 @@ def gym_make():
     return single_env_loop(gym.make(ENV_ID, **_kw()))
 
 
-def make_vec(n: int):
+def make_vec(n: int, **config):
     def make():
         import gymnasium as gym
 
         import wmr_gym  # noqa: F401
 
-        venv = gym.make_vec(ENV_ID, num_envs=n, **_kw())
+        venv = gym.make_vec(ENV_ID, num_envs=n, **_kw(), **config)
         venv.reset(seed=0)
         return batch_loop(venv.step, n, venv.close)
 
@@ -150,6 +150,11 @@ def subjects(ns: list[int]) -> list[Subject]:
     rows = [Subject(f"wmr_raw_{n}", "wmr_raw", "wmr-gym raw native session" + tag, n, raw(n)) for n in ns]
     rows.append(Subject("wmr_make", "wmr_make", "wmr-gym gym.make" + tag, 1, gym_make))
     rows += [Subject(f"wmr_vec_{n}", "wmr_vec", "wmr-gym make_vec" + tag, n, make_vec(n)) for n in ns]
+    rows += [
+        Subject(f"wmr_vec_noref_{n}", "wmr_vec_noref", "wmr-gym make_vec, no reference entries" + tag, n,
+                make_vec(n, include_reference=False))
+        for n in NOREF_NS
+    ]
     rows += [Subject(f"wmr_sb3_{n}", "wmr_sb3", "wmr-gym SB3 VecEnv" + tag, n, sb3(n)) for n in ns]
     if has_local() and BACKEND == "server":
         rows += [Subject(f"wmr_local_{n}", "wmr_local", "wmr-gym in-process session (no IPC)", n, local(n)) for n in (1, 1024)]

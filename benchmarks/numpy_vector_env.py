@@ -40,9 +40,14 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
 
     metadata = {"render_modes": [], **_AUTORESET}
 
-    def __init__(self, num_envs: int, **kwargs: Any) -> None:
+    def __init__(self, num_envs: int, include_reference: bool = True, **kwargs: Any) -> None:
         self.num_envs = int(num_envs)
+        #: Without the reference entries (9-12) nothing is planned nor evaluated for them: the
+        #: NumPy counterpart of a wmr-gym config with ``include_reference=False``.
+        self.include_reference = bool(include_reference)
         low, high = ref.observation_bounds()
+        if not self.include_reference:
+            low, high = low[: ref.BASE_LEN], high[: ref.BASE_LEN]
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -89,7 +94,8 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         self.goal[mask] = goal
         self.goal_sin[mask], self.goal_cos[mask] = np.sin(goal[:, 2]), np.cos(goal[:, 2])
         self.d[mask] = d
-        self.sign[mask], self.poly[mask] = _plan(start, goal)
+        if self.include_reference:
+            self.sign[mask], self.poly[mask] = _plan(start, goal)
         self.k[mask] = 0
         self.applied[mask] = 0.0
         self.measured[mask] = 0.0
@@ -135,16 +141,18 @@ class NumpyVectorEnv(gym.vector.VectorEnv):
         dx, dy = x - self.goal[:, 0], y - self.goal[:, 1]
         pose = _goal_frame(self.pose, self.goal, s, c)
         t = self.k * ref.DT
-        zx = x + self.sign * ref.L * np.cos(th)
-        zy = y + self.sign * ref.L * np.sin(th)
-        rx, ry, vx, vy = _reference(self.poly, t)
-        rx, ry = rx - zx, ry - zy
-        obs = np.column_stack([
+        base = [
             *pose, (ref.TAU - t) / ref.TAU,
             self.applied[:, 0], self.applied[:, 1],
             self.measured[:, 0] / ref.V_MAX, self.measured[:, 1] / ref.W_MAX,
-            c * rx + s * ry, -s * rx + c * ry, c * vx + s * vy, -s * vx + c * vy,
-        ])
+        ]
+        if self.include_reference:
+            zx = x + self.sign * ref.L * np.cos(th)
+            zy = y + self.sign * ref.L * np.sin(th)
+            rx, ry, vx, vy = _reference(self.poly, t)
+            rx, ry = rx - zx, ry - zy
+            base += [c * rx + s * ry, -s * rx + c * ry, c * vx + s * vy, -s * vx + c * vy]
+        obs = np.column_stack(base)
         return np.clip(obs, self._low, self._high).astype(np.float32), np.hypot(dx, dy), pose
 
     def close_extras(self, **kwargs: Any) -> None:

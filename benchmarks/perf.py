@@ -1,6 +1,7 @@
-"""wmr-gym against the usual alternatives, side by side in one run (issue 6).
+"""wmr-gym against the usual alternatives, side by side in one run (issues 6 and 12).
 
-    python benchmarks/perf.py [--quick] [--out DIR]
+    python benchmarks/perf.py [--quick] [--out DIR] [--markdown FILE]
+    python benchmarks/perf.py --targets [--runs 3] [--markdown FILE]
 
 Measures env-steps/s and per-call latency p50/p99 of the pure-Python reference env (raw and via
 gym.make), its NumPy VectorEnv, gymnasium AsyncVectorEnv and SB3 SubprocVecEnv over it, envpool
@@ -10,6 +11,12 @@ training on each. Anything missing (wmr_gym not importable yet, envpool, the ser
 "not available" rows. Prints the table with ratios and the target checks, writes
 ``perf.json`` and ``perf.png`` to DIR (default ``benchmarks/results``). About 5 minutes
 (``--quick``: under 2).
+
+``--targets`` measures only the rows the targets compare (pure Python, NumPy, raw session,
+gym.make, make_vec with and without the reference entries, the bare round trip), ``--runs``
+times over, and reports each target's ratio per run and the median over runs. ``--markdown FILE``
+puts the table and the targets, as Markdown, between the generated-section markers of FILE
+(``docs/performance.md`` is updated this way; the rest of the file is left as it is).
 
 Run it on an otherwise idle machine: on 2 cores any other load (a build, a test run) lowers and
 scatters every figure; the header prints the load average at start and end.
@@ -140,6 +147,47 @@ def add_floors(rows: dict[str, dict], fl: dict) -> None:
         rows[f"floor_{kind}"] = row
 
 
+#: The rows the targets compare (see ``report.targets``).
+TARGET_ROWS = {
+    "pure_raw", "pure_make", "numpy_1024", "numpy_4096", "numpy_noref_1024", "numpy_noref_4096",
+    "wmr_raw_1", "wmr_make", "wmr_vec_1024", "wmr_vec_4096", "wmr_vec_noref_1024", "wmr_vec_noref_4096",
+}
+
+
+def run_targets(runs: int, quick: bool, budget: timing.Budget) -> tuple[list[dict[str, dict]], list[list[dict]]]:
+    """The target rows and the floors, measured `runs` times; each run's rows and targets."""
+    rows_per_run, targets_per_run = [], []
+    chosen = [(s, why) for s, why in plan(quick) if s.key in TARGET_ROWS]
+    for r in range(runs):
+        print(f"  targets: run {r + 1} of {runs} ...", file=sys.stderr)
+        rows, _ = run_subjects(chosen, budget)
+        add_floors(rows, floors.run(quick=quick))
+        report.add_ratios(rows)
+        rows_per_run.append(rows)
+        targets_per_run.append(report.targets(rows, None))
+    return rows_per_run, targets_per_run
+
+
+def targets_main(args, meta: dict, budget: timing.Budget, t0: float) -> int:
+    """``--targets``: the target rows `args.runs` times, per-run ratios and their medians."""
+    rows_per_run, ts_per_run = run_targets(args.runs, args.quick, budget)
+    med = report.median_targets(ts_per_run)
+    args.out.mkdir(parents=True, exist_ok=True)
+    js = args.out / "targets.json"
+    report.write_json({"machine": meta, "quick": args.quick, "runs": rows_per_run, "targets_per_run": ts_per_run,
+                       "median_targets": med, "elapsed_s": time.monotonic() - t0}, js)
+    print(f"\nwmr-gym targets, {meta['date']}, {meta['cpu']}, {meta['cores']} cores, {args.runs} runs, "
+          f"load average at start {meta['load_average_at_start'][0]:.2f}, at end {os.getloadavg()[0]:.2f}\n")
+    print(report.table(rows_per_run[-1]))
+    print("\ntargets (value per run; median):")
+    print(report.median_targets_text(ts_per_run, med))
+    if args.markdown:
+        report.write_markdown(args.markdown, report.markdown(meta, rows_per_run[-1], med, ts_per_run))
+        print(f"\nwrote {args.markdown}")
+    print(f"wrote {js}")
+    return 0
+
+
 def run_training(quick: bool, served_down: str | None) -> dict[str, dict]:
     why_wmr = native.availability() or served_down
     rollouts = 1 if quick else 4
@@ -184,12 +232,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     ap.add_argument("--backend", choices=["server", "local"], default="server",
                     help="wmr-gym rows on the server (default) or in-process (transport cost)")
+    ap.add_argument("--targets", action="store_true", help="only the rows the targets compare, --runs times")
+    ap.add_argument("--runs", type=int, default=3, help="runs of --targets (median reported)")
+    ap.add_argument("--markdown", type=Path, help="also write the table and targets as Markdown here")
     args = ap.parse_args(argv)
     native.BACKEND = args.backend
     warnings.filterwarnings("ignore")
     t0 = time.monotonic()
     budget = timing.Budget.quick() if args.quick else timing.Budget()
     meta = machine()
+    if args.targets:
+        return targets_main(args, meta, budget, t0)
     rows, served_down = run_subjects(plan(args.quick), budget)
     print("  floors: wmr-server bench ...", file=sys.stderr)
     fl = floors.run(quick=args.quick)
@@ -224,8 +277,11 @@ def main(argv: list[str] | None = None) -> int:
     print(training_text(tr))
     print()
     print(cpu_text(cpu))
-    print("\nissue-6 targets:")
+    print("\ntargets:")
     print(report.targets_text(ts))
+    if args.markdown:
+        report.write_markdown(args.markdown, report.markdown(meta, rows, ts, [ts]))
+        print(f"wrote {args.markdown}")
     print(f"\nwrote {png} and {js} in {elapsed:.0f} s")
     return 0
 

@@ -19,6 +19,8 @@ def _counterparts(key: str, group: str, n: int) -> list[str]:
         "pure": [f"wmr_raw_1"],
         "pure_make": ["wmr_make", "pure_raw"],
         "numpy": [f"wmr_vec_{n}", "pure_raw"],
+        "numpy_noref": [f"wmr_vec_noref_{n}", f"numpy_{n}"],
+        "wmr_vec_noref": [f"numpy_noref_{n}"],
         "async": [f"wmr_vec_{n}", f"numpy_{n}"],
         "subproc": [f"wmr_sb3_{n}", f"numpy_{n}"],
         "dummy": [f"wmr_sb3_{n}", f"numpy_{n}"],
@@ -56,18 +58,24 @@ def _fmt(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
+def _cells(r: dict) -> list[str] | None:
+    """steps/s, p50, p99, ratio and vs of a measured row, formatted (None: not measured)."""
+    if r.get("steps_per_s") is None:
+        return None
+    return [_fmt(r["steps_per_s"], ",.0f"), _fmt(r.get("p50_us"), ".1f"), _fmt(r.get("p99_us"), ".1f"),
+            _fmt(r["ratio"], ".2f"), r["vs"] or ""]
+
+
 def table(rows: dict[str, dict]) -> str:
     """The fixed-width table of every row."""
     head = f"{'row':<40} {'N':>5} {'steps/s':>13} {'p50 us':>10} {'p99 us':>10} {'ratio':>8}  vs"
     lines = [head, "-" * len(head)]
-    for key, r in rows.items():
-        if r.get("steps_per_s") is None:
+    for r in rows.values():
+        c = _cells(r)
+        if c is None:
             lines.append(f"{r['label']:<40} {r['n']:>5} {'not available: ' + short(r.get('reason'))}")
-            continue
-        lines.append(
-            f"{r['label']:<40} {r['n']:>5} {_fmt(r['steps_per_s'], ',.0f'):>13} {_fmt(r.get('p50_us'), '.1f'):>10} "
-            f"{_fmt(r.get('p99_us'), '.1f'):>10} {_fmt(r['ratio'], '.2f'):>8}  {r['vs'] or ''}"
-        )
+        else:
+            lines.append(f"{r['label']:<40} {r['n']:>5} {c[0]:>13} {c[1]:>10} {c[2]:>10} {c[3]:>8}  {c[4]}")
     return "\n".join(lines)
 
 
@@ -76,8 +84,9 @@ def _rate(rows, key):
     return r.get("steps_per_s")
 
 
-def targets(rows: dict[str, dict], cpu: dict) -> list[dict]:
-    """The targets of issue 6, each with its measured value, goal and verdict (None: unmeasured)."""
+def targets(rows: dict[str, dict], cpu: dict | None) -> list[dict]:
+    """The targets (issue 12, and issue 6's server CPU), each with its measured value, goal and
+    verdict (None: unmeasured); the server-CPU ones only with `cpu`."""
 
     def ratio(a, b, goal, name):
         x, y = _rate(rows, a), _rate(rows, b)
@@ -85,15 +94,18 @@ def targets(rows: dict[str, dict], cpu: dict) -> list[dict]:
         return {"target": name, "value": v, "goal": f">= {goal}", "met": None if v is None else v >= goal}
 
     out = [
-        ratio("wmr_make", "pure_make", 2.0, "one-env gym.make steps/s vs pure-Python gym.make"),
-        ratio("wmr_make", "pure_raw", 2.0, "one-env gym.make steps/s vs pure-Python raw (stricter)"),
+        ratio("wmr_make", "pure_make", 1.0, "one-env gym.make steps/s vs pure-Python gym.make"),
         ratio("wmr_vec_1024", "numpy_1024", 3.0, "N=1024 make_vec steps/s vs NumPy VectorEnv"),
-        ratio("wmr_vec_1024", "envpool_1024", 20.0, "N=1024 make_vec steps/s vs envpool Pendulum-v1"),
+        ratio("wmr_vec_4096", "numpy_4096", 3.0, "N=4096 make_vec steps/s vs NumPy VectorEnv"),
+        ratio("wmr_vec_noref_1024", "numpy_noref_1024", 3.0, "N=1024 make_vec vs NumPy, no reference entries"),
+        ratio("wmr_vec_noref_4096", "numpy_noref_4096", 3.0, "N=4096 make_vec vs NumPy, no reference entries"),
     ]
     raw1, rt = rows.get("wmr_raw_1") or {}, rows.get("floor_round_trip") or {}
     v = raw1["p50_us"] / rt["p50_us"] if raw1.get("p50_us") and rt.get("p50_us") else None
     out.append({"target": "raw one-env step p50 / bare round-trip p50", "value": v, "goal": "<= 1.5",
                 "met": None if v is None else v <= 1.5})
+    if cpu is None:  # not measured in this run (``--targets``)
+        return out
     for k, goal, name in (("idle_pct", 1.0, "server CPU % idle"), ("sleeping_client_pct", 5.0, "server CPU % with a sleeping client")):
         v = cpu.get(k) if cpu.get("available") else None
         out.append({"target": name, "value": v, "goal": f"<= {goal} (near 0)", "met": None if v is None else v <= goal})
@@ -106,6 +118,66 @@ def targets_text(ts: list[dict]) -> str:
         verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "NOT met")
         lines.append(f"  {t['target']:<58} {_fmt(t['value'], '.2f'):>8}  goal {t['goal']:<16} {verdict}")
     return "\n".join(lines)
+
+
+def median_targets(per_run: list[list[dict]]) -> list[dict]:
+    """Each target's median value over runs (runs without a value are left out)."""
+    import statistics
+
+    out = []
+    for i, t in enumerate(per_run[0]):
+        vals = [run[i]["value"] for run in per_run if run[i]["value"] is not None]
+        v = statistics.median(vals) if vals else None
+        goal = t["goal"]
+        met = None if v is None else (v <= float(goal.split()[1]) if goal.startswith("<=") else v >= float(goal.split()[1]))
+        out.append({**t, "value": v, "met": met})
+    return out
+
+
+def median_targets_text(per_run: list[list[dict]], med: list[dict]) -> str:
+    """One line per target: the value of each run, then the median and the verdict."""
+    lines = []
+    for i, t in enumerate(med):
+        runs = " ".join(_fmt(run[i]["value"], ".2f") for run in per_run)
+        verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "NOT met")
+        lines.append(f"  {t['target']:<50} {runs:<18} median {_fmt(t['value'], '.2f'):>6}  goal {t['goal']:<8} {verdict}")
+    return "\n".join(lines)
+
+
+def markdown(meta: dict, rows: dict[str, dict], med: list[dict], per_run: list[list[dict]]) -> str:
+    """The table of one run and the targets (median over `per_run`) as a Markdown section."""
+    out = [
+        f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores), Python {meta['python']}; "
+        f"load average at start {meta['load_average_at_start'][0]:.2f}; targets: median of {len(per_run)} run(s).",
+        "",
+        "| target | per run | median | goal | verdict |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for i, t in enumerate(med):
+        runs = ", ".join(_fmt(run[i]["value"], ".2f") for run in per_run)
+        verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "**not met**")
+        out.append(f"| {t['target']} | {runs} | {_fmt(t['value'], '.2f')} | {t['goal']} | {verdict} |")
+    out += ["", "| row | N | env-steps/s | p50 us | p99 us | ratio | vs |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows.values():
+        c = _cells(r) or [f"not available: {short(r.get('reason'))}", "", "", "", ""]
+        out.append(f"| {r['label']} | {r['n']} | " + " | ".join(c) + " |")
+    return "\n".join(out) + "\n"
+
+
+#: Lines between which ``write_markdown`` puts the generated section; the rest of the file is
+#: left as written by hand.
+BEGIN, END = "<!-- generated by benchmarks/perf.py: begin -->", "<!-- generated by benchmarks/perf.py: end -->"
+
+
+def write_markdown(path: Path, section: str) -> None:
+    """Puts `section` between the markers in `path` (made, with the markers, if absent)."""
+    text = path.read_text() if path.exists() else ""
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        tail = rest.split(END, 1)[1]
+    else:
+        head, tail = (text + "\n" if text else ""), "\n"
+    path.write_text(f"{head}{BEGIN}\n{section}{END}{tail}")
 
 
 def plot(rows: dict[str, dict], path: Path) -> None:

@@ -78,11 +78,11 @@ def pure_make():
     return single_env_loop(gym.make(ref.ENV_ID))
 
 
-def numpy_vec(n: int) -> Factory:
+def numpy_vec(n: int, include_reference: bool = True) -> Factory:
     def make():
         from numpy_vector_env import NumpyVectorEnv
 
-        venv = NumpyVectorEnv(n)
+        venv = NumpyVectorEnv(n, include_reference=include_reference)
         venv.reset(seed=0)
         return batch_loop(venv.step, n, venv.close)
 
@@ -144,6 +144,10 @@ def envpool_pendulum(n: int) -> Factory:
     return make
 
 
+#: N of the rows of the config without the reference entries (``include_reference=False``).
+NOREF_NS = (1024, 4096)
+
+
 def reference_subjects(ns: list[int], par_n: int) -> list[Subject]:
     """Rows (1)-(3): pure Python raw and via gym.make, the NumPy batch, multi-process envs."""
     rows = [
@@ -151,6 +155,10 @@ def reference_subjects(ns: list[int], par_n: int) -> list[Subject]:
         Subject("pure_make", "pure_make", "pure-Python env, gym.make", 1, pure_make),
     ]
     rows += [Subject(f"numpy_{n}", "numpy", "NumPy VectorEnv", n, numpy_vec(n)) for n in ns]
+    rows += [
+        Subject(f"numpy_noref_{n}", "numpy_noref", "NumPy VectorEnv, no reference entries", n, numpy_vec(n, False))
+        for n in NOREF_NS
+    ]
     rows.append(Subject(f"async_{par_n}", "async", "gymnasium AsyncVectorEnv(pure)", par_n, async_vec(par_n)))
     return rows
 

@@ -175,6 +175,24 @@ def test_numpy_batch_agrees_with_n_pure_python_envs():
     assert done_at[4] == ref.EPISODE_STEPS - 1, "a random-action env should run to tau"
 
 
+def test_numpy_batch_without_reference_entries_is_the_first_entries():
+    rng = np.random.default_rng(8)
+    opts = _scenarios(rng)
+    actions = _actions(rng, opts)
+    full, short = NumpyVectorEnv(N), NumpyVectorEnv(N, include_reference=False)
+    assert short.single_observation_space.shape == (ref.BASE_LEN,)
+    a, _ = full.reset(seed=2, options=opts)
+    b, _ = short.reset(seed=2, options=opts)
+    np.testing.assert_array_equal(a[:, : ref.BASE_LEN], b)
+    for j in range(40):
+        fa, ra, ta, _, _ = full.step(actions[j])
+        fb, rb, tb, _, _ = short.step(actions[j])
+        np.testing.assert_array_equal(fa[:, : ref.BASE_LEN], fb)
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(ta, tb)
+        assert short.observation_space.contains(fb)
+
+
 def _local_core():
     """``wmr_gym._core`` with the in-process backend, or skip."""
     wmr = pytest.importorskip("wmr_gym")
