@@ -87,6 +87,22 @@ mod tests {
     }
 
     #[test]
+    fn portable_and_vector_code_choose_alike() {
+        use std::sync::atomic::Ordering::Relaxed;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let limits = PlanLimits::default();
+        let problems: Vec<_> = (0..300).map(|_| problem(&mut rng, 5.0)).collect();
+        let vector: Vec<_> = problems.iter().map(|(s, g)| super::super::plan(s, g, 30.0, 0.1, &limits)).collect();
+        super::super::lanes::PORTABLE_ONLY.store(true, Relaxed);
+        let portable: Vec<_> = problems.iter().map(|(s, g)| super::super::plan(s, g, 30.0, 0.1, &limits)).collect();
+        super::super::lanes::PORTABLE_ONLY.store(false, Relaxed);
+        assert_eq!(vector, portable);
+        for ((s, g), p) in problems.iter().zip(&portable) {
+            assert_eq!(*p, plan(s, g, 30.0, 0.1, &limits));
+        }
+    }
+
+    #[test]
     fn start_at_the_goal_turns_on_the_spot_in_both() {
         let (start, goal) = (Pose::new(1.0, -2.0, 0.5), Pose::new(1.0, -2.0, -2.5));
         let limits = PlanLimits::default();

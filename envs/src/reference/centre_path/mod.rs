@@ -18,12 +18,13 @@
 pub mod exhaustive;
 mod lanes;
 mod search;
+mod simd;
 
 use super::time_law::CosineLaw;
 use crate::robot::{Direction, Pose};
-use lanes::{Engine, Sink};
+use lanes::Bound;
 use nalgebra::Vector2;
-use search::{best_few, candidates, rank, Candidate, Figures, Grid, FINE_CANDIDATES, GROUP, HEADS};
+use search::{best_few, candidates, rank, Figures, Grid, FINE_CANDIDATES, GROUP, HEADS};
 
 /// Limits the centre planner keeps the reference within (peak centre speed, peak turn rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -167,89 +168,56 @@ fn margin(cost: f64, tc: f64) -> f64 {
 /// so that the bound tightens early. The order changes the work only, never the plan.
 const HEAD_ORDER: [usize; HEADS] = [4, 2, 3, 0, 1];
 
-/// The coarse pass's book: every candidate's figures, and the best costs so far for the bound.
-struct Coarse<'a> {
-    all: &'a [Candidate],
-    figures: Vec<Figures>,
-    top: TopCosts,
-}
-
-impl Sink for Coarse<'_> {
-    fn bound(&self, id: usize) -> f64 {
-        self.top.bound(self.all[id].turn_cost)
-    }
-    fn done(&mut self, id: usize, mut f: Figures) {
-        f.cost += self.all[id].turn_cost;
-        if f.feasible {
-            self.top.insert(f.cost);
-        }
-        self.figures[id] = f;
-    }
-}
-
-/// The fine pass's book: the figures of the best few, and the best feasible cost so far.
-struct Fine<'a> {
-    all: &'a [Candidate],
-    figures: Vec<(usize, Figures)>,
-    best: f64,
-}
-
-impl Sink for Fine<'_> {
-    fn bound(&self, id: usize) -> f64 {
-        if self.best.is_finite() {
-            margin(self.best, self.all[id].turn_cost)
-        } else {
-            f64::INFINITY
-        }
-    }
-    fn done(&mut self, id: usize, mut f: Figures) {
-        f.cost += self.all[id].turn_cost;
-        if f.feasible {
-            self.best = self.best.min(f.cost);
-        }
-        self.figures.push((id, f));
-    }
-}
-
-/// Samples per candidate per round: in the coarse pass most candidates lose within the first
-/// four (goal end first), so four candidates run side by side; the fine pass's few candidates
-/// need most of their 128 samples, so one runs at a time, sixteen samples per round.
-const COARSE_LANES: usize = 4;
-const FINE_LANES: usize = 16;
-
 /// Plans the centre from `start` to `goal` (pose of the centre, heading included) over `tau`.
 ///
 /// Feasible candidates (within `limits`, no cusp) are ranked by cost (length, bending weighted
 /// towards the goal, peak curvature near the goal, time spent turning); otherwise the least
 /// infeasible wins. The choice is [`exhaustive::plan`]'s; candidates that can no longer win are
-/// dropped early (see `lanes.rs`).
+/// dropped early, and samples are computed [`simd::LANES`] at a time.
 pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) -> CentrePlan {
     let Some((all, reach)) = candidates(start, goal, tau, l) else {
         return CentrePlan::rotate_to(start, goal);
     };
     // coarse pass over every candidate, then a fine pass over the most promising ones
+    let mut figures = vec![Figures::LOST; all.len()];
+    let mut terms = lanes::Terms::default();
+    let mut top = TopCosts::default();
+    let coarse = |i: usize, drop_infeasible: bool, top: &TopCosts, terms: &mut lanes::Terms| {
+        let c = &all[i];
+        let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible };
+        let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::coarse(), terms);
+        f.cost += c.turn_cost;
+        f
+    };
     let groups = all.len() / GROUP;
-    let queue =
-        HEAD_ORDER.into_iter().flat_map(|hi| (hi..groups).step_by(HEADS)).flat_map(|g| g * GROUP..(g + 1) * GROUP);
-    let mut coarse = Coarse { all: &all, figures: vec![Figures::LOST; all.len()], top: TopCosts::default() };
-    let mut engine = Engine::<COARSE_LANES>::new(Grid::coarse(), reach, l, *limits);
-    engine.drop_infeasible = true;
-    engine.run(queue, |i| &all[i].path, &mut coarse);
-    if coarse.top.len < FINE_CANDIDATES {
-        // too few feasible: the best few include infeasible ones, ranked by their excess, so
-        // every dropped candidate is assessed in full (no bound was ever finite, so all
-        // dropped ones broke a limit)
-        let dropped: Vec<usize> = (0..all.len()).filter(|&i| coarse.figures[i] == Figures::LOST).collect();
-        engine.drop_infeasible = false;
-        engine.run(dropped.into_iter(), |i| &all[i].path, &mut coarse);
+    for g in HEAD_ORDER.into_iter().flat_map(|hi| (hi..groups).step_by(HEADS)) {
+        for (i, fig) in figures.iter_mut().enumerate().skip(g * GROUP).take(GROUP) {
+            *fig = coarse(i, true, &top, &mut terms);
+            if fig.feasible {
+                top.insert(fig.cost);
+            }
+        }
     }
-    let order = best_few(&coarse.figures);
-    let mut fine = Fine { all: &all, figures: Vec::with_capacity(order.len()), best: f64::INFINITY };
-    Engine::<FINE_LANES>::new(Grid::fine(), reach, l, *limits).run(order.iter().copied(), |i| &all[i].path, &mut fine);
-    // the first of the best few (in coarse rank order) with the lowest fine rank
+    if top.len < FINE_CANDIDATES {
+        // too few feasible: the best few include infeasible ones, ranked by their excess, so
+        // the dropped ones are assessed in full (no bound was ever finite, so every dropped one
+        // broke a limit)
+        for (i, fig) in figures.iter_mut().enumerate() {
+            if *fig == Figures::LOST {
+                *fig = coarse(i, false, &top, &mut terms);
+            }
+        }
+    }
     let mut best: Option<(usize, Figures)> = None;
-    for &i in &order {
-        let f = fine.figures.iter().find(|(j, _)| *j == i).expect("every candidate is reported").1;
+    for i in best_few(&figures) {
+        let c = &all[i];
+        let cost = match best {
+            Some((_, b)) if b.feasible => margin(b.cost, c.turn_cost),
+            _ => f64::INFINITY,
+        };
+        let bound = Bound { cost, drop_infeasible: false };
+        let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::fine(), &mut terms);
+        f.cost += c.turn_cost;
         if best.as_ref().is_none_or(|(_, b)| rank(&f, b) == std::cmp::Ordering::Less) {
             best = Some((i, f));
         }
