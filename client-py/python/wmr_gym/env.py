@@ -188,6 +188,7 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
         self._refused: str | None = None
         self._reset_info: dict[str, Any] = {}
         self._agent = np.zeros(1, dtype=np.uint8)  # step mode of the agent's own actions
+        self._step1 = self._session.step1  # the hot path's one native call, bound once
 
     @property
     def spec_table(self) -> list[dict[str, Any]]:
@@ -235,17 +236,17 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
         if type(action) is np.ndarray and action.dtype is _F32 and action.shape == (2,):
             # the common case, kept lean: one native call returning what step returns;
             # finiteness is checked there (naming the problem)
-            obs, reward, terminated, truncated, applied, success = self._session.step1(action)
+            obs, reward, terminated, truncated, applied, success = self._step1(action)
         else:
             obs, reward, terminated, truncated, applied, success = self._step_other(action)
         info: dict[str, Any] = {"applied_action": applied, "is_success": success}
         if terminated or truncated:
             self._done = True
             info["metrics"] = self._session.metrics(0)
-        if self._renderer is not None:
-            self._renderer.add(self._session.state()[0])
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:  # one check on the hot path for both
+            self._renderer_now().add(self._session.state()[0])
+            if self.render_mode == "human":
+                self.render()
         return obs, reward, terminated, truncated, info
 
     def _step_other(
