@@ -148,7 +148,7 @@ def markdown(meta: dict, rows: dict[str, dict], med: list[dict], per_run: list[l
     """The table of one run and the targets (median over `per_run`) as a Markdown section."""
     out = [
         f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores), Python {meta['python']}; "
-        f"load average at start {meta['load_average_at_start'][0]:.2f}; targets: median of {len(per_run)} run(s).",
+        f"load average at start {meta['load_average_at_start'][0]:.2f}; targets: median of {len(per_run)} run(s); the table is the last run's.",
         "",
         "| target | per run | median | goal | verdict |",
         "| --- | --- | --- | --- | --- |",
