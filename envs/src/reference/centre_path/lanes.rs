@@ -159,7 +159,7 @@ fn assess_lanes(
     let (h, l) = (grid.h, path.l);
     let splat = F4::splat;
     let zero = splat(0.0);
-    let rate = splat(PI / path.law.horizon); // du/dt = pi / T sqrt(u (1 - u))
+    let rate = splat(PI / path.law.horizon); // du/dt = pi / T sqrt(u (1 - u)), cosine law of (22)/(24)
     let (v_max, w_max) = (splat(limits.v_max), splat(limits.w_max));
     let (mut min_speed, mut peak) = (splat(f64::INFINITY), zero);
     // for the bound: the terms so far, and the sum of c'(u) over the samples still to come

@@ -12,6 +12,7 @@ pub(super) const LANES: usize = 4;
 pub(super) struct F4(pub [f64; LANES]);
 
 impl F4 {
+    /// `x` in every lane.
     #[inline(always)]
     pub fn splat(x: f64) -> Self {
         F4([x; LANES])
@@ -24,10 +25,12 @@ impl F4 {
     fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         F4([f(self.0[0], o.0[0]), f(self.0[1], o.0[1]), f(self.0[2], o.0[2]), f(self.0[3], o.0[3])])
     }
+    /// `f64::sqrt` per lane.
     #[inline(always)]
     pub fn sqrt(self) -> Self {
         self.map(f64::sqrt)
     }
+    /// `f64::abs` per lane.
     #[inline(always)]
     pub fn abs(self) -> Self {
         self.map(f64::abs)
