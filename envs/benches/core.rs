@@ -92,22 +92,24 @@ fn main() {
         median(resets),
         median(plans)
     );
-    // centre-mode planning: the planner against its exhaustive reference, interleaved, on the
-    // task's random problems (one problem is planned by both in turn, medians of 7 passes)
+    // centre-mode planning: the planner against its exhaustive reference on the task's random
+    // problems, pass for pass (a pass plans every problem with one of them; medians of 7 each)
     let problems = random_suite(200, 12, 5.0);
+    let pass = |f: &dyn Fn(&wmr_envs::scenario::Scenario)| {
+        let t = Instant::now();
+        for s in &problems {
+            f(s);
+        }
+        t.elapsed().as_secs_f64() * 1e6 / problems.len() as f64
+    };
     let (mut fast, mut slow) = (Vec::new(), Vec::new());
     for _ in 0..7 {
-        let (mut a, mut b) = (0.0, 0.0);
-        for s in &problems {
-            let t = Instant::now();
+        fast.push(pass(&|s| {
             std::hint::black_box(centre_path::plan(&s.start, &s.goal, s.tau, s.l, &PlanLimits::default()));
-            a += t.elapsed().as_secs_f64();
-            let t = Instant::now();
+        }));
+        slow.push(pass(&|s| {
             std::hint::black_box(centre_path::exhaustive::plan(&s.start, &s.goal, s.tau, s.l, &PlanLimits::default()));
-            b += t.elapsed().as_secs_f64();
-        }
-        fast.push(a * 1e6 / problems.len() as f64);
-        slow.push(b * 1e6 / problems.len() as f64);
+        }));
     }
     let (fast, slow) = (median(fast), median(slow));
     println!(
