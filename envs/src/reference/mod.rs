@@ -39,14 +39,6 @@ impl ReferenceMode {
             ReferenceMode::Centre => "centre",
         }
     }
-    /// Parses `paper` or `centre`.
-    pub fn parse(s: &str) -> Result<Self, String> {
-        match s {
-            "paper" => Ok(Self::Paper),
-            "centre" | "center" => Ok(Self::Centre),
-            other => Err(format!("unknown reference mode '{other}' (expected 'paper' or 'centre')")),
-        }
-    }
 }
 
 /// Which curve a plan follows, as reported in metrics: "22", "24", "quintic" or "rotate".
