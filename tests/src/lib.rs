@@ -8,6 +8,7 @@
 //! wmr-server` once, with the same profile.
 
 use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
@@ -59,9 +60,16 @@ impl ServerProcess {
     /// Starts `wmr-server serve --name NAME EXTRA...` and waits for its `ready` line; any other
     /// first line (`taken ...`) or none is an error with the exit status and stderr.
     pub fn start(name: &str, extra: &[&str]) -> anyhow::Result<Self> {
+        // Its own process group: the kernel sends SIGHUP (then SIGCONT) to every member of a
+        // process group that becomes orphaned while one of them is stopped (POSIX job
+        // control), and the tests stop servers; sharing the test harness's group, a stopped
+        // server once exited on that SIGHUP when some other process of the run exited. A group
+        // whose one member's parent (this test) is in another group of the same session is
+        // not orphaned while the test runs.
         let mut child = Command::new(server_binary())
             .args(["serve", "--name", name])
             .args(extra)
+            .process_group(0)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()?;
