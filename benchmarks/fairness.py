@@ -5,8 +5,12 @@ then beside a heavy client B stepping flat out in another process, for several B
 
     .venv/bin/python benchmarks/fairness.py --seconds 4
 
-and prints A's rate beside each B as a ratio of A's rate alone, measured in the same run.
-Starts its own server on a private name (in this process's iceoryx2 namespace) and stops it.
+and prints A's rate beside each B as a ratio of A's rate alone, measured in the same run, on
+two servers: one with the default background stepping of big batches (``wmr-server serve
+--background-min-step-us``, 200: a session whose last step took that long steps on the worker
+pool) and one without (``--background-min-step-us 0``: every request
+answered in turn by the request loop, as before). Starts its own servers on private names (in
+this process's iceoryx2 namespace) and stops them.
 """
 
 from __future__ import annotations
@@ -50,37 +54,56 @@ def rate(env: gym.Env, seconds: float) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def _serve(name: str, extra: list[str]) -> subprocess.Popen[str]:
+    server = subprocess.Popen(
+        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name, *extra], stdout=subprocess.PIPE, text=True
+    )
+    assert server.stdout is not None and server.stdout.readline().startswith("ready")
+    return server
+
+
+def _beside(name: str, env: gym.Env, n: int, cfg: dict, seconds: float) -> float:
+    b = subprocess.Popen([sys.executable, "-c", B_SCRIPT, name, str(n), json.dumps(cfg)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert b.stdout is not None and b.stdout.readline().strip() == "ready"
+        return rate(env, seconds)
+    finally:
+        b.kill()
+        b.wait()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=4.0, help="length of each measurement (default 4)")
     a = ap.parse_args()
-    name = f"fair-{os.getpid()}"
-    server = subprocess.Popen([sys.executable, "-m", "wmr_gym.server", "serve", "--name", name], stdout=subprocess.PIPE, text=True)
+    servers = {
+        "background": (f"fair-bg-{os.getpid()}", []),
+        "in turn": (f"fair-seq-{os.getpid()}", ["--background-min-step-us", "0"]),
+    }
+    procs = [_serve(name, extra) for name, extra in servers.values()]
     try:
-        assert server.stdout is not None and server.stdout.readline().startswith("ready")
-        env = gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False)
-        alone = rate(env, a.seconds)
-        print(f"A alone: {alone:,.0f} steps/s")
+        envs = {k: gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False) for k, (name, _) in servers.items()}
+        alone = {k: rate(e, a.seconds) for k, e in envs.items()}
+        print("A alone: " + ", ".join(f"{k} {v:,.0f} steps/s" for k, v in alone.items()))
         cases = [
             ("1 env, constant d", 1, {}),
             (f"1 env, {len(HEAVY['terms'])} sinusoid terms", 1, {"disturbance": HEAVY}),
             ("256 envs, constant d", 256, {}),
             (f"256 envs, {len(HEAVY['terms'])} sinusoid terms", 256, {"disturbance": HEAVY}),
-            (f"4096 envs, {len(HEAVY['terms'])} sinusoid terms", 4095, {"disturbance": HEAVY}),
+            (f"4095 envs, {len(HEAVY['terms'])} sinusoid terms", 4095, {"disturbance": HEAVY}),
         ]
         for label, n, cfg in cases:
-            b = subprocess.Popen([sys.executable, "-c", B_SCRIPT, name, str(n), json.dumps(cfg)], stdout=subprocess.PIPE, text=True)
-            try:
-                assert b.stdout is not None and b.stdout.readline().strip() == "ready"
-                beside = rate(env, a.seconds)
-            finally:
-                b.kill()
-                b.wait()
-            print(f"A beside B ({label}): {beside:,.0f} steps/s = {beside / alone:.3f}x alone")
-        env.close()
+            got = {k: _beside(servers[k][0], e, n, cfg, a.seconds) / alone[k] for k, e in envs.items()}
+            print(
+                f"A beside B ({label}): {got['background']:.3f}x alone with background steps, "
+                f"{got['in turn']:.3f}x answered in turn ({got['background'] / got['in turn']:.2f}x)"
+            )
+        for e in envs.values():
+            e.close()
     finally:
-        server.terminate()
-        server.wait(30)
+        for p in procs:
+            p.terminate()
+            p.wait(30)
     return 0
 
 

@@ -8,7 +8,10 @@
 //! one in flight, since it waits for each answer), then answers them in that order. A client
 //! that sends its next request while the round is being answered lands in the next round, so
 //! each client is served at most once per round: round-robin fairness whatever the request
-//! rates. After a round the loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next
+//! rates. A session whose last step took long ([`ServeOptions::background_min_step`], 200 us)
+//! steps on the worker pool instead while the loop answers the others, and is answered when
+//! it is done ([`Host::finish_jobs`]): one big batch no longer holds up every other client's
+//! step (issue 11, F9). After a round the loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next
 //! request before going back to block.
 //!
 //! Vanished clients: every `liveness` interval the server runs iceoryx2's dead-node cleanup
@@ -25,7 +28,7 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
-use crate::session::{Failure, ResetBatch, Sessions};
+use crate::session::{Failure, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
 use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
     HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
@@ -67,6 +70,9 @@ pub struct ServeOptions {
     /// Exit once no client has been connected for this long (counted from the start too);
     /// `None` runs until SIGINT/SIGTERM.
     pub idle_exit: Option<Duration>,
+    /// A session whose last step took at least this long steps on the worker pool while the
+    /// request loop answers other sessions ([`BACKGROUND_MIN_STEP`]); `None`: never.
+    pub background_min_step: Option<Duration>,
 }
 
 impl ServeOptions {
@@ -81,6 +87,7 @@ impl ServeOptions {
             liveness: Duration::from_millis(250),
             threads: 0,
             idle_exit: None,
+            background_min_step: Some(BACKGROUND_MIN_STEP),
         }
     }
 }
@@ -140,6 +147,45 @@ struct Host {
     scratch: Vec<u8>,
     /// When [`ipc::janitor::sweep`] last ran.
     last_sweep: Instant,
+    /// Steps running on the worker pool ([`Host::step_in_background`]).
+    jobs: Jobs,
+    /// [`ServeOptions::background_min_step`].
+    background_min_step: Option<Duration>,
+    /// How long the last step of each session took, by session id.
+    step_cost: HashMap<u64, Duration>,
+}
+
+/// Default of [`ServeOptions::background_min_step`]: a session whose last step took at least
+/// this long is stepped on the worker pool while the request loop answers the other sessions,
+/// when other sessions are open. Why: the loop answers a round's requests one after another,
+/// so a batch that takes milliseconds (4096 envs, or 256 with 16 sinusoid terms) held up
+/// every other client's step by as much: a one-env client beside such a batch kept 0.4 % of
+/// its speed (`benchmarks/fairness.py`). Measured, not estimated, so planning and disturbance
+/// costs count; below it a step costs little more than handing it over (~10-20 us).
+pub const BACKGROUND_MIN_STEP: Duration = Duration::from_micros(200);
+
+/// A step finished on the worker pool: the session, its results, or its panic.
+struct JobDone {
+    id: u64,
+    taken: Taken,
+    bufs: Option<StepBuffers>,
+    result: Result<Result<(), Failure>, String>,
+    took: Duration,
+}
+
+/// The background steps of a server: their requests, waiting for [`JobDone`].
+struct Jobs {
+    tx: std::sync::mpsc::Sender<JobDone>,
+    rx: std::sync::mpsc::Receiver<JobDone>,
+    pending: HashMap<u64, (Request, RequestHeader)>,
+    next: u64,
+}
+
+impl Jobs {
+    fn new() -> Self {
+        let (tx, rx) = std::sync::mpsc::channel();
+        Self { tx, rx, pending: HashMap::new(), next: 0 }
+    }
 }
 
 /// Runs the server until SIGINT/SIGTERM; calls `ready` once it accepts requests.
@@ -197,6 +243,9 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         round: Vec::with_capacity(opts.max_clients),
         scratch: Vec::new(),
         last_sweep: Instant::now(),
+        jobs: Jobs::new(),
+        background_min_step: opts.background_min_step,
+        step_cost: HashMap::new(),
     };
     let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
     let mut last_liveness = Instant::now();
@@ -261,7 +310,14 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
                 }
             }
             host.serve_round();
-            let more = spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some();
+            host.finish_jobs();
+            let more = if host.jobs.pending.is_empty() {
+                spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some()
+            } else {
+                // a background step runs: poll for it and for requests, yielding the core to it
+                std::thread::yield_now();
+                true
+            };
             if !more {
                 // Consume the wake-ups, then look once more: a request sent after the last poll
                 // whose notification was coalesced would otherwise wait for the next one.
@@ -400,6 +456,8 @@ impl Host {
             CallbackProgression::Continue
         });
         let n = self.sessions.reclaim(|owner| alive.contains(&owner));
+        let sessions = &self.sessions;
+        self.step_cost.retain(|id, _| sessions.is_open(*id));
         self.listeners.retain(|id, _| alive.contains(id));
         if n > 0 {
             crate::log_line!(
@@ -438,9 +496,89 @@ impl Host {
         self.round = round;
     }
 
+    /// Starts a big step of a session on the worker pool (see [`BACKGROUND_MIN_ENVS`]) and
+    /// keeps its request until [`Self::finish_jobs`] answers it; gives the request back for
+    /// the usual path otherwise (any other request, a small batch, no other session open, or
+    /// anything the usual path must refuse).
+    fn step_in_background(&mut self, origin: u128, req: Request) -> Option<Request> {
+        let h = *req.user_header();
+        let n = h.n_envs as usize;
+        let costly = |min: Duration| self.step_cost.get(&h.session).is_some_and(|c| *c >= min);
+        if h.kind != RequestKind::Step as u32
+            || !self.background_min_step.is_some_and(costly)
+            || self.sessions.len() < 2
+            || h.protocol != PROTOCOL_VERSION
+            || h.fingerprint != LAYOUT_FINGERPRINT
+        {
+            return Some(req);
+        }
+        let Ok(input) = StepLayout { n, obs_dim: 0 }.request(req.payload()) else { return Some(req) };
+        let (actions, modes) = (input.actions.to_vec(), input.modes.to_vec());
+        let Ok(mut taken) = self.sessions.take(origin, h.session) else { return Some(req) };
+        let id = self.jobs.next;
+        self.jobs.next += 1;
+        let tx = self.jobs.tx.clone();
+        rayon::spawn(move || {
+            let mut bufs = None;
+            let started = Instant::now();
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let (n, d) = taken.shape();
+                let b = bufs.insert(StepBuffers::new(n, d));
+                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))
+            }))
+            .map_err(|p| crate::session::panic_message(&*p));
+            let _ = tx.send(JobDone { id, taken, bufs, result, took: started.elapsed() });
+        });
+        self.jobs.pending.insert(id, (req, h));
+        None
+    }
+
+    /// Answers the background steps that finished, and wakes their clients.
+    fn finish_jobs(&mut self) {
+        while let Ok(done) = self.jobs.rx.try_recv() {
+            let Some((req, h)) = self.jobs.pending.remove(&done.id) else { continue };
+            self.step_cost.insert(h.session, done.took);
+            let origin = req.origin().value();
+            let (n, d) = done.taken.shape();
+            let result = match (done.result, done.bufs.is_some()) {
+                (Ok(Ok(())), false) => Err("a step ended without its output".to_string()),
+                (r, _) => r,
+            };
+            match (result, done.bufs) {
+                (Ok(Ok(())), Some(b)) => {
+                    self.sessions.put(done.taken, true);
+                    if let Err(f) = send_step(&req, &h, n, d, &b) {
+                        crate::log_line!("wmr-server: {}", f.message);
+                    }
+                }
+                (Ok(Err(f)), _) => {
+                    self.sessions.put(done.taken, true);
+                    send_failure(&req, &h, &f);
+                }
+                (Ok(Ok(())), None) => unreachable!("mapped to an error above"),
+                (Err(msg), _) => {
+                    self.sessions.put(done.taken, false);
+                    let f = Failure::new(
+                        Status::SessionClosed,
+                        format!(
+                            "internal error in the server while handling a Step request: {msg}; session {} was closed (other sessions go on); open a new one",
+                            h.session
+                        ),
+                    );
+                    crate::log_line!("wmr-server: {}", f.message);
+                    send_failure(&req, &h, &f);
+                }
+            }
+            if let Some(key) = self.listeners.get(&origin) {
+                let _ = self.done.notify_single_listener(key);
+            }
+        }
+    }
+
     /// Answers one request. A panic in its handling (a bug) closes the request's session, so
     /// one session's failure never takes the server and the other sessions down.
     fn answer(&mut self, origin: u128, req: Request) {
+        let Some(req) = self.step_in_background(origin, req) else { return };
         let h = *req.user_header();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(origin, &h, &req)));
         match r {
@@ -559,7 +697,8 @@ impl Host {
                     .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
                 let mut resp = None;
                 let slot = &mut resp;
-                self.sessions.step(origin, h.session, input, move |n, d| {
+                let started = Instant::now();
+                let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
                     let layout = StepLayout { n, obs_dim: d };
                     let r = slot.insert(
                         req.loan_slice(layout.response_len())
@@ -567,7 +706,9 @@ impl Host {
                     );
                     *r.user_header_mut() = ok_header(h, n as u32, d as u32);
                     layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
-                })?;
+                });
+                self.step_cost.insert(h.session, started.elapsed());
+                stepped?;
                 let resp = resp.expect("a step that succeeded loaned its response");
                 resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
             }
@@ -671,6 +812,23 @@ fn send_bytes(req: &Request, h: &RequestHeader, bytes: &[u8], n: u32, d: u32) ->
     resp.payload_mut().copy_from_slice(bytes);
     *resp.user_header_mut() = ok_header(h, n, d);
     resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+}
+
+/// Answers a step with results computed elsewhere ([`Host::finish_jobs`]).
+fn send_step(req: &Request, h: &RequestHeader, n: usize, d: usize, b: &StepBuffers) -> Result<(), Failure> {
+    let layout = StepLayout { n, obs_dim: d };
+    let mut r = req
+        .loan_slice(layout.response_len())
+        .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
+    *r.user_header_mut() = ok_header(h, n as u32, d as u32);
+    let out = layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))?;
+    out.obs.copy_from_slice(&b.obs);
+    out.reward.copy_from_slice(&b.reward);
+    out.applied.copy_from_slice(&b.applied);
+    out.terminated.copy_from_slice(&b.terminated);
+    out.truncated.copy_from_slice(&b.truncated);
+    out.success.copy_from_slice(&b.success);
+    r.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
 }
 
 fn send_failure(req: &Request, h: &RequestHeader, f: &Failure) {

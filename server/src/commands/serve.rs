@@ -39,6 +39,11 @@ pub struct ServeArgs {
     /// start) [default: run until SIGINT/SIGTERM].
     #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
     pub idle_exit_s: Option<f64>,
+    /// A session whose last step took at least this many microseconds steps on the worker
+    /// pool while other sessions are served, so one big batch does not hold up every other
+    /// client's step; 0 = never.
+    #[arg(long, default_value_t = crate::host::BACKGROUND_MIN_STEP.as_micros() as u64)]
+    pub background_min_step_us: u64,
 }
 
 fn parse_seconds(s: &str) -> Result<f64, String> {
@@ -70,6 +75,7 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<()> {
         liveness: Duration::from_millis(a.liveness_ms.max(1)),
         threads: a.threads,
         idle_exit: a.idle_exit_s.map(Duration::from_secs_f64),
+        background_min_step: (a.background_min_step_us > 0).then(|| Duration::from_micros(a.background_min_step_us)),
         ..ServeOptions::new(&name)
     };
     let announce = |word: &str| {

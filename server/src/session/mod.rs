@@ -105,6 +105,33 @@ pub struct Sessions {
     used_envs: usize,
     next_id: u64,
     map: HashMap<u64, Session>,
+    /// Sessions taken out to step elsewhere ([`Self::take`]), by id, with their owner.
+    taken: HashMap<u64, u128>,
+}
+
+/// A session taken out of [`Sessions`] to be stepped on another thread while the table serves
+/// other sessions ([`Sessions::take`], [`Sessions::put`]): a batch big enough to keep the
+/// request loop busy for long then no longer holds up every other client's step.
+#[derive(Debug)]
+pub struct Taken {
+    id: u64,
+    session: Session,
+}
+
+impl Taken {
+    /// Number of envs and observation length.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.session.envs.len(), self.session.obs_dim)
+    }
+
+    /// [`Sessions::step`] on the taken session.
+    pub fn step<'o>(
+        &mut self,
+        input: StepIn<'_>,
+        out: impl FnOnce(usize, usize) -> Handled<StepOut<'o>>,
+    ) -> Handled<()> {
+        step_session(&mut self.session, self.id, input, out)
+    }
 }
 
 /// Batches of at least this many envs are stepped in parallel: below it, handing work to
@@ -121,7 +148,7 @@ fn chosen<'a>(envs: &'a mut [PoseEnv], idx: &[usize]) -> Vec<(usize, &'a mut Pos
 impl Sessions {
     /// An empty table with room for `max_envs` envs in all.
     pub fn new(max_envs: usize) -> Self {
-        Self { max_envs, used_envs: 0, next_id: 1, map: HashMap::new() }
+        Self { max_envs, used_envs: 0, next_id: 1, map: HashMap::new(), taken: HashMap::new() }
     }
 
     /// Total env slots.
@@ -147,7 +174,36 @@ impl Sessions {
     fn session(&mut self, owner: u128, id: u64) -> Handled<&mut Session> {
         match self.map.get_mut(&id) {
             Some(s) if s.owner == owner => Ok(s),
+            _ if self.taken.get(&id) == Some(&owner) => Err(Failure::new(
+                Status::BadRequest,
+                format!("session {id} has a step in progress; wait for its answer (one request at a time per session)"),
+            )),
             _ => Err(Failure::new(Status::UnknownSession, format!("session {id} is not open for this client"))),
+        }
+    }
+
+    /// True while session `id` is open (in the table or taken out).
+    pub fn is_open(&self, id: u64) -> bool {
+        self.map.contains_key(&id) || self.taken.contains_key(&id)
+    }
+
+    /// Takes session `id` of `owner` out of the table, to step it elsewhere ([`Taken::step`]);
+    /// until [`Self::put`] gives it back, its requests are refused as in progress. Its envs
+    /// stay counted.
+    pub fn take(&mut self, owner: u128, id: u64) -> Handled<Taken> {
+        self.session(owner, id)?;
+        let session = self.map.remove(&id).expect("looked up above");
+        self.taken.insert(id, owner);
+        Ok(Taken { id, session })
+    }
+
+    /// Puts a taken session back (`keep`), or closes it (a panic in its step), freeing its envs.
+    pub fn put(&mut self, t: Taken, keep: bool) {
+        self.taken.remove(&t.id);
+        if keep {
+            self.map.insert(t.id, t.session);
+        } else {
+            self.used_envs -= t.session.envs.len();
         }
     }
 
@@ -348,44 +404,7 @@ impl Sessions {
         out: impl FnOnce(usize, usize) -> Handled<StepOut<'o>>,
     ) -> Handled<()> {
         let s = self.session(owner, id)?;
-        let (n, d) = (s.envs.len(), s.obs_dim);
-        if input.modes.len() != n {
-            return Err(Failure::new(
-                Status::BatchSize,
-                format!("step batch of {} envs sent to session {id} of {n} envs", input.modes.len()),
-            ));
-        }
-        if input.actions.len() != 2 * n {
-            return Err(Failure::new(
-                Status::BatchSize,
-                format!("step of {n} envs got {} action values, {} expected", input.actions.len(), 2 * n),
-            ));
-        }
-        batch::check(&s.envs, input)?;
-        let out = out(n, d)?;
-        if out.envs(d) != Some(n) {
-            return Err(Failure::new(Status::Internal, format!("step output buffers do not hold {n} envs of {d}")));
-        }
-        let part = Part { first: 0, envs: &mut s.envs, input, out };
-        let threads = rayon::current_num_threads();
-        // envs reset since the last step plan first (~0.07 ms each): worth spreading even in a
-        // small batch
-        let plans = if n < PARALLEL_MIN_ENVS { part.envs.iter().filter(|e| e.plan_pending()).count() } else { 0 };
-        if threads < 2 || (n < PARALLEL_MIN_ENVS && plans < 2) {
-            return part.step(d);
-        }
-        // a few parts per thread, so that threads that drew the planning envs get help
-        let chunk = n.div_ceil(4 * threads);
-        let mut parts = Vec::with_capacity(n.div_ceil(chunk));
-        let mut rest = part;
-        while rest.envs.len() > chunk {
-            let (head, tail) = rest.split(chunk, d);
-            parts.push(head);
-            rest = tail;
-        }
-        parts.push(rest);
-        // the first failure in env order, as a sequential loop would report
-        parts.into_par_iter().map(|p| p.step(d)).collect::<Vec<_>>().into_iter().collect()
+        step_session(s, id, input, out)
     }
 
     /// Metrics of the finished episodes of envs `envs` (`None`: all), `None` for an env whose
@@ -425,6 +444,53 @@ impl Sessions {
         // in parallel: envs whose planning was deferred plan now
         Ok(chosen(&mut s.envs, &idx).into_par_iter().with_max_len(1).map(|(_, env)| env.episode_info()).collect())
     }
+}
+
+/// The body of [`Sessions::step`] and [`Taken::step`].
+fn step_session<'o>(
+    s: &mut Session,
+    id: u64,
+    input: StepIn<'_>,
+    out: impl FnOnce(usize, usize) -> Handled<StepOut<'o>>,
+) -> Handled<()> {
+    let (n, d) = (s.envs.len(), s.obs_dim);
+    if input.modes.len() != n {
+        return Err(Failure::new(
+            Status::BatchSize,
+            format!("step batch of {} envs sent to session {id} of {n} envs", input.modes.len()),
+        ));
+    }
+    if input.actions.len() != 2 * n {
+        return Err(Failure::new(
+            Status::BatchSize,
+            format!("step of {n} envs got {} action values, {} expected", input.actions.len(), 2 * n),
+        ));
+    }
+    batch::check(&s.envs, input)?;
+    let out = out(n, d)?;
+    if out.envs(d) != Some(n) {
+        return Err(Failure::new(Status::Internal, format!("step output buffers do not hold {n} envs of {d}")));
+    }
+    let part = Part { first: 0, envs: &mut s.envs, input, out };
+    let threads = rayon::current_num_threads();
+    // envs reset since the last step plan first (~0.07 ms each): worth spreading even in a
+    // small batch
+    let plans = if n < PARALLEL_MIN_ENVS { part.envs.iter().filter(|e| e.plan_pending()).count() } else { 0 };
+    if threads < 2 || (n < PARALLEL_MIN_ENVS && plans < 2) {
+        return part.step(d);
+    }
+    // a few parts per thread, so that threads that drew the planning envs get help
+    let chunk = n.div_ceil(4 * threads);
+    let mut parts = Vec::with_capacity(n.div_ceil(chunk));
+    let mut rest = part;
+    while rest.envs.len() > chunk {
+        let (head, tail) = rest.split(chunk, d);
+        parts.push(head);
+        rest = tail;
+    }
+    parts.push(rest);
+    // the first failure in env order, as a sequential loop would report
+    parts.into_par_iter().map(|p| p.step(d)).collect::<Vec<_>>().into_iter().collect()
 }
 
 #[cfg(test)]
