@@ -45,3 +45,29 @@ def offline_baseline() -> Callable[..., list[dict[str, Any]]]:
         return runs[args]
 
     return run
+
+
+@pytest.fixture
+def start_server() -> Callable[..., subprocess.Popen[str]]:
+    """A function that starts ``python -m wmr_gym.server serve --name NAME ARGS...`` as a user
+    would by hand (in the environment `env`, default this one's) and returns the process after
+    its ``ready`` line; a server that does not get there fails the test with its stderr."""
+    import wmr_gym
+
+    def start(name: str, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        if line.split() != ["ready", name, str(wmr_gym.PROTOCOL_VERSION)]:
+            proc.kill()
+            _, err = proc.communicate(timeout=10)
+            pytest.fail(f"the server '{name}' did not start: said {line!r}; {err}")
+        return proc
+
+    return start

@@ -7,28 +7,14 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
+from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
 
-import wmr_gym
 
 TERM = {"amplitude": [0.05, 0.05], "frequency_hz": 0.7, "phase": 0.3}
 CONFIG = {"tau": 2.0, "control_period": 0.05, "disturbance": {"kind": "sinusoids", "offset": [0.0, 0.0], "terms": [TERM] * 16}}
-
-
-def _serve(name: str, min_step_us: int) -> subprocess.Popen[str]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name, "--background-min-step-us", str(min_step_us)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
-    assert line.split() == ["ready", name, str(wmr_gym.PROTOCOL_VERSION)], line
-    return proc
 
 
 def _run(name: str) -> list[tuple[np.ndarray, ...]]:
@@ -53,11 +39,11 @@ def _run(name: str) -> list[tuple[np.ndarray, ...]]:
     return out
 
 
-def test_background_steps_equal_steps_answered_in_turn() -> None:
+def test_background_steps_equal_steps_answered_in_turn(start_server: Callable[..., subprocess.Popen[str]]) -> None:
     results = {}
     for label, us in (("background", 1), ("in turn", 0)):  # 1 us: every step after the first
         name = f"pytest-bg-{label.replace(' ', '')}-{os.getpid()}"
-        server = _serve(name, us)
+        server = start_server(name, "--background-min-step-us", str(us))
         try:
             results[label] = _run(name)
         finally:

@@ -15,11 +15,10 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import pytest
 
-import wmr_gym
 
 KILLS = 1500
 STORM = pathlib.Path(__file__).with_name("kill_storm.py")
@@ -46,20 +45,11 @@ def _node_folders(env: dict[str, str]) -> int:
 
 
 def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_folders(
-    namespace: dict[str, str],
+    namespace: dict[str, str], start_server: Callable[..., subprocess.Popen[str]]
 ) -> None:
     name = f"pytest-storm-{os.getpid()}"
-    server = subprocess.Popen(
-        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=namespace,
-    )
+    server = start_server(name, env=namespace)
     try:
-        assert server.stdout is not None
-        line = server.stdout.readline()
-        assert line.split() == ["ready", name, str(wmr_gym.PROTOCOL_VERSION)], line + server.stderr.read()
         storm = subprocess.run(
             [sys.executable, str(STORM), name, str(KILLS), "8"],
             env=namespace,

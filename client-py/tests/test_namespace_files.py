@@ -10,9 +10,9 @@ import pathlib
 import shutil
 import stat
 import subprocess
-import sys
 import tempfile
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
 import pytest
@@ -20,22 +20,16 @@ import pytest
 import wmr_gym
 
 
-def test_global_mgmt_is_private_and_a_truncated_one_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_global_mgmt_is_private_and_a_truncated_one_is_named(
+    monkeypatch: pytest.MonkeyPatch, start_server: Callable[..., subprocess.Popen[str]]
+) -> None:
     base = tempfile.mkdtemp(prefix="wmrn", dir="/tmp")  # short: iceoryx2's sockets live below
     prefix = f"wmrns{os.getpid()}_"
     monkeypatch.setenv("WMR_GYM_IPC_ROOT", f"{base}/iceoryx2")
     monkeypatch.setenv("WMR_GYM_IPC_PREFIX", prefix)
     name = f"pytest-nsfiles-{os.getpid()}"
-    server = subprocess.Popen(
-        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    server = start_server(name)
     try:
-        assert server.stdout is not None
-        line = server.stdout.readline()
-        assert line.split() == ["ready", name, str(wmr_gym.PROTOCOL_VERSION)], line
         env = gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False, timeout_s=5.0)
         env.reset(seed=0)
         (mgmt,) = pathlib.Path("/dev/shm").glob(f"{prefix}*.global_mgmt")
