@@ -272,7 +272,10 @@ fn an_answer_that_comes_while_the_client_is_blocked_is_not_a_dead_server() {
     // The server disconnects a request right after answering it. A client that blocked (slow
     // answer) and looked for the answer just before that must not take it for a dead server:
     // a wait hook that sleeps between the client's look and its connection check lets a slow
-    // step (64 envs planning their episode first, some ms) be answered exactly in that gap.
+    // step be answered exactly in that gap. (The root cause of the intermittent `ServerDied`
+    // in `test_sb3_training`. With 64 plain envs, as first written, the step became too fast
+    // for the gap once planning got cheaper, and the test passed without the fix; it fails
+    // without it again with this one: "round 0: Err(ServerGone(..))".)
     let name = test_name("lateanswer");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
     let opts = wmr_server::client::ConnectOptions {
@@ -285,13 +288,18 @@ fn an_answer_that_comes_while_the_client_is_blocked_is_not_a_dead_server() {
         std::thread::sleep(Duration::from_millis(50));
         Ok(())
     })));
-    let s = c.open(64, serde_json::Value::Null).unwrap();
-    let mut obs = vec![0.0; 64 * s.obs_dim];
+    // 256 envs with 16 sinusoid terms: a step of about a millisecond or more, however fast
+    // the planner gets
+    let term = serde_json::json!({"amplitude": [0.01, 0.01], "frequency_hz": 0.5, "phase": 0.0});
+    let config =
+        serde_json::json!({"disturbance": {"kind": "sinusoids", "offset": [0.0, 0.0], "terms": vec![term; 16]}});
+    let s = c.open(256, config).unwrap();
+    let mut obs = vec![0.0; 256 * s.obs_dim];
     for round in 0..3 {
-        let seeds: Vec<u64> = (0..64).map(|i| 100 * round + i).collect();
+        let seeds: Vec<u64> = (0..256).map(|i| 1000 * round + i).collect();
         c.reset(&s, None, &seeds, &[], &mut obs).unwrap();
         let mut out = Out::new(&s);
-        let r = c.step(&s, &vec![0.1; 128], &[0; 64], out.bufs());
+        let r = c.step(&s, &vec![0.1; 512], &[0; 256], out.bufs());
         assert!(r.is_ok(), "round {round}: {r:?}");
         assert!(out.obs.iter().all(|v| v.is_finite()));
     }
