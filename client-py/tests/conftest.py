@@ -50,13 +50,17 @@ def offline_baseline() -> Callable[..., list[dict[str, Any]]]:
 @pytest.fixture
 def start_server() -> Callable[..., subprocess.Popen[str]]:
     """A function that starts ``python -m wmr_gym.server serve --name NAME ARGS...`` as a user
-    would by hand (in the environment `env`, default this one's) and returns the process after
-    its ``ready`` line; a server that does not get there fails the test with its stderr."""
+    would by hand (in the environment `env`, default this one's; `command` instead of
+    ``python -m wmr_gym.server``, e.g. another user's ``wmr-server`` binary) and returns the
+    process after its ``ready`` line; a server that does not get there fails the test with its
+    stderr."""
     import wmr_gym
 
-    def start(name: str, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    def start(
+        name: str, *args: str, env: dict[str, str] | None = None, command: list[str] | None = None
+    ) -> subprocess.Popen[str]:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name, *args],
+            [*(command or [sys.executable, "-m", "wmr_gym.server"]), "serve", "--name", name, *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,

@@ -19,7 +19,7 @@ import stat
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import gymnasium as gym
 import numpy as np
@@ -52,22 +52,9 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-def _serve_as_other(name: str, env: dict[str, str]) -> subprocess.Popen[str]:
-    """`wmr-server serve --name NAME` as the other user, after its ready line."""
-    proc = subprocess.Popen(
-        ["runuser", "-u", OTHER, "--", str(_binary()), "serve", "--name", name],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
-    if not line:
-        proc.wait(10)
-        pytest.fail(f"the other user's server did not start: {proc.stderr.read() if proc.stderr else ''}")
-    assert line.split()[:2] == ["ready", name], line
-    return proc
+def _as_other() -> list[str]:
+    """The command that runs this build's ``wmr-server`` binary as the other user."""
+    return ["runuser", "-u", OTHER, "--", str(_binary())]
 
 
 def _stop(proc: subprocess.Popen[str]) -> str:
@@ -92,10 +79,10 @@ def shared_namespace() -> Iterator[dict[str, str]]:
 
 
 def test_a_server_of_another_user_is_refused_by_uid_and_goes_on(
-    shared_namespace: dict[str, str], monkeypatch: pytest.MonkeyPatch
+    shared_namespace: dict[str, str], monkeypatch: pytest.MonkeyPatch, start_server: Callable[..., subprocess.Popen[str]]
 ) -> None:
     name = f"pytest-foreign-{os.getpid()}"
-    other = _serve_as_other(name, shared_namespace)
+    other = start_server(name, env=shared_namespace, command=_as_other())
     try:
         for key in ("WMR_GYM_IPC_ROOT", "WMR_GYM_IPC_PREFIX"):
             monkeypatch.setenv(key, shared_namespace[key])
@@ -114,13 +101,15 @@ def test_a_server_of_another_user_is_refused_by_uid_and_goes_on(
     assert "panic" not in err, err
 
 
-def test_another_users_server_on_their_default_namespace_starts_beside_ours(backend: str) -> None:
+def test_another_users_server_on_their_default_namespace_starts_beside_ours(
+    backend: str, start_server: Callable[..., subprocess.Popen[str]]
+) -> None:
     ours = gym.make("WMR/PoseRegulation-v0", backend=backend)
     ours.reset(seed=0)
     env = {k: v for k, v in os.environ.items() if k not in ("WMR_GYM_IPC_ROOT", "WMR_GYM_IPC_PREFIX")}
     uid = _other_uid()
     name = f"pytest-other-{os.getpid()}"
-    other = _serve_as_other(name, env)
+    other = start_server(name, env=env, command=_as_other())
     try:
         folder = pathlib.Path(tempfile.gettempdir()) / f"wmr-gym-u{uid}"
         st = folder.stat()

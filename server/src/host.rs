@@ -168,8 +168,8 @@ pub const BACKGROUND_MIN_STEP: Duration = Duration::from_micros(200);
 struct JobDone {
     id: u64,
     taken: Taken,
-    bufs: Option<StepBuffers>,
-    result: Result<Result<(), Failure>, String>,
+    /// The step's outputs, its refusal, or the message of its panic.
+    result: Result<Result<StepBuffers, Failure>, String>,
     took: Duration,
 }
 
@@ -519,15 +519,15 @@ impl Host {
         self.jobs.next += 1;
         let tx = self.jobs.tx.clone();
         rayon::spawn(move || {
-            let mut bufs = None;
             let started = Instant::now();
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 let (n, d) = taken.shape();
-                let b = bufs.insert(StepBuffers::new(n, d));
-                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))
+                let mut b = StepBuffers::new(n, d);
+                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))?;
+                Ok(b)
             }))
             .map_err(|p| crate::session::panic_message(&*p));
-            let _ = tx.send(JobDone { id, taken, bufs, result, took: started.elapsed() });
+            let _ = tx.send(JobDone { id, taken, result, took: started.elapsed() });
         });
         self.jobs.pending.insert(id, (req, h));
         None
@@ -540,31 +540,21 @@ impl Host {
             self.step_cost.insert(h.session, done.took);
             let origin = req.origin().value();
             let (n, d) = done.taken.shape();
-            let result = match (done.result, done.bufs.is_some()) {
-                (Ok(Ok(())), false) => Err("a step ended without its output".to_string()),
-                (r, _) => r,
-            };
-            match (result, done.bufs) {
-                (Ok(Ok(())), Some(b)) => {
-                    self.sessions.put(done.taken, true);
+            match done.result {
+                Ok(Ok(b)) => {
+                    self.sessions.put(done.taken);
                     if let Err(f) = send_step(&req, &h, n, d, &b) {
                         crate::log_line!("wmr-server: {}", f.message);
                     }
                 }
-                (Ok(Err(f)), _) => {
-                    self.sessions.put(done.taken, true);
+                Ok(Err(f)) => {
+                    self.sessions.put(done.taken);
                     send_failure(&req, &h, &f);
                 }
-                (Ok(Ok(())), None) => unreachable!("mapped to an error above"),
-                (Err(msg), _) => {
-                    self.sessions.put(done.taken, false);
-                    let f = Failure::new(
-                        Status::SessionClosed,
-                        format!(
-                            "internal error in the server while handling a Step request: {msg}; session {} was closed (other sessions go on); open a new one",
-                            h.session
-                        ),
-                    );
+                Err(msg) => {
+                    // back in the table, then closed as any session whose request panicked
+                    self.sessions.put(done.taken);
+                    let f = self.sessions.close_panicked(origin, h.session, "a Step request", &msg);
                     crate::log_line!("wmr-server: {}", f.message);
                     send_failure(&req, &h, &f);
                 }

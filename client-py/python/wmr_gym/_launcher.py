@@ -255,7 +255,8 @@ def _kill(pid: int) -> None:
         pass
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """True while process `pid` runs (a zombie, exited but not reaped, counts as gone)."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
@@ -321,4 +322,4 @@ def spawned_pid(name: str | None = None) -> int | None:
     tools)."""
     with _lock:
         pid = _spawned.get(name or default_name())
-    return pid if pid is not None and _alive(pid) else None
+    return pid if pid is not None and process_alive(pid) else None

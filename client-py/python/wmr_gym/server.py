@@ -28,24 +28,14 @@ import threading
 import time
 
 from . import _core
+from ._launcher import process_alive
 
 _PARENT_POLL_S = 0.2
 
 
-def _pid_alive(pid: int) -> bool:
-    """True while a process with this id exists (a zombie counts as gone via getppid below)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _watch_parent(pid: int) -> None:
     """Sends SIGTERM to this process once the parent `pid` has exited (it is then re-parented)."""
-    while os.getppid() == pid and _pid_alive(pid):
+    while os.getppid() == pid and process_alive(pid):
         time.sleep(_PARENT_POLL_S)
     os.kill(os.getpid(), signal.SIGTERM)
 

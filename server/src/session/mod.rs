@@ -197,14 +197,10 @@ impl Sessions {
         Ok(Taken { id, session })
     }
 
-    /// Puts a taken session back (`keep`), or closes it (a panic in its step), freeing its envs.
-    pub fn put(&mut self, t: Taken, keep: bool) {
+    /// Puts a taken session back.
+    pub fn put(&mut self, t: Taken) {
         self.taken.remove(&t.id);
-        if keep {
-            self.map.insert(t.id, t.session);
-        } else {
-            self.used_envs -= t.session.envs.len();
-        }
+        self.map.insert(t.id, t.session);
     }
 
     /// Opens a session of `n_envs` envs of `config` for `owner`.
