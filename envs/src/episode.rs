@@ -6,7 +6,7 @@ use crate::disturbance::PoseNoise;
 use crate::metrics::{MetricsAccumulator, RunMetrics};
 use crate::plant::Plant;
 use crate::reference::{plan, Plan, PlanError, PlanLimits, ReferenceMode};
-use crate::robot::{virtual_point, Pose};
+use crate::robot::{virtual_point, virtual_point_sc, Pose};
 use crate::scenario::Scenario;
 use nalgebra::Vector2;
 use rand::SeedableRng;
@@ -129,7 +129,7 @@ impl Episode {
         self.plant.step(v, w, self.dt);
         self.k += 1;
         self.zd = self.plan.eval(self.t());
-        self.z = virtual_point(&self.plant.pose, self.plan.direction, self.plan.l);
+        self.z = virtual_point_sc(&self.plant.pose, self.plant.heading_sc(), self.plan.direction, self.plan.l);
         if self.k <= self.n {
             self.acc.track(&self.z, &self.zd.0);
         }

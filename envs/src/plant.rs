@@ -2,23 +2,32 @@
 //! command held (zero-order hold), exactly when d is constant, by RK4 substeps otherwise.
 
 use crate::disturbance::Disturbance;
-use crate::robot::{integrate_arc, integrate_rk4, Pose};
+use crate::robot::{integrate_arc_sc, integrate_rk4, Pose};
 
 /// Number of RK4 substeps per control period for a time-varying disturbance.
 pub const RK4_SUBSTEPS: usize = 4;
 
-/// State of the simulated robot and its disturbance realisation.
+/// State of the simulated robot and its disturbance realisation. `pose` changes only by
+/// [`Plant::step`], which keeps the sine and cosine of its heading with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
     pub pose: Pose,
     pub t: f64,
     pub disturbance: Disturbance,
+    /// `pose.theta.sin_cos()`, to within an ulp or two (see [`integrate_arc_sc`]).
+    heading_sc: (f64, f64),
 }
 
 impl Plant {
     /// A robot at `pose` at t = 0.
     pub fn new(pose: Pose, disturbance: Disturbance) -> Self {
-        Self { pose, t: 0.0, disturbance }
+        Self { pose, t: 0.0, disturbance, heading_sc: pose.theta.sin_cos() }
+    }
+
+    /// Sine and cosine of the heading (for the virtual point (2) and the goal frame).
+    #[inline]
+    pub fn heading_sc(&self) -> (f64, f64) {
+        self.heading_sc
     }
 
     /// Applies the physical command (v, w) for `dt`; the disturbance adds to it as in (1).
@@ -26,7 +35,7 @@ impl Plant {
     pub fn step(&mut self, v: f64, w: f64, dt: f64) {
         if self.disturbance.is_constant() {
             let d = self.disturbance.at(self.t);
-            self.pose = integrate_arc(&self.pose, v + d[0], w + d[1], dt); // (1), exact arc
+            (self.pose, self.heading_sc) = integrate_arc_sc(&self.pose, v + d[0], w + d[1], dt); // (1), exact arc
         } else {
             let h = dt / RK4_SUBSTEPS as f64;
             for i in 0..RK4_SUBSTEPS {
@@ -37,6 +46,7 @@ impl Plant {
                     (v + d[0], w + d[1]) // (1) with u + d(t)
                 });
             }
+            self.heading_sc = self.pose.theta.sin_cos();
         }
         self.t += dt;
     }
@@ -75,5 +85,29 @@ mod tests {
             d.step(0.5, 0.4, 0.001);
         }
         assert!((c.pose.x - d.pose.x).abs() < 1e-9 && (c.pose.theta - d.pose.theta).abs() < 1e-9);
+    }
+
+    #[test]
+    fn kept_heading_sine_and_cosine_stay_those_of_the_heading() {
+        // long runs with turns of every size (tiny ones take the sinc series), both integrators
+        let sinus = Disturbance::Sinusoids {
+            offset: [0.0, 0.05],
+            terms: vec![Sinusoid { amplitude: [0.1, 0.4], frequency_hz: 0.7, phase: 0.2 }],
+        };
+        for dist in [Disturbance::Constant([0.02, -0.3]), sinus] {
+            let mut p = Plant::new(Pose::new(1.0, -2.0, 2.5), dist);
+            let mut worst: f64 = 0.0;
+            for k in 0..20_000 {
+                let w = [3.0, 2.5, 1e-7, 0.0, -0.8][k % 5] * (1.0 + (k as f64 * 0.37).sin());
+                p.step(0.6, w, 0.05);
+                let (s, c) = p.pose.theta.sin_cos();
+                let (ks, kc) = p.heading_sc();
+                // the heading itself is only known to its rounding, an ulp of theta
+                let ulps = ((ks - s).abs().max((kc - c).abs())) / (f64::EPSILON * (1.0 + p.pose.theta.abs()));
+                worst = worst.max(ulps);
+            }
+            assert!(p.pose.theta.abs() > 100.0, "the heading wound up: {}", p.pose.theta);
+            assert!(worst < 4.0, "sine/cosine off by {worst} ulps of the heading");
+        }
     }
 }

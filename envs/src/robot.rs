@@ -62,8 +62,15 @@ impl Direction {
 
 /// Virtual control point z = (x_l, y_l) at distance l along the axis theta + beta: eq. (2).
 pub fn virtual_point(pose: &Pose, dir: Direction, l: f64) -> Vector2<f64> {
-    let a = pose.theta + dir.beta();
-    Vector2::new(pose.x + l * a.cos(), pose.y + l * a.sin()) // (2)
+    virtual_point_sc(pose, pose.theta.sin_cos(), dir, l)
+}
+
+/// [`virtual_point`] from the sine and cosine of the heading, `sc = theta.sin_cos()`, when
+/// they are known already (the plant keeps them: see [`integrate_arc_sc`]).
+#[inline]
+pub fn virtual_point_sc(pose: &Pose, (s, c): (f64, f64), dir: Direction, l: f64) -> Vector2<f64> {
+    let k = dir.sign() * l; // cos(theta + pi) = -cos(theta), sin(theta + pi) = -sin(theta)
+    Vector2::new(pose.x + k * c, pose.y + k * s) // (2)
 }
 
 /// Robot centre that puts the virtual point at z with heading theta: the inverse of (2).
@@ -93,17 +100,31 @@ pub fn unicycle_rhs(theta: f64, v_eff: f64, w_eff: f64) -> [f64; 3] {
 /// Exact solution of (1) over `dt` with the effective inputs (v + d1, w + d2) held constant:
 /// the robot moves along a circular arc (a straight segment when the turn rate vanishes).
 pub fn integrate_arc(pose: &Pose, v_eff: f64, w_eff: f64, dt: f64) -> Pose {
+    integrate_arc_sc(pose, v_eff, w_eff, dt).0
+}
+
+/// [`integrate_arc`], also returning the sine and cosine of the new heading.
+///
+/// Why: the virtual point (2) and the goal-frame observation need them every step; here they
+/// come from the angle-sum rule on the sines and cosines the arc needs anyway (two `sin_cos`
+/// in all instead of four trigonometric calls), equal to `theta.sin_cos()` to within an ulp
+/// or two. The pose is computed exactly as before.
+#[inline]
+pub fn integrate_arc_sc(pose: &Pose, v_eff: f64, w_eff: f64, dt: f64) -> (Pose, (f64, f64)) {
     let dth = w_eff * dt;
     // sin(th+dth) - sin(th) = 2 cos(th + dth/2) sin(dth/2); a series keeps small dth exact.
     let half = 0.5 * dth;
-    let sinc = if half.abs() < 1e-4 { 1.0 - half * half / 6.0 } else { half.sin() / half };
+    let (sh, ch) = half.sin_cos();
+    let sinc = if half.abs() < 1e-4 { 1.0 - half * half / 6.0 } else { sh / half };
     let (sm, cm) = (pose.theta + half).sin_cos();
     let dist = v_eff * dt * sinc;
-    Pose {
+    let next = Pose {
         x: pose.x + dist * cm, // (1) integrated exactly under a zero-order hold
         y: pose.y + dist * sm,
         theta: pose.theta + dth,
-    }
+    };
+    // theta + dth = (theta + dth/2) + dth/2
+    (next, (sm * ch + cm * sh, cm * ch - sm * sh))
 }
 
 /// Classical RK4 step of (1) over `dt` for inputs that vary within the step

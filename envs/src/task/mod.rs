@@ -450,10 +450,15 @@ impl PoseEnv {
         };
         let a = [v / v_max, w / w_max];
         let before = ep.measured;
+        let d = ep.plant.disturbance.at(ep.plant.t);
         ep.advance(v, w);
         self.applied = a;
-        self.measured_velocity = odometry(&before, &ep.measured, ep.dt);
-        let pose = ep.plant.pose;
+        self.measured_velocity = if ep.exact_measurement() && ep.plant.disturbance.is_constant() {
+            [v + d[0], w + d[1]] // what `odometry` gives from exact poses, in exact arithmetic
+        } else {
+            odometry(&before, &ep.measured, ep.dt)
+        };
+        let (pose, heading) = (ep.plant.pose, ep.plant.heading_sc());
         let goal = ep.plan.goal;
         let left = (pose.position() - goal.position()).norm() > self.cfg.arena_radius;
         let terminated = ep.done() || left;
@@ -465,7 +470,7 @@ impl PoseEnv {
         }
         let exact = ep.exact_measurement();
         let measured = ep.measured;
-        let (prev, now) = (self.pose_now, self.goal_frame(&pose, &goal));
+        let (prev, now) = (self.pose_now, self.goal_frame_sc(&pose, heading, &goal));
         self.pose_now = now;
         let success = reward::within(&now, &reward::ORIGIN, &self.cfg.success, self.heading_tol);
         let applied = [a[0] as f32, a[1] as f32];
@@ -529,11 +534,17 @@ impl PoseEnv {
     /// `pose` in the goal frame of the episode as the observation holds it: `[x, y, cos e, sin
     /// e]`, positions clipped to the observation bound.
     fn goal_frame(&self, pose: &Pose, goal: &Pose) -> GoalPose {
+        self.goal_frame_sc(pose, pose.theta.sin_cos(), goal)
+    }
+
+    /// [`Self::goal_frame`] with the sine and cosine of `pose.theta` known (the plant's).
+    fn goal_frame_sc(&self, pose: &Pose, (sp, cp): (f64, f64), goal: &Pose) -> GoalPose {
         let (s, c) = self.goal_sc;
         let pb = f64::from(spec::position_bound(&self.cfg));
         let (dx, dy) = (pose.x - goal.x, pose.y - goal.y);
         let (xg, yg) = (c * dx + s * dy, -s * dx + c * dy);
-        let (se, ce) = (pose.theta - goal.theta).sin_cos();
+        // e = theta - theta_goal, by the angle-difference rule
+        let (se, ce) = (sp * c - cp * s, cp * c + sp * s);
         [xg.clamp(-pb, pb) as f32, yg.clamp(-pb, pb) as f32, ce as f32, se as f32]
     }
 
