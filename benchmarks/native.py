@@ -5,7 +5,9 @@ and fill in by itself once ``import wmr_gym`` works. Entry points measured, as a
 
 * the raw native session ``wmr_gym._core.Session`` (``step(actions f32 (K, 2), modes u8 (K,))``
   returning six arrays: obs (K, 13), reward f32, terminated, truncated, applied (K, 2), success),
-  resetting finished envs itself, as the raw API leaves that to the caller;
+  resetting finished envs itself, as the raw API leaves that to the caller; at N = 1 through its
+  one-env call ``step1(action f32 (2,))`` (obs, reward, terminated, truncated, applied, success),
+  the call a one-env user (and ``gym.make``'s env) makes;
 * ``gym.make("WMR/PoseRegulation-v0")``, ``gym.make_vec(..., num_envs=N)`` and
   ``wmr_gym.sb3.SB3VecEnv(num_envs=N)``;
 * when the native module has it, the in-process backend ``Session.local`` (no IPC at all).
@@ -21,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from subjects import NOREF_NS, Subject, batch_loop, single_env_loop
+from subjects import ACTION_CYCLE, NOREF_NS, Subject, actions, batch_loop, single_env_loop
 
 ENV_ID = "WMR/PoseRegulation-v0"
 
@@ -81,10 +83,31 @@ def _raw_batch(session, n: int, close):
     return batch_loop(step_batch, n, close)
 
 
+def _raw_one(session, close):
+    """Step loop over a raw one-env session through its one-env call (`step1`, what
+    ``gym.make``'s env calls), reset when the episode ends."""
+    session.reset(np.zeros(1, dtype=np.uint32), np.zeros(1, dtype=np.uint64), [None], False)
+    acts = actions(1)[:, 0]
+    seed = np.ones(1, dtype=np.uint64)
+    first = np.zeros(1, dtype=np.uint32)
+    i = 0
+
+    def step():
+        nonlocal i
+        i += 1
+        out = session.step1(acts[i % ACTION_CYCLE])  # (obs, reward, terminated, truncated, ...)
+        if out[2] or out[3]:
+            seed[0] += 1
+            session.reset(first, seed, [None], False)
+        return out
+
+    return step, close
+
+
 def raw(n: int):
     def make():
         session, close = open_raw(n)
-        return _raw_batch(session, n, close)
+        return _raw_one(session, close) if n == 1 else _raw_batch(session, n, close)
 
     return make
 

@@ -42,7 +42,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::request_response::RequestResponseCreateError;
 use iceoryx2::waitset::WaitSetRunResult;
 use iceoryx2_bb_posix::signal::SignalHandler;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -184,7 +184,7 @@ struct Jobs {
 impl Jobs {
     fn new() -> Self {
         let (tx, rx) = std::sync::mpsc::channel();
-        Self { tx, rx, pending: HashMap::new(), next: 0 }
+        Self { tx, rx, pending: HashMap::default(), next: 0 }
     }
 }
 
@@ -239,13 +239,13 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         done,
         rpc,
         sessions: Sessions::new(opts.max_envs),
-        listeners: HashMap::new(),
+        listeners: HashMap::default(),
         round: Vec::with_capacity(opts.max_clients),
         scratch: Vec::new(),
         last_sweep: Instant::now(),
         jobs: Jobs::new(),
         background_min_step: opts.background_min_step,
-        step_cost: HashMap::new(),
+        step_cost: HashMap::default(),
     };
     let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
     let mut last_liveness = Instant::now();
@@ -697,10 +697,14 @@ impl Host {
                     *r.user_header_mut() = ok_header(h, n as u32, d as u32);
                     layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
                 });
-                self.step_cost.insert(h.session, started.elapsed());
-                stepped?;
-                let resp = resp.expect("a step that succeeded loaned its response");
-                resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+                let took = started.elapsed();
+                let sent = stepped.and_then(|()| {
+                    let resp = resp.expect("a step that succeeded loaned its response");
+                    resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+                });
+                // bookkeeping after the answer is on its way
+                self.step_cost.insert(h.session, took);
+                sent.map(|_| ())
             }
             RequestKind::Metrics => {
                 let m: MetricsRequest = if payload.is_empty() {

@@ -21,7 +21,7 @@ use crate::task::{space_spec, EpisodeInfo, EpisodeMetrics, PoseEnv, ResetOptions
 pub use crate::wire::Status;
 use batch::Part;
 use rayon::prelude::*;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// A refused request: the status and a message naming the problem.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -148,7 +148,7 @@ fn chosen<'a>(envs: &'a mut [PoseEnv], idx: &[usize]) -> Vec<(usize, &'a mut Pos
 impl Sessions {
     /// An empty table with room for `max_envs` envs in all.
     pub fn new(max_envs: usize) -> Self {
-        Self { max_envs, used_envs: 0, next_id: 1, map: HashMap::new(), taken: HashMap::new() }
+        Self { max_envs, used_envs: 0, next_id: 1, map: HashMap::default(), taken: HashMap::default() }
     }
 
     /// Total env slots.
