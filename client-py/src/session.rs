@@ -319,8 +319,9 @@ impl Session {
         }
         // Two values copied with the GIL held (no borrow bookkeeping needed for that).
         let a = [action.get_owned([0]).expect("shape"), action.get_owned([1]).expect("shape")];
-        let obs = PyArray1::<f32>::zeros(py, self.obs_dim, false);
-        let app = PyArray1::<f32>::zeros(py, 2, false);
+        // SAFETY: uninitialised f32s, every one written by a step that succeeds (and the
+        // arrays dropped unseen when it fails)
+        let (obs, app) = unsafe { (PyArray1::<f32>::new(py, self.obs_dim, false), PyArray1::<f32>::new(py, 2, false)) };
         let (mut rew, mut term, mut trunc, mut succ) = ([0f32], [false], [false], [false]);
         // SAFETY: as in `step`, fresh arrays nobody else sees yet.
         let out = unsafe {
