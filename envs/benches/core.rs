@@ -14,7 +14,19 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// `WMR_BENCH=planning cargo bench -p wmr-envs` runs the planning comparison alone (to iterate
+/// on the planner); unset, every part runs.
 fn main() {
+    if std::env::var("WMR_BENCH").is_ok_and(|v| v == "planning") {
+        planning();
+        return;
+    }
+    steps();
+    planning();
+    suite();
+}
+
+fn steps() {
     let s = paper("fig4-theta0").unwrap();
     for (kind, mode) in [(ControllerKind::Pi, ReferenceMode::Paper), (ControllerKind::Stc, ReferenceMode::Centre)] {
         let mut per_step = Vec::new();
@@ -92,6 +104,9 @@ fn main() {
         median(resets),
         median(plans)
     );
+}
+
+fn planning() {
     // centre-mode planning: the planner against its exhaustive reference on the task's random
     // problems, pass for pass (a pass plans every problem with one of them; medians of 7 each)
     let problems = random_suite(200, 12, 5.0);
@@ -116,6 +131,9 @@ fn main() {
         "centre planning: {fast:.1} us per plan, exhaustive reference {slow:.1} us: {:.2}x cheaper (medians of 7 passes)",
         slow / fast
     );
+}
+
+fn suite() {
     let mut suite_ms = Vec::new();
     for _ in 0..5 {
         let t = Instant::now();

@@ -38,53 +38,103 @@ pub(super) struct Candidate {
     pub turn_cost: f64,
 }
 
-/// Every candidate from `start` to `goal`, in grid order (direction, initial tangent, gain of
-/// the start tangent, gain of the goal tangent), which also breaks ties between equal figures;
-/// and the scale of the tangents. None when the start position is the goal position.
-///
-/// Candidates: both directions; initial tangent either the current body axis (no turn) or,
-/// after a turn on the spot, the chord to the goal, the chord +-30 deg, or the mirror of the
-/// goal tangent about the chord (the most circle-like arc); end-tangent lengths on a grid.
-pub(super) fn candidates(start: &Pose, goal: &Pose, tau: f64, l: f64) -> Option<(Vec<Candidate>, f64)> {
-    let p0 = start.position();
-    let p1 = goal.position();
-    let chord = p1 - p0;
-    let dist = chord.norm();
-    if dist < 1e-6 {
-        return None;
-    }
-    let chord_angle = chord.y.atan2(chord.x);
-    // tangent lengths scale with the distance, but never below MIN_REACH: near the goal a
-    // wider loop keeps the curvature, and so the heading lag, small
-    let reach = dist.max(MIN_REACH);
-    let mut out = Vec::with_capacity(Direction::ALL.len() * HEADS * GROUP);
-    for dir in Direction::ALL {
-        let axis0 = start.theta + dir.beta();
-        let a1 = goal.theta + dir.beta();
-        let mirror = 2.0 * chord_angle - a1;
-        let heads: [f64; HEADS] = [axis0, chord_angle, chord_angle + FRAC_PI_6, chord_angle - FRAC_PI_6, mirror];
-        for (hi, &a0) in heads.iter().enumerate() {
-            let turn_angle = crate::angle::wrap(a0 - axis0);
-            let turn = if hi == 0 || turn_angle.abs() < 1e-9 {
-                None
-            } else {
-                let duration = (PI * turn_angle.abs() / (2.0 * TURN_RATE)).min(0.25 * tau);
-                Some(Turn { from: axis0, to: axis0 + turn_angle, duration })
-            };
-            let t0 = turn.map_or(0.0, |t| t.duration);
-            let law = CosineLaw { t0, horizon: tau - t0 };
-            let turn_cost = turn.map_or(0.0, |t| 2.0 * dist * t.duration / tau);
-            let e0 = Vector2::new(a0.cos(), a0.sin());
-            let e1 = Vector2::new(a1.cos(), a1.sin());
-            for ga in GAINS {
-                for gb in GAINS {
-                    let path = QuinticPath::new(p0, ga * reach * e0, p1, gb * reach * e1, l, law);
-                    out.push(Candidate { turn, path, dir, turn_cost });
-                }
+/// Groups of candidates: per (direction, initial tangent).
+pub(super) const GROUPS: usize = 2 * HEADS;
+
+/// One (direction, initial tangent) group of candidates: they share the turn, the time law and
+/// the end directions; their end tangents are `ga * reach * e0` and `gb * reach * e1`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Group {
+    pub turn: Option<Turn>,
+    pub law: CosineLaw,
+    pub dir: Direction,
+    pub turn_cost: f64,
+    pub e0: Vector2<f64>,
+    pub e1: Vector2<f64>,
+}
+
+/// What every candidate of one problem is built from: the groups, in grid order, and the ends.
+pub(super) struct Search {
+    pub p0: Vector2<f64>,
+    pub p1: Vector2<f64>,
+    /// The scale of the end tangents.
+    pub reach: f64,
+    pub l: f64,
+    pub groups: [Group; GROUPS],
+}
+
+impl Search {
+    /// The search from `start` to `goal`; None when the start position is the goal position.
+    ///
+    /// Candidates: both directions; initial tangent either the current body axis (no turn) or,
+    /// after a turn on the spot, the chord to the goal, the chord +-30 deg, or the mirror of the
+    /// goal tangent about the chord (the most circle-like arc); end-tangent lengths on a grid.
+    pub fn new(start: &Pose, goal: &Pose, tau: f64, l: f64) -> Option<Self> {
+        let p0 = start.position();
+        let p1 = goal.position();
+        let chord = p1 - p0;
+        let dist = chord.norm();
+        if dist < 1e-6 {
+            return None;
+        }
+        let chord_angle = chord.y.atan2(chord.x);
+        // tangent lengths scale with the distance, but never below MIN_REACH: near the goal a
+        // wider loop keeps the curvature, and so the heading lag, small
+        let reach = dist.max(MIN_REACH);
+        let mut groups = [None; GROUPS];
+        for (di, dir) in Direction::ALL.into_iter().enumerate() {
+            let axis0 = start.theta + dir.beta();
+            let a1 = goal.theta + dir.beta();
+            let mirror = 2.0 * chord_angle - a1;
+            let heads: [f64; HEADS] = [axis0, chord_angle, chord_angle + FRAC_PI_6, chord_angle - FRAC_PI_6, mirror];
+            for (hi, &a0) in heads.iter().enumerate() {
+                let turn_angle = crate::angle::wrap(a0 - axis0);
+                let turn = if hi == 0 || turn_angle.abs() < 1e-9 {
+                    None
+                } else {
+                    let duration = (PI * turn_angle.abs() / (2.0 * TURN_RATE)).min(0.25 * tau);
+                    Some(Turn { from: axis0, to: axis0 + turn_angle, duration })
+                };
+                let t0 = turn.map_or(0.0, |t| t.duration);
+                let law = CosineLaw { t0, horizon: tau - t0 };
+                let turn_cost = turn.map_or(0.0, |t| 2.0 * dist * t.duration / tau);
+                let e0 = Vector2::new(a0.cos(), a0.sin());
+                let e1 = Vector2::new(a1.cos(), a1.sin());
+                groups[di * HEADS + hi] = Some(Group { turn, law, dir, turn_cost, e0, e1 });
             }
         }
+        Some(Self { p0, p1, reach, l, groups: groups.map(|g| g.expect("every group is built")) })
     }
-    Some((out, reach))
+
+    /// The number of candidates.
+    pub fn len(&self) -> usize {
+        GROUPS * GROUP
+    }
+
+    /// The end tangents of candidate `i` (grid order: group, gain of the start tangent, gain of
+    /// the goal tangent).
+    pub fn tangents(&self, i: usize) -> (Vector2<f64>, Vector2<f64>) {
+        let g = &self.groups[i / GROUP];
+        let (ga, gb) = (GAINS[i % GROUP / GAINS.len()], GAINS[i % GAINS.len()]);
+        (ga * self.reach * g.e0, gb * self.reach * g.e1)
+    }
+
+    /// Candidate `i`.
+    pub fn candidate(&self, i: usize) -> Candidate {
+        let g = &self.groups[i / GROUP];
+        let (v0, v1) = self.tangents(i);
+        let path = QuinticPath::new(self.p0, v0, self.p1, v1, self.l, g.law);
+        Candidate { turn: g.turn, path, dir: g.dir, turn_cost: g.turn_cost }
+    }
+}
+
+/// Every candidate from `start` to `goal` (see [`Search::new`]), in grid order (direction,
+/// initial tangent, gain of the start tangent, gain of the goal tangent), which also breaks ties
+/// between equal figures; and the scale of the tangents. None when the start position is the
+/// goal position.
+pub(super) fn candidates(start: &Pose, goal: &Pose, tau: f64, l: f64) -> Option<(Vec<Candidate>, f64)> {
+    let s = Search::new(start, goal, tau, l)?;
+    Some(((0..s.len()).map(|i| s.candidate(i)).collect(), s.reach))
 }
 
 /// Figures of one candidate.
