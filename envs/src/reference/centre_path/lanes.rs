@@ -132,13 +132,13 @@ fn assess_avx2(
 pub(super) static PORTABLE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 #[cfg(test)]
-fn portable_only() -> bool {
+pub(super) fn portable_only() -> bool {
     PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 #[cfg(not(test))]
 #[inline(always)]
-fn portable_only() -> bool {
+pub(super) fn portable_only() -> bool {
     false
 }
 

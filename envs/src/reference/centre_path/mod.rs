@@ -15,6 +15,8 @@
 //! limits or cusp are dropped, and the cost prefers short paths with low curvature, weighted
 //! towards the goal (`search.rs` defines the search, `exhaustive.rs` its brute-force reference).
 
+mod approx;
+mod choose;
 pub mod exhaustive;
 mod lanes;
 mod search;
@@ -24,7 +26,7 @@ use super::time_law::CosineLaw;
 use crate::robot::{Direction, Pose};
 use lanes::Bound;
 use nalgebra::Vector2;
-use search::{best_few, candidates, rank, Figures, Grid, FINE_CANDIDATES, GROUP, HEADS};
+use search::{best_few, rank, Figures, Grid, Search, FINE_CANDIDATES, GROUP, HEADS};
 
 /// Limits the centre planner keeps the reference within (peak centre speed, peak turn rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -172,12 +174,23 @@ const HEAD_ORDER: [usize; HEADS] = [4, 2, 3, 0, 1];
 ///
 /// Feasible candidates (within `limits`, no cusp) are ranked by cost (length, bending weighted
 /// towards the goal, peak curvature near the goal, time spent turning); otherwise the least
-/// infeasible wins. The choice is [`exhaustive::plan`]'s; candidates that can no longer win are
-/// dropped early, and samples are computed [`simd::LANES`] at a time.
+/// infeasible wins. The choice is [`exhaustive::plan`]'s: a conservative f32 look at all
+/// candidates decides most of it (`choose.rs`), exact assessments the rest.
 pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) -> CentrePlan {
-    let Some((all, reach)) = candidates(start, goal, tau, l) else {
+    let Some(search) = Search::new(start, goal, tau, l) else {
         return CentrePlan::rotate_to(start, goal);
     };
+    let i = choose::choose(&search, limits).unwrap_or_else(|| pruned(&search, limits));
+    let c = search.candidate(i);
+    CentrePlan::Path { turn: c.turn, path: c.path, direction: c.dir }
+}
+
+/// The exhaustive reference's choice by exact assessments alone, with candidates that can no
+/// longer win dropped early: what the fast path falls back to where its f32 look cannot decide
+/// (fewer than eight surely feasible candidates).
+fn pruned(search: &Search, limits: &PlanLimits) -> usize {
+    let all: Vec<_> = (0..search.len()).map(|i| search.candidate(i)).collect();
+    let reach = search.reach;
     // coarse pass over every candidate, then a fine pass over the most promising ones
     let mut figures = vec![Figures::LOST; all.len()];
     let mut terms = lanes::Terms::default();
@@ -222,8 +235,7 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
             best = Some((i, f));
         }
     }
-    let c = &all[best.expect("the grid is not empty").0];
-    CentrePlan::Path { turn: c.turn, path: c.path, direction: c.dir }
+    best.expect("the grid is not empty").0
 }
 
 #[cfg(test)]

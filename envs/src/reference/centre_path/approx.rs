@@ -1,0 +1,470 @@
+//! A cheap, conservative look at candidates: their figures in f32, eight candidates at a time
+//! (one per lane), each with a rigorous bound on how far it can be from what
+//! [`search::assess`](super::search::assess) computes in f64.
+//!
+//! Why: most candidates are clearly infeasible or clearly not among the best; deciding that in
+//! f32, eight lanes per vector and with no exits to mispredict, costs a fraction of the exact
+//! f64 assessment. Only the candidates this look cannot decide are assessed exactly, so the plan
+//! stays the exhaustive reference's bit for bit.
+//!
+//! How: c'(u) = A(u) d + B(u) v0 + C(u) v1 and c''(u) = A2(u) d + B2(u) v0 + C2(u) v1 (the
+//! quintic's Hermite basis; d = p1 - p0, v0 and v1 the end tangents), with the basis values per
+//! sample precomputed; per lane only v0 and v1 (and the time law) differ.
+//!
+//! Error bounds (u = 2^-24, the unit roundoff of f32). Every f32 input is the f64 value rounded
+//! once. Per sample, each component of c' computed in f32 is within
+//! `delta1 = 8 u m1 + ETA M` of the reference's f64 Horner value, where
+//! `m1 = |A| |d|inf + 1.5 reach (|B| + |C|)` bounds the sum of the terms' magnitudes (gains are
+//! at most 1.5, the unit vectors' components at most 1) and `ETA M` covers the f64 side (its
+//! coefficients and Horner steps, all of magnitude below 800 M, M = |d|inf + 3 reach); likewise
+//! c'' with `delta2`. Then:
+//! - speed: |s - S| <= 1.42 delta1 + 4 u s (the norm is 1-Lipschitz; sqrt and squares round),
+//!   so S = s (1 +- r) with r = delta_s / s + 4 u, r_bar its largest value over the samples;
+//! - cross product: |c - C| <= dc = 2 ((m1 + delta1) delta2 + (m2 + delta2) delta1)
+//!   + 4.1 u (m1 + delta1) (m2 + delta2);
+//! - curvature: with r <= 0.01, 1/S^3 = (1/s^3)(1 +- 3.1 r), so
+//!   | |k| - |K| | <= 1.04 e1 + |k| (3.1 r + 6 u), e1 = dc / s^3;
+//! - bending term k^2 s: off by at most 2.3 e1 (2 |k| + e1) s + k^2 s (7.9 r + 25 u);
+//! - limits: where r <= RG for every sample (a "well-conditioned" candidate), the speed is
+//!   known to within a factor 1 +- (RG + 10 u) and the curvature within the bound above, so
+//!   a limit is surely broken, or surely kept, unless it is met within those margins.
+//!
+//! Sums of up to 16 f32 terms (all non-negative) are exact to 15 u of their value; longer sums
+//! go through f64. Anything non-finite leaves the candidate undecided.
+
+use super::search::{Grid, COARSE_SAMPLES, FINE_SAMPLES};
+use super::PlanLimits;
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+/// Candidates per vector.
+pub(super) const W: usize = 8;
+
+/// The unit roundoff of f32.
+const U: f64 = f32::EPSILON as f64 / 2.0;
+/// The f64 side's error per unit of M (far above its real size, ~1e-13).
+const ETA: f64 = 1.0 / (1u64 << 36) as f64;
+/// Largest relative error of the speed for which the limits are judged (else undecided).
+const RG: f64 = 1.0 / 2048.0;
+/// Slack of the final comparisons of the limit scores against 1 (covers their f32 rounding).
+const SLACK: f32 = 1.0 / 65536.0;
+/// Samples per f32 partial sum (then added into f64).
+const BLOCK: usize = 16;
+
+/// Eight f32 lanes, element-wise IEEE arithmetic.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct F8(pub [f32; W]);
+
+impl F8 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        F8([x; W])
+    }
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        F8(std::array::from_fn(|j| f(self.0[j], o.0[j])))
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> Self {
+        F8(std::array::from_fn(|j| f(self.0[j])))
+    }
+    /// The larger, as the vector max instruction (NaNs are caught through the sums instead).
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, |a, b| if a > b { a } else { b })
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        self.zip(o, |a, b| if a < b { a } else { b })
+    }
+}
+
+macro_rules! op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl std::ops::$tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: F8) -> F8 {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+op!(Add, add, +);
+op!(Sub, sub, -);
+op!(Mul, mul, *);
+op!(Div, div, /);
+
+/// Basis values of a grid's samples, goal end first (the order of the lanes code), in f64 and
+/// rounded to f32.
+struct Basis {
+    h: f64,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    a2: Vec<f64>,
+    b2: Vec<f64>,
+    c2: Vec<f64>,
+    /// b, c, b2, c2, sqrt(u (1 - u)), bending weight, in f32.
+    b32: Vec<f32>,
+    c32: Vec<f32>,
+    b2_32: Vec<f32>,
+    c2_32: Vec<f32>,
+    root: Vec<f32>,
+    weight: Vec<f32>,
+    /// The leading samples with u > 0.8 (where the peak curvature counts).
+    goal: usize,
+}
+
+impl Basis {
+    fn new(grid: &Grid) -> Self {
+        let order: Vec<usize> = (0..grid.u.len()).rev().collect();
+        let col = |f: &dyn Fn(f64) -> f64| order.iter().map(|&k| f(grid.u[k])).collect::<Vec<f64>>();
+        let a = col(&|u| 30.0 * u * u * (1.0 - u) * (1.0 - u));
+        let b = col(&|u| 1.0 - 18.0 * u * u + 32.0 * u * u * u - 15.0 * u * u * u * u);
+        let c = col(&|u| -12.0 * u * u + 28.0 * u * u * u - 15.0 * u * u * u * u);
+        let a2 = col(&|u| 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u));
+        let b2 = col(&|u| -36.0 * u + 96.0 * u * u - 60.0 * u * u * u);
+        let c2 = col(&|u| -24.0 * u + 84.0 * u * u - 60.0 * u * u * u);
+        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        let root = order.iter().map(|&k| grid.root[k] as f32).collect();
+        let weight = order.iter().map(|&k| grid.weight[k] as f32).collect();
+        let goal = order.iter().take_while(|&&k| grid.u[k] > 0.8).count();
+        Self {
+            h: grid.h,
+            b32: f32s(&b),
+            c32: f32s(&c),
+            b2_32: f32s(&b2),
+            c2_32: f32s(&c2),
+            a,
+            b,
+            c,
+            a2,
+            b2,
+            c2,
+            root,
+            weight,
+            goal,
+        }
+    }
+
+    fn coarse() -> &'static Basis {
+        static B: OnceLock<Basis> = OnceLock::new();
+        B.get_or_init(|| Basis::new(Grid::coarse()))
+    }
+
+    fn fine() -> &'static Basis {
+        static B: OnceLock<Basis> = OnceLock::new();
+        B.get_or_init(|| Basis::new(Grid::fine()))
+    }
+}
+
+/// One problem's per-sample constants on one grid: the d parts of c' and c'' in f32, and the
+/// error bounds of the module doc.
+pub(super) struct Table {
+    basis: &'static Basis,
+    px: [f32; FINE_SAMPLES],
+    py: [f32; FINE_SAMPLES],
+    qx: [f32; FINE_SAMPLES],
+    qy: [f32; FINE_SAMPLES],
+    /// dc per sample (error bound of the cross product).
+    dc: [f32; FINE_SAMPLES],
+    /// Prefix sums of delta_s over the samples in order (delta_s_sum[k] = sum over k' < k).
+    ds_sum: [f64; FINE_SAMPLES + 1],
+    ds_max: f64,
+    /// Bound of the f32 error of the closed-form sum of c' over the samples after the screened
+    /// ones (see [`Table::rest_sum`]), and the d part of it.
+    rest_err: f64,
+    rest_d: [f64; 2],
+    rest_b: f64,
+    rest_c: f64,
+    /// Constants of the limit tests.
+    test: Tests,
+}
+
+#[derive(Clone, Copy)]
+struct Tests {
+    /// (1 +- nu) / v_max with rounding, nu the speed's relative error bound.
+    v_hi: f32,
+    v_lo: f32,
+    /// v_max / w_max and 1 / curvature limit (2 l).
+    lambda: f32,
+    mu: f32,
+    /// 1 +- (3.1 RG + 10 u): the curvature's relative error bound.
+    k_hi: f32,
+    k_lo: f32,
+}
+
+/// Samples screened before the rest (goal end first) in the coarse pass.
+pub(super) const SCREENED: usize = 4;
+
+impl Table {
+    /// The table of `grid` (coarse or fine) for the problem with chord `d` and tangent scale
+    /// `reach`.
+    pub fn new(fine: bool, d: [f64; 2], reach: f64, l: f64, limits: &PlanLimits) -> Self {
+        let basis = if fine { Basis::fine() } else { Basis::coarse() };
+        let n = basis.a.len();
+        let dn = d[0].abs().max(d[1].abs());
+        let big_m = dn + 3.0 * reach;
+        let g = 1.5 * reach;
+        let mut t = Table {
+            basis,
+            px: [0.0; FINE_SAMPLES],
+            py: [0.0; FINE_SAMPLES],
+            qx: [0.0; FINE_SAMPLES],
+            qy: [0.0; FINE_SAMPLES],
+            dc: [0.0; FINE_SAMPLES],
+            ds_sum: [0.0; FINE_SAMPLES + 1],
+            ds_max: 0.0,
+            rest_err: 0.0,
+            rest_d: [0.0; 2],
+            rest_b: 0.0,
+            rest_c: 0.0,
+            test: Tests::new(l, limits),
+        };
+        for k in 0..n {
+            let (a, b, c, a2, b2, c2) = (basis.a[k], basis.b[k], basis.c[k], basis.a2[k], basis.b2[k], basis.c2[k]);
+            t.px[k] = (a * d[0]) as f32;
+            t.py[k] = (a * d[1]) as f32;
+            t.qx[k] = (a2 * d[0]) as f32;
+            t.qy[k] = (a2 * d[1]) as f32;
+            let m1 = a.abs() * dn + g * (b.abs() + c.abs());
+            let m2 = a2.abs() * dn + g * (b2.abs() + c2.abs());
+            let d1 = 8.0 * U * m1 + ETA * big_m;
+            let d2 = 8.0 * U * m2 + ETA * big_m;
+            let (m1, m2) = (m1 + d1, m2 + d2);
+            t.dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
+            let ds = 1.42 * d1;
+            t.ds_sum[k + 1] = t.ds_sum[k] + ds;
+            t.ds_max = t.ds_max.max(ds);
+        }
+        if !fine {
+            let rest = SCREENED..n;
+            let sa: f64 = rest.clone().map(|k| basis.a[k]).sum();
+            t.rest_b = rest.clone().map(|k| basis.b[k]).sum();
+            t.rest_c = rest.clone().map(|k| basis.c[k]).sum();
+            t.rest_d = [sa * d[0], sa * d[1]];
+            t.rest_err = 8.0 * U * (sa.abs() * dn + g * (t.rest_b.abs() + t.rest_c.abs()))
+                + (n - SCREENED) as f64 * ETA * big_m;
+        }
+        t
+    }
+
+    /// The samples of the grid.
+    pub fn len(&self) -> usize {
+        self.basis.a.len()
+    }
+}
+
+impl Tests {
+    fn new(l: f64, limits: &PlanLimits) -> Self {
+        let nu = RG + 10.0 * U;
+        let q = 3.1 * RG + 10.0 * U;
+        Tests {
+            v_hi: ((1.0 + nu) * (1.0 + 4.0 * U) / limits.v_max) as f32,
+            v_lo: ((1.0 - nu) * (1.0 - 4.0 * U) / limits.v_max) as f32,
+            lambda: (limits.v_max / limits.w_max) as f32,
+            mu: (2.0 * l) as f32,
+            k_hi: (1.0 + q) as f32,
+            k_lo: (1.0 - q) as f32,
+        }
+    }
+}
+
+/// The lanes' candidates: end tangents and the time law's rate pi / T.
+#[derive(Clone, Copy)]
+pub(super) struct Lanes {
+    pub v0x: F8,
+    pub v0y: F8,
+    pub v1x: F8,
+    pub v1y: F8,
+    pub rate: F8,
+}
+
+/// Running sums and extremes per lane.
+#[derive(Clone, Copy)]
+pub(super) struct Acc {
+    len: F8,
+    bend: F8,
+    /// Sum of e1 (2 |k| + e1) s w: the bending's error from the cross product.
+    eb: F8,
+    len64: [f64; W],
+    bend64: [f64; W],
+    eb64: [f64; W],
+    peak: F8,
+    /// Largest e1 over the goal samples.
+    e1g: F8,
+    smin: F8,
+    /// Largest limit score, bounded above and below (a limit is broken where it passes 1).
+    hi: F8,
+    lo: F8,
+    done: usize,
+}
+
+impl Default for Acc {
+    fn default() -> Self {
+        let z = F8::splat(0.0);
+        Acc {
+            len: z,
+            bend: z,
+            eb: z,
+            len64: [0.0; W],
+            bend64: [0.0; W],
+            eb64: [0.0; W],
+            peak: z,
+            e1g: z,
+            smin: F8::splat(f32::INFINITY),
+            hi: z,
+            lo: z,
+            done: 0,
+        }
+    }
+}
+
+/// Samples `from..to` of `t` (in its order) for the lanes `p`, into `acc`.
+pub(super) fn run(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && !super::lanes::portable_only() {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { run_avx2(t, p, from, to, acc) };
+    }
+    run_lanes(t, p, from, to, acc)
+}
+
+/// [`run`] in AVX2 (the same IEEE operations, so the same bits as the portable code).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
+    run_lanes(t, p, from, to, acc)
+}
+
+#[inline(always)]
+fn run_lanes(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
+    let s = F8::splat;
+    let bs = t.basis;
+    let te = t.test;
+    let mut k = from;
+    while k < to {
+        let end = to.min(k + BLOCK);
+        for k in k..end {
+            let (b, c, b2, c2) = (s(bs.b32[k]), s(bs.c32[k]), s(bs.b2_32[k]), s(bs.c2_32[k]));
+            let x = s(t.px[k]) + b * p.v0x + c * p.v1x;
+            let y = s(t.py[k]) + b * p.v0y + c * p.v1y;
+            let x2 = s(t.qx[k]) + b2 * p.v0x + c2 * p.v1x;
+            let y2 = s(t.qy[k]) + b2 * p.v0y + c2 * p.v1y;
+            let s2 = x * x + y * y;
+            let sp = s2.map(f32::sqrt);
+            let cr = (x * y2 - y * x2).map(f32::abs);
+            let inv3 = s(1.0) / (s2 * sp);
+            let ak = cr * inv3;
+            let sw = sp * s(bs.weight[k]);
+            let tb = ak * sw;
+            let e1 = s(t.dc[k]) * inv3;
+            acc.len = acc.len + sp;
+            acc.bend = acc.bend + tb * ak;
+            acc.eb = acc.eb + e1 * (tb + tb + e1 * sw);
+            acc.smin = acc.smin.min(sp);
+            // limit scores: speed / v_max, and curvature * max(speed / w_max, 2 l) (turn rate
+            // and curvature limit), both bounded above and below
+            let v = sp * (p.rate * s(bs.root[k]));
+            let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
+            let e = e1 * s(1.05);
+            let (k_hi, k_lo) = (ak * s(te.k_hi) + e, ak * s(te.k_lo) - e);
+            let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
+            let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
+            acc.hi = acc.hi.max(hi);
+            acc.lo = acc.lo.max(lo);
+            if k < bs.goal {
+                acc.peak = acc.peak.max(ak);
+                acc.e1g = acc.e1g.max(e1);
+            }
+        }
+        for j in 0..W {
+            acc.len64[j] += acc.len.0[j] as f64;
+            acc.bend64[j] += acc.bend.0[j] as f64;
+            acc.eb64[j] += acc.eb.0[j] as f64;
+        }
+        acc.len = s(0.0);
+        acc.bend = s(0.0);
+        acc.eb = s(0.0);
+        k = end;
+    }
+    acc.done = to;
+}
+
+/// What the f32 look says of a candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Class {
+    Feasible,
+    Infeasible,
+    Unknown,
+}
+
+/// A candidate's class and an interval holding its exact cost (turn included); for a partial
+/// look (samples `0..done` of the grid), `lo` bounds the full cost from below.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Approx {
+    pub class: Class,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// The figures of every lane after `acc.done` samples of `t` (all of them, or the screened
+/// ones: then `rest` is the lanes' closed-form sum of c' over the samples still to come);
+/// `turn_cost` per lane. Branch-free per lane, so that it runs as vector code.
+pub(super) fn approx(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
+    let complete = acc.done == t.len();
+    let h = t.basis.h;
+    // the cusp test of `assess`: min speed <= 2e-2 scale
+    let cusp_at = 2e-2 * scale;
+    let ds_done = t.ds_sum[acc.done];
+    std::array::from_fn(|j| {
+        let (len, bend, eb) = (acc.len64[j], acc.bend64[j], acc.eb64[j]);
+        let (peak, e1g, smin) = (acc.peak.0[j] as f64, acc.e1g.0[j] as f64, acc.smin.0[j] as f64);
+        let finite = len.is_finite() && bend.is_finite() && eb.is_finite() && peak.is_finite() && e1g.is_finite() && smin.is_finite();
+        let (s_lo, s_hi) = (smin * (1.0 - 4.0 * U) - t.ds_max, smin * (1.0 + 4.0 * U) + t.ds_max);
+        let surely_cusp = finite && s_hi <= cusp_at * (1.0 - 1e-12);
+        let maybe_cusp = s_lo <= cusp_at * (1.0 + 1e-12);
+        let r_bar = t.ds_max / smin + 4.0 * U;
+        let known = finite && smin > 0.0 && r_bar <= RG;
+        let (hi, lo) = (acc.hi.0[j], acc.lo.0[j]);
+        let class = if surely_cusp || (known && lo > 1.0 + SLACK) {
+            Class::Infeasible
+        } else if known && complete && hi < 1.0 - SLACK && !maybe_cusp {
+            Class::Feasible
+        } else {
+            Class::Unknown
+        };
+        let e_len = h * (ds_done + 25.0 * U * len);
+        let e_bend = h * (2.4 * eb + bend * (7.9 * r_bar + 45.0 * U));
+        let e_peak = 1.04 * e1g + (3.1 * r_bar + 8.0 * U) * peak;
+        let tc = turn_cost[j];
+        let cost = len * h + l * scale * (bend * h) + 2.0 * scale * l * peak + tc;
+        let err = e_len + l * scale * e_bend + 2.0 * scale * l * e_peak + 1e-12 * (cost.abs() + tc.abs() + 1.0);
+        let chord = rest.map_or(0.0, |[x, y]| {
+            let (x, y) = (x.0[j] as f64, y.0[j] as f64);
+            let norm = (x * x + y * y).sqrt() * (1.0 - 4.0 * U);
+            (norm - 1.42 * t.rest_err).max(0.0) * h * (1.0 - 1e-12)
+        });
+        let (lo, hi) = if known { (cost - err + chord, if complete { cost + err } else { f64::INFINITY }) } else { (f64::NEG_INFINITY, f64::INFINITY) };
+        Approx { class, lo, hi }
+    })
+}
+
+impl Table {
+    /// The closed-form sum of c' over the samples after the screened ones, per lane, in f32:
+    /// within `rest_err` of the reference's per component (the basis is linear).
+    pub fn rest_sum(&self, p: &Lanes) -> [F8; 2] {
+        let s = |x: f64| F8::splat(x as f32);
+        let (b, c) = (s(self.rest_b), s(self.rest_c));
+        [s(self.rest_d[0]) + b * p.v0x + c * p.v1x, s(self.rest_d[1]) + b * p.v0y + c * p.v1y]
+    }
+}
+
+/// The time law's rate pi / T of a horizon T, in f32.
+pub(super) fn rate(horizon: f64) -> f32 {
+    (PI / horizon) as f32
+}
+
+#[allow(dead_code)]
+const _: () = assert!(COARSE_SAMPLES <= BLOCK, "coarse sums stay in f32 blocks");
