@@ -95,8 +95,26 @@ op!(Sub, sub, -);
 op!(Mul, mul, *);
 op!(Div, div, /);
 
-/// Basis values of a grid's samples, goal end first (the order of the lanes code), in f64 and
-/// rounded to f32.
+/// One sample's constants for the f32 look: the d parts of c' and c'' (per problem), the
+/// basis values of v0 and v1, du/dt's shape sqrt(u (1 - u)), the bending weight, and dc.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sample {
+    px: f32,
+    py: f32,
+    qx: f32,
+    qy: f32,
+    b: f32,
+    c: f32,
+    b2: f32,
+    c2: f32,
+    root: f32,
+    weight: f32,
+    /// The error bound of the cross product (module doc).
+    dc: f32,
+}
+
+/// Basis values of a grid's samples, goal end first (the order of the lanes code), in f64, and
+/// the per-problem-independent part of the f32 samples.
 struct Basis {
     h: f64,
     a: Vec<f64>,
@@ -105,13 +123,12 @@ struct Basis {
     a2: Vec<f64>,
     b2: Vec<f64>,
     c2: Vec<f64>,
-    /// b, c, b2, c2, sqrt(u (1 - u)), bending weight, in f32.
-    b32: Vec<f32>,
-    c32: Vec<f32>,
-    b2_32: Vec<f32>,
-    c2_32: Vec<f32>,
-    root: Vec<f32>,
-    weight: Vec<f32>,
+    template: Vec<Sample>,
+    /// |A|, |B| + |C|, |A2|, |B2| + |C2|: the magnitudes in the error bounds.
+    abs_a: Vec<f64>,
+    abs_bc: Vec<f64>,
+    abs_a2: Vec<f64>,
+    abs_bc2: Vec<f64>,
     /// The leading samples with u > 0.8 (where the peak curvature counts).
     goal: usize,
 }
@@ -126,26 +143,23 @@ impl Basis {
         let a2 = col(&|u| 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u));
         let b2 = col(&|u| -36.0 * u + 96.0 * u * u - 60.0 * u * u * u);
         let c2 = col(&|u| -24.0 * u + 84.0 * u * u - 60.0 * u * u * u);
-        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
-        let root = order.iter().map(|&k| grid.root[k] as f32).collect();
-        let weight = order.iter().map(|&k| grid.weight[k] as f32).collect();
+        let template = (0..order.len())
+            .map(|n| Sample {
+                b: b[n] as f32,
+                c: c[n] as f32,
+                b2: b2[n] as f32,
+                c2: c2[n] as f32,
+                root: grid.root[order[n]] as f32,
+                weight: grid.weight[order[n]] as f32,
+                ..Sample::default()
+            })
+            .collect();
         let goal = order.iter().take_while(|&&k| grid.u[k] > 0.8).count();
-        Self {
-            h: grid.h,
-            b32: f32s(&b),
-            c32: f32s(&c),
-            b2_32: f32s(&b2),
-            c2_32: f32s(&c2),
-            a,
-            b,
-            c,
-            a2,
-            b2,
-            c2,
-            root,
-            weight,
-            goal,
-        }
+        let abs_a = a.iter().map(|x| x.abs()).collect();
+        let abs_bc = b.iter().zip(&c).map(|(x, y)| x.abs() + y.abs()).collect();
+        let abs_a2 = a2.iter().map(|x| x.abs()).collect();
+        let abs_bc2 = b2.iter().zip(&c2).map(|(x, y)| x.abs() + y.abs()).collect();
+        Self { h: grid.h, a, b, c, a2, b2, c2, template, abs_a, abs_bc, abs_a2, abs_bc2, goal }
     }
 
     fn coarse() -> &'static Basis {
@@ -159,17 +173,13 @@ impl Basis {
     }
 }
 
-/// One problem's per-sample constants on one grid: the d parts of c' and c'' in f32, and the
-/// error bounds of the module doc.
+/// One problem's per-sample constants on one grid (in the grid's order, goal end first) and
+/// the error bounds of the module doc.
 pub(super) struct Table {
     basis: &'static Basis,
-    px: [f32; FINE_SAMPLES],
-    py: [f32; FINE_SAMPLES],
-    qx: [f32; FINE_SAMPLES],
-    qy: [f32; FINE_SAMPLES],
-    /// dc per sample (error bound of the cross product).
-    dc: [f32; FINE_SAMPLES],
-    /// Prefix sums of delta_s over the samples in order (delta_s_sum[k] = sum over k' < k).
+    n: usize,
+    samples: [Sample; FINE_SAMPLES],
+    /// Prefix sums of delta_s over the samples in order (ds_sum[k] = sum over k' < k).
     ds_sum: [f64; FINE_SAMPLES + 1],
     ds_max: f64,
     /// Bound of the f32 error of the closed-form sum of c' over the samples after the screened
@@ -201,6 +211,7 @@ pub(super) const SCREENED: usize = 4;
 impl Table {
     /// The table of `grid` (coarse or fine) for the problem with chord `d` and tangent scale
     /// `reach`.
+    #[inline(always)]
     pub fn new(fine: bool, d: [f64; 2], reach: f64, l: f64, limits: &PlanLimits) -> Self {
         let basis = if fine { Basis::fine() } else { Basis::coarse() };
         let n = basis.a.len();
@@ -209,11 +220,8 @@ impl Table {
         let g = 1.5 * reach;
         let mut t = Table {
             basis,
-            px: [0.0; FINE_SAMPLES],
-            py: [0.0; FINE_SAMPLES],
-            qx: [0.0; FINE_SAMPLES],
-            qy: [0.0; FINE_SAMPLES],
-            dc: [0.0; FINE_SAMPLES],
+            n,
+            samples: [Sample::default(); FINE_SAMPLES],
             ds_sum: [0.0; FINE_SAMPLES + 1],
             ds_max: 0.0,
             rest_err: 0.0,
@@ -222,21 +230,32 @@ impl Table {
             rest_c: 0.0,
             test: Tests::new(l, limits),
         };
+        // in simple loops over arrays, so that they run as vector code
+        let (mut dc, mut ds) = ([0.0f32; FINE_SAMPLES], [0.0f64; FINE_SAMPLES]);
+        let (abs_a, abs_bc, abs_a2, abs_bc2) = (&basis.abs_a[..n], &basis.abs_bc[..n], &basis.abs_a2[..n], &basis.abs_bc2[..n]);
         for k in 0..n {
-            let (a, b, c, a2, b2, c2) = (basis.a[k], basis.b[k], basis.c[k], basis.a2[k], basis.b2[k], basis.c2[k]);
-            t.px[k] = (a * d[0]) as f32;
-            t.py[k] = (a * d[1]) as f32;
-            t.qx[k] = (a2 * d[0]) as f32;
-            t.qy[k] = (a2 * d[1]) as f32;
-            let m1 = a.abs() * dn + g * (b.abs() + c.abs());
-            let m2 = a2.abs() * dn + g * (b2.abs() + c2.abs());
+            let m1 = abs_a[k] * dn + g * abs_bc[k];
+            let m2 = abs_a2[k] * dn + g * abs_bc2[k];
             let d1 = 8.0 * U * m1 + ETA * big_m;
             let d2 = 8.0 * U * m2 + ETA * big_m;
             let (m1, m2) = (m1 + d1, m2 + d2);
-            t.dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
-            let ds = 1.42 * d1;
-            t.ds_sum[k + 1] = t.ds_sum[k] + ds;
-            t.ds_max = t.ds_max.max(ds);
+            dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
+            ds[k] = 1.42 * d1;
+        }
+        let (a, a2) = (&basis.a[..n], &basis.a2[..n]);
+        for k in 0..n {
+            t.samples[k] = Sample {
+                px: (a[k] * d[0]) as f32,
+                py: (a[k] * d[1]) as f32,
+                qx: (a2[k] * d[0]) as f32,
+                qy: (a2[k] * d[1]) as f32,
+                dc: dc[k],
+                ..basis.template[k]
+            };
+        }
+        for k in 0..n {
+            t.ds_sum[k + 1] = t.ds_sum[k] + ds[k];
+            t.ds_max = t.ds_max.max(ds[k]);
         }
         if !fine {
             let rest = SCREENED..n;
@@ -252,7 +271,7 @@ impl Table {
 
     /// The samples of the grid.
     pub fn len(&self) -> usize {
-        self.basis.a.len()
+        self.n
     }
 }
 
@@ -273,7 +292,7 @@ impl Tests {
 
 /// The lanes' candidates: end tangents and the time law's rate pi / T.
 #[derive(Clone, Copy)]
-pub(super) struct Lanes {
+pub struct Lanes {
     pub v0x: F8,
     pub v0y: F8,
     pub v1x: F8,
@@ -283,11 +302,9 @@ pub(super) struct Lanes {
 
 /// Running sums and extremes per lane.
 #[derive(Clone, Copy)]
-pub(super) struct Acc {
-    len: F8,
-    bend: F8,
-    /// Sum of e1 (2 |k| + e1) s w: the bending's error from the cross product.
-    eb: F8,
+pub struct Acc {
+    /// Sums of the speed, of the bending terms, and of e1 (2 |k| + e1) s w (the bending's
+    /// error from the cross product), per lane.
     len64: [f64; W],
     bend64: [f64; W],
     eb64: [f64; W],
@@ -305,9 +322,6 @@ impl Default for Acc {
     fn default() -> Self {
         let z = F8::splat(0.0);
         Acc {
-            len: z,
-            bend: z,
-            eb: z,
             len64: [0.0; W],
             bend64: [0.0; W],
             eb64: [0.0; W],
@@ -324,72 +338,177 @@ impl Default for Acc {
 /// Samples `from..to` of `t` (in its order) for the lanes `p`, into `acc`.
 pub(super) fn run(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && !super::lanes::portable_only() {
-        // SAFETY: the CPU has AVX2, checked just above.
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only()
+    {
+        // SAFETY: the CPU has AVX2 and FMA, checked just above.
         return unsafe { run_avx2(t, p, from, to, acc) };
     }
-    run_lanes(t, p, from, to, acc)
+    run_lanes::<false>(t, p, from, to, acc)
 }
 
-/// [`run`] in AVX2 (the same IEEE operations, so the same bits as the portable code).
+/// [`run`] in AVX2, with fused multiply-adds (one rounding instead of two: within the same
+/// error bounds, so both decide alike).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn run_avx2(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
-    run_lanes(t, p, from, to, acc)
+    run_lanes::<true>(t, p, from, to, acc)
+}
+
+/// `a * b + c`, fused where `FMA`.
+#[inline(always)]
+fn madd<const FMA: bool>(a: F8, b: F8, c: F8) -> F8 {
+    if FMA {
+        F8(std::array::from_fn(|j| a.0[j].mul_add(b.0[j], c.0[j])))
+    } else {
+        a * b + c
+    }
 }
 
 #[inline(always)]
-fn run_lanes(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
-    let s = F8::splat;
-    let bs = t.basis;
+fn run_lanes<const FMA: bool>(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
+    let goal = t.basis.goal;
+    let p = *p;
     let te = t.test;
     let mut k = from;
     while k < to {
         let end = to.min(k + BLOCK);
-        for k in k..end {
-            let (b, c, b2, c2) = (s(bs.b32[k]), s(bs.c32[k]), s(bs.b2_32[k]), s(bs.c2_32[k]));
-            let x = s(t.px[k]) + b * p.v0x + c * p.v1x;
-            let y = s(t.py[k]) + b * p.v0y + c * p.v1y;
-            let x2 = s(t.qx[k]) + b2 * p.v0x + c2 * p.v1x;
-            let y2 = s(t.qy[k]) + b2 * p.v0y + c2 * p.v1y;
-            let s2 = x * x + y * y;
-            let sp = s2.map(f32::sqrt);
-            let cr = (x * y2 - y * x2).map(f32::abs);
-            let inv3 = s(1.0) / (s2 * sp);
-            let ak = cr * inv3;
-            let sw = sp * s(bs.weight[k]);
-            let tb = ak * sw;
-            let e1 = s(t.dc[k]) * inv3;
-            acc.len = acc.len + sp;
-            acc.bend = acc.bend + tb * ak;
-            acc.eb = acc.eb + e1 * (tb + tb + e1 * sw);
-            acc.smin = acc.smin.min(sp);
-            // limit scores: speed / v_max, and curvature * max(speed / w_max, 2 l) (turn rate
-            // and curvature limit), both bounded above and below
-            let v = sp * (p.rate * s(bs.root[k]));
-            let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
-            let e = e1 * s(1.05);
-            let (k_hi, k_lo) = (ak * s(te.k_hi) + e, ak * s(te.k_lo) - e);
-            let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
-            let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
-            acc.hi = acc.hi.max(hi);
-            acc.lo = acc.lo.max(lo);
-            if k < bs.goal {
-                acc.peak = acc.peak.max(ak);
-                acc.e1g = acc.e1g.max(e1);
-            }
+        // the goal samples (u > 0.8, a prefix) also track the peak curvature
+        let split = end.min(goal).max(k);
+        let mut a = Sums::new(acc);
+        let (mut peak, mut e1g) = (acc.peak, acc.e1g);
+        for sample in &t.samples[k..split] {
+            let (ak, e1) = step::<FMA>(sample, &te, &p, &mut a);
+            peak = peak.max(ak);
+            e1g = e1g.max(e1);
         }
-        for j in 0..W {
-            acc.len64[j] += acc.len.0[j] as f64;
-            acc.bend64[j] += acc.bend.0[j] as f64;
-            acc.eb64[j] += acc.eb.0[j] as f64;
+        for sample in &t.samples[split..end] {
+            step::<FMA>(sample, &te, &p, &mut a);
         }
-        acc.len = s(0.0);
-        acc.bend = s(0.0);
-        acc.eb = s(0.0);
+        (acc.peak, acc.e1g) = (peak, e1g);
+        a.store(acc);
         k = end;
     }
     acc.done = to;
+}
+
+/// The running values of one block of samples, held in registers.
+#[derive(Clone, Copy)]
+struct Sums {
+    len: F8,
+    bend: F8,
+    eb: F8,
+    smin: F8,
+    hi: F8,
+    lo: F8,
+}
+
+impl Sums {
+    #[inline(always)]
+    fn new(acc: &Acc) -> Self {
+        let z = F8::splat(0.0);
+        Sums { len: z, bend: z, eb: z, smin: acc.smin, hi: acc.hi, lo: acc.lo }
+    }
+
+    /// Into `acc`: the block's sums added in f64.
+    #[inline(always)]
+    fn store(self, acc: &mut Acc) {
+        for j in 0..W {
+            acc.len64[j] += self.len.0[j] as f64;
+            acc.bend64[j] += self.bend.0[j] as f64;
+            acc.eb64[j] += self.eb.0[j] as f64;
+        }
+        (acc.smin, acc.hi, acc.lo) = (self.smin, self.hi, self.lo);
+    }
+}
+
+/// One sample for every lane: the sums, the minimum speed and the limit scores into `acc`;
+/// returns |curvature| and its error part e1.
+#[inline(always)]
+fn step<const FMA: bool>(k: &Sample, te: &Tests, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
+    let s = F8::splat;
+    let (b, c, b2, c2) = (s(k.b), s(k.c), s(k.b2), s(k.c2));
+    let x = madd::<FMA>(c, p.v1x, madd::<FMA>(b, p.v0x, s(k.px)));
+    let y = madd::<FMA>(c, p.v1y, madd::<FMA>(b, p.v0y, s(k.py)));
+    let x2 = madd::<FMA>(c2, p.v1x, madd::<FMA>(b2, p.v0x, s(k.qx)));
+    let y2 = madd::<FMA>(c2, p.v1y, madd::<FMA>(b2, p.v0y, s(k.qy)));
+    let s2 = madd::<FMA>(y, y, x * x);
+    let sp = s2.map(f32::sqrt);
+    let cr = madd::<FMA>(x, y2, (y * x2).map(|v| -v)).map(f32::abs);
+    let inv3 = s(1.0) / (s2 * sp);
+    let ak = cr * inv3;
+    let sw = sp * s(k.weight);
+    let tb = ak * sw;
+    let e1 = s(k.dc) * inv3;
+    acc.len = acc.len + sp;
+    acc.bend = madd::<FMA>(tb, ak, acc.bend);
+    acc.eb = madd::<FMA>(e1, madd::<FMA>(e1, sw, tb + tb), acc.eb);
+    acc.smin = acc.smin.min(sp);
+    // limit scores: speed / v_max, and curvature * max(speed / w_max, 2 l) (turn rate and
+    // curvature limit), both bounded above and below
+    let v = sp * (p.rate * s(k.root));
+    let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
+    let e = e1 * s(1.05);
+    let (k_hi, k_lo) = (madd::<FMA>(ak, s(te.k_hi), e), madd::<FMA>(ak, s(te.k_lo), e.map(|v| -v)));
+    let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
+    let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
+    acc.hi = acc.hi.max(hi);
+    acc.lo = acc.lo.max(lo);
+    (ak, e1)
+}
+
+/// The screening look at lanes `p` (turn costs `tc`): samples `0..SCREENED` of the coarse
+/// table `t`; per lane a lower bound on the cost (the terms so far less their error bounds,
+/// plus the chord of the samples to come, all in f32 and lowered by 2^-18 of their sum to
+/// cover its rounding; minus infinity where the look is not well-conditioned), and whether a
+/// limit is surely broken.
+pub(super) fn screen(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only()
+    {
+        // SAFETY: the CPU has AVX2 and FMA, checked just above.
+        return unsafe { screen_avx2(t, p, scale, l, tc) };
+    }
+    screen_lanes::<false>(t, p, scale, l, tc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn screen_avx2(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
+    screen_lanes::<true>(t, p, scale, l, tc)
+}
+
+#[inline(always)]
+fn screen_lanes<const FMA: bool>(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
+    const DOWN: f32 = 1.0 - 1.0 / (1 << 18) as f32;
+    const UP: f32 = 1.0 + 1.0 / (1 << 18) as f32;
+    let mut acc = Acc::default();
+    run_lanes::<FMA>(t, p, 0, SCREENED, &mut acc);
+    let [cx, cy] = t.rest_sum(p);
+    let s = F8::splat;
+    let f = |a: &[f64; W]| F8([a[0] as f32, a[1] as f32, a[2] as f32, a[3] as f32, a[4] as f32, a[5] as f32, a[6] as f32, a[7] as f32]);
+    let (len, bend, eb) = (f(&acc.len64), f(&acc.bend64), f(&acc.eb64));
+    let (peak, e1g, smin) = (acc.peak, acc.e1g, acc.smin);
+    let h = s(t.basis.h as f32);
+    let (ls, ds_max) = (s((l * scale) as f32), s(t.ds_max as f32 * UP));
+    let r_bar = ds_max / smin + s((5.0 * U) as f32);
+    let chord = ((madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt) * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
+    let main = len * h + ls * (bend * h) + s(2.0) * ls * peak + tc + chord;
+    let e_len = h * (s(t.ds_sum[SCREENED] as f32 * UP) + s((25.0 * U) as f32) * len);
+    let e_bend = h * (s(2.4) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
+    let e_peak = s(1.04) * e1g + (s(3.1) * r_bar + s((8.0 * U) as f32)) * peak;
+    let err = (e_len + ls * e_bend + s(2.0) * ls * e_peak) * s(UP);
+    let lb = main - err - main * s(1.0 - DOWN);
+    let sums = len + bend + eb + peak + e1g + smin + main + err;
+    let cusp_at = (2e-2 * scale) as f32 * DOWN;
+    let (mut out, mut broken) = ([f32::NEG_INFINITY; W], [false; W]);
+    for j in 0..W {
+        let finite = sums.0[j].is_finite();
+        let known = finite & (smin.0[j] > 0.0) & (r_bar.0[j] <= (RG as f32) * DOWN);
+        let surely_cusp = finite & ((smin.0[j] * UP + ds_max.0[j]) * UP <= cusp_at);
+        broken[j] = surely_cusp | (known & (acc.lo.0[j] > 1.0 + SLACK));
+        out[j] = if known { lb.0[j] } else { f32::NEG_INFINITY };
+    }
+    (out, broken)
 }
 
 /// What the f32 look says of a candidate.
@@ -411,49 +530,69 @@ pub(super) struct Approx {
 
 /// The figures of every lane after `acc.done` samples of `t` (all of them, or the screened
 /// ones: then `rest` is the lanes' closed-form sum of c' over the samples still to come);
-/// `turn_cost` per lane. Branch-free per lane, so that it runs as vector code.
+/// `turn_cost` per lane.
 pub(super) fn approx(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && !super::lanes::portable_only() {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { approx_avx2(t, acc, scale, l, turn_cost, rest) };
+    }
+    approx_lanes(t, acc, scale, l, turn_cost, rest)
+}
+
+/// [`approx`] in AVX2 (the same f64 operations).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn approx_avx2(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
+    approx_lanes(t, acc, scale, l, turn_cost, rest)
+}
+
+/// [`approx`], lane by lane without branches (so that it runs as vector code).
+#[inline(always)]
+fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
     let complete = acc.done == t.len();
     let h = t.basis.h;
     // the cusp test of `assess`: min speed <= 2e-2 scale
     let cusp_at = 2e-2 * scale;
     let ds_done = t.ds_sum[acc.done];
-    std::array::from_fn(|j| {
+    // the lower bound on the length of the samples still to come: the norm of their sum
+    let mut chord = [0.0f64; W];
+    if let Some([x, y]) = rest {
+        for j in 0..W {
+            let (x, y) = (x.0[j] as f64, y.0[j] as f64);
+            let norm = (x * x + y * y).sqrt() * (1.0 - 4.0 * U);
+            chord[j] = (norm - 1.42 * t.rest_err).max(0.0) * h * (1.0 - 1e-12);
+        }
+    }
+    let (mut lo, mut hi, mut class) = ([0.0f64; W], [0.0f64; W], [0u8; W]);
+    for j in 0..W {
         let (len, bend, eb) = (acc.len64[j], acc.bend64[j], acc.eb64[j]);
         let (peak, e1g, smin) = (acc.peak.0[j] as f64, acc.e1g.0[j] as f64, acc.smin.0[j] as f64);
-        let finite = len.is_finite() && bend.is_finite() && eb.is_finite() && peak.is_finite() && e1g.is_finite() && smin.is_finite();
+        let finite = (len + bend + eb + peak + e1g + smin).is_finite();
         let (s_lo, s_hi) = (smin * (1.0 - 4.0 * U) - t.ds_max, smin * (1.0 + 4.0 * U) + t.ds_max);
-        let surely_cusp = finite && s_hi <= cusp_at * (1.0 - 1e-12);
+        let surely_cusp = finite & (s_hi <= cusp_at * (1.0 - 1e-12));
         let maybe_cusp = s_lo <= cusp_at * (1.0 + 1e-12);
         let r_bar = t.ds_max / smin + 4.0 * U;
-        let known = finite && smin > 0.0 && r_bar <= RG;
-        let (hi, lo) = (acc.hi.0[j], acc.lo.0[j]);
-        let class = if surely_cusp || (known && lo > 1.0 + SLACK) {
-            Class::Infeasible
-        } else if known && complete && hi < 1.0 - SLACK && !maybe_cusp {
-            Class::Feasible
-        } else {
-            Class::Unknown
-        };
+        let known = finite & (smin > 0.0) & (r_bar <= RG);
+        let broken = known & (acc.lo.0[j] > 1.0 + SLACK);
+        let kept = known & complete & (acc.hi.0[j] < 1.0 - SLACK) & !maybe_cusp;
+        class[j] = if surely_cusp | broken { 1 } else if kept { 0 } else { 2 };
         let e_len = h * (ds_done + 25.0 * U * len);
         let e_bend = h * (2.4 * eb + bend * (7.9 * r_bar + 45.0 * U));
         let e_peak = 1.04 * e1g + (3.1 * r_bar + 8.0 * U) * peak;
         let tc = turn_cost[j];
         let cost = len * h + l * scale * (bend * h) + 2.0 * scale * l * peak + tc;
         let err = e_len + l * scale * e_bend + 2.0 * scale * l * e_peak + 1e-12 * (cost.abs() + tc.abs() + 1.0);
-        let chord = rest.map_or(0.0, |[x, y]| {
-            let (x, y) = (x.0[j] as f64, y.0[j] as f64);
-            let norm = (x * x + y * y).sqrt() * (1.0 - 4.0 * U);
-            (norm - 1.42 * t.rest_err).max(0.0) * h * (1.0 - 1e-12)
-        });
-        let (lo, hi) = if known { (cost - err + chord, if complete { cost + err } else { f64::INFINITY }) } else { (f64::NEG_INFINITY, f64::INFINITY) };
-        Approx { class, lo, hi }
-    })
+        lo[j] = if known { cost - err + chord[j] } else { f64::NEG_INFINITY };
+        hi[j] = if known & complete { cost + err } else { f64::INFINITY };
+    }
+    std::array::from_fn(|j| Approx { class: [Class::Feasible, Class::Infeasible, Class::Unknown][class[j] as usize], lo: lo[j], hi: hi[j] })
 }
 
 impl Table {
     /// The closed-form sum of c' over the samples after the screened ones, per lane, in f32:
     /// within `rest_err` of the reference's per component (the basis is linear).
+    #[inline(always)]
     pub fn rest_sum(&self, p: &Lanes) -> [F8; 2] {
         let s = |x: f64| F8::splat(x as f32);
         let (b, c) = (s(self.rest_b), s(self.rest_c));

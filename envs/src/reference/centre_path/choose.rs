@@ -13,9 +13,9 @@
 //! whatever the order, and wins. Anything else (fewer than eight surely feasible, a fine pass
 //! the look cannot decide) goes to exact assessments: None, or the exact fine pass.
 
-use super::approx::{approx, rate, run, Acc, Approx, Class, Lanes, Table, F8, SCREENED, W};
+use super::approx::{approx, rate, run, screen, Acc, Approx, Class, Lanes, Table, F8, W};
 use super::lanes::{self, Bound};
-use super::search::{rank, Figures, Grid, Search, FINE_CANDIDATES};
+use super::search::{rank, Figures, Grid, Search, FINE_CANDIDATES, GAINS, GROUP, GROUPS};
 use super::{margin, PlanLimits, TopCosts};
 use std::cmp::Ordering;
 
@@ -23,7 +23,16 @@ use std::cmp::Ordering;
 #[cfg(test)]
 pub(super) mod stats {
     use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    pub static COUNTS: [AtomicUsize; 8] = [const { AtomicUsize::new(0) }; 8];
+    pub static COUNTS: [AtomicUsize; 16] = [const { AtomicUsize::new(0) }; 16];
+    thread_local! { pub static T0: std::cell::Cell<Option<std::time::Instant>> = const { std::cell::Cell::new(None) }; }
+    /// Adds the ns since the last lap to counter `i`.
+    pub fn lap(i: usize) {
+        let now = std::time::Instant::now();
+        if let Some(t) = T0.get() {
+            add(i, (now - t).as_nanos() as usize);
+        }
+        T0.set(Some(now));
+    }
     pub fn add(i: usize, n: usize) {
         COUNTS[i].fetch_add(n, Relaxed);
     }
@@ -32,44 +41,94 @@ pub(super) mod stats {
 mod stats {
     #[inline(always)]
     pub fn add(_: usize, _: usize) {}
+    #[inline(always)]
+    pub fn lap(_: usize) {}
 }
 
-/// The lanes of candidates `ids` (repeated to fill a vector).
-fn lanes_of(s: &Search, ids: &[usize]) -> Lanes {
-    let mut p = Lanes { v0x: F8([0.0; W]), v0y: F8([0.0; W]), v1x: F8([0.0; W]), v1y: F8([0.0; W]), rate: F8([0.0; W]) };
-    for j in 0..W {
-        let i = ids[j.min(ids.len() - 1)];
-        let (v0, v1) = s.tangents(i);
-        p.v0x.0[j] = v0.x as f32;
-        p.v0y.0[j] = v0.y as f32;
-        p.v1x.0[j] = v1.x as f32;
-        p.v1y.0[j] = v1.y as f32;
-        p.rate.0[j] = rate(s.groups[i / super::search::GROUP].law.horizon);
+/// Every candidate's lane parameters (the f64 tangents rounded once), its turn cost, and
+/// what the looks found so far.
+struct Book {
+    v0x: [f32; N],
+    v0y: [f32; N],
+    v1x: [f32; N],
+    v1y: [f32; N],
+    rate: [f32; GROUPS],
+    turn_cost: [f64; GROUPS],
+    /// Lower bound of the screening look (infinite where a limit is surely broken).
+    lb: [f32; N],
+    /// Whether a candidate had its full coarse look, and the looks in the order taken.
+    looked: [bool; N],
+    looks: Vec<(usize, Approx)>,
+}
+
+/// Candidates per problem.
+const N: usize = GROUPS * GROUP;
+
+impl Book {
+    #[inline(always)]
+    fn new(s: &Search) -> Self {
+        let mut book = Book {
+            v0x: [0.0; N],
+            v0y: [0.0; N],
+            v1x: [0.0; N],
+            v1y: [0.0; N],
+            rate: [0.0; GROUPS],
+            turn_cost: [0.0; GROUPS],
+            lb: [f32::INFINITY; N],
+            looked: [false; N],
+            looks: Vec::with_capacity(N),
+        };
+        // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group
+        let scaled = GAINS.map(|g| g * s.reach);
+        for (g, group) in s.groups.iter().enumerate() {
+            let v0 = scaled.map(|k| [(k * group.e0.x) as f32, (k * group.e0.y) as f32]);
+            let v1 = scaled.map(|k| [(k * group.e1.x) as f32, (k * group.e1.y) as f32]);
+            for (a, v0) in v0.iter().enumerate() {
+                for (c, v1) in v1.iter().enumerate() {
+                    let i = g * GROUP + a * GAINS.len() + c;
+                    (book.v0x[i], book.v0y[i], book.v1x[i], book.v1y[i]) = (v0[0], v0[1], v1[0], v1[1]);
+                }
+            }
+        }
+        for (g, group) in s.groups.iter().enumerate() {
+            book.rate[g] = rate(group.law.horizon);
+            book.turn_cost[g] = group.turn_cost;
+        }
+        book
     }
-    p
-}
 
-fn turn_cost(s: &Search, i: usize) -> f64 {
-    s.groups[i / super::search::GROUP].turn_cost
-}
-
-/// The full coarse look at candidates `ids` (at most [`W`]).
-fn look(s: &Search, t: &Table, ids: &[usize], out: &mut [Option<Approx>]) {
-    if ids.is_empty() {
-        return;
+    /// The lanes of candidates `ids` (the last repeated to fill a vector), and their turn costs.
+    fn lanes(&self, ids: &[usize]) -> (Lanes, [f64; W]) {
+        let z = F8([0.0; W]);
+        let mut p = Lanes { v0x: z, v0y: z, v1x: z, v1y: z, rate: z };
+        let mut tc = [0.0; W];
+        for j in 0..W {
+            let i = ids[j.min(ids.len() - 1)];
+            (p.v0x.0[j], p.v0y.0[j], p.v1x.0[j], p.v1y.0[j]) = (self.v0x[i], self.v0y[i], self.v1x[i], self.v1y[i]);
+            p.rate.0[j] = self.rate[i / GROUP];
+            tc[j] = self.turn_cost[i / GROUP];
+        }
+        (p, tc)
     }
-    let p = lanes_of(s, ids);
-    let mut acc = Acc::default();
-    run(t, &p, 0, t.len(), &mut acc);
-    let a = approx(t, &acc, s.reach, s.l, &turn_costs(s, ids), None);
-    for (j, &i) in ids.iter().enumerate() {
-        out[i] = Some(a[j]);
-    }
-}
 
-/// The turn costs of lanes `ids` (repeated to fill a vector).
-fn turn_costs(s: &Search, ids: &[usize]) -> [f64; W] {
-    std::array::from_fn(|j| turn_cost(s, ids[j.min(ids.len() - 1)]))
+    /// The full coarse look at candidates `ids` (at most [`W`]); the surely feasible ones' upper
+    /// bounds into `top`.
+    fn look(&mut self, s: &Search, t: &Table, ids: &[usize], top: &mut TopCosts) {
+        if ids.is_empty() {
+            return;
+        }
+        let (p, tc) = self.lanes(ids);
+        let mut acc = Acc::default();
+        run(t, &p, 0, t.len(), &mut acc);
+        let a = approx(t, &acc, s.reach, s.l, &tc, None);
+        for (j, &i) in ids.iter().enumerate() {
+            self.looked[i] = true;
+            self.looks.push((i, a[j]));
+            if a[j].class == Class::Feasible {
+                top.insert(a[j].hi);
+            }
+        }
+    }
 }
 
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
@@ -83,36 +142,33 @@ fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lan
 
 /// The reference's choice among the candidates, or None where it takes the exact planner.
 pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
-    let n = s.len();
+    stats::lap(15);
     let d = s.p1 - s.p0;
     let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, limits);
-    // screening
-    let mut lb = vec![f64::INFINITY; n];
-    let mut open = Vec::with_capacity(n);
-    for first in (0..n).step_by(W) {
-        let ids: [usize; W] = std::array::from_fn(|j| (first + j).min(n - 1));
-        let p = lanes_of(s, &ids);
-        let mut acc = Acc::default();
-        run(&coarse, &p, 0, SCREENED, &mut acc);
-        let rest = coarse.rest_sum(&p);
-        let looks = approx(&coarse, &acc, s.reach, s.l, &turn_costs(s, &ids), Some(rest));
-        for (j, a) in looks.into_iter().enumerate().take(n - first) {
-            let i = first + j;
-            if a.class != Class::Infeasible {
-                lb[i] = a.lo;
-                open.push(i);
+    let mut book = Book::new(s);
+    stats::lap(8);
+    // screening: the goal-end samples of every candidate
+    let mut open = Vec::with_capacity(N);
+    for first in (0..N).step_by(W) {
+        let ids: [usize; W] = std::array::from_fn(|j| first + j);
+        let (p, tc) = book.lanes(&ids);
+        let (lb, broken) = screen(&coarse, &p, s.reach, s.l, F8(tc.map(|x| x as f32)));
+        for j in 0..W {
+            if !broken[j] {
+                book.lb[first + j] = lb[j];
+                open.push(first + j);
             }
         }
     }
-    // the eight most promising first, then all that may still make the eight
-    let mut full: Vec<Option<Approx>> = vec![None; n];
+    stats::lap(9);
+    // the eight most promising in full first, then all that may still make the eight
     let mut top = TopCosts::default();
-    let mut first = [usize::MAX; FINE_CANDIDATES];
+    let mut first = [0usize; FINE_CANDIDATES];
     let mut firsts = 0;
     for &i in &open {
-        if firsts < FINE_CANDIDATES || lb[i] < lb[first[firsts - 1]] {
+        if firsts < FINE_CANDIDATES || book.lb[i] < book.lb[first[firsts - 1]] {
             let mut at = firsts.min(FINE_CANDIDATES - 1);
-            while at > 0 && lb[first[at - 1]] > lb[i] {
+            while at > 0 && book.lb[first[at - 1]] > book.lb[i] {
                 first[at] = first[at - 1];
                 at -= 1;
             }
@@ -120,47 +176,35 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
             firsts = (firsts + 1).min(FINE_CANDIDATES);
         }
     }
-    let record = |full: &[Option<Approx>], ids: &[usize], top: &mut TopCosts| {
-        for &i in ids {
-            if let Some(a) = full[i] {
-                if a.class == Class::Feasible {
-                    top.insert(a.hi);
-                }
-            }
-        }
-    };
-    look(s, &coarse, &first[..firsts], &mut full);
-    record(&full, &first[..firsts], &mut top);
+    book.look(s, &coarse, &first[..firsts], &mut top);
     let threshold = |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
-    let mut batch = Vec::with_capacity(W);
+    // the screening bounds are compared in f64 (exact for f32 values)
+    let mut batch = [0usize; W];
+    let mut len = 0;
     for &i in &open {
-        if full[i].is_none() && lb[i] <= threshold(&top) {
-            batch.push(i);
-            if batch.len() == W {
-                look(s, &coarse, &batch, &mut full);
-                record(&full, &batch, &mut top);
-                batch.clear();
+        if !book.looked[i] && book.lb[i] as f64 <= threshold(&top) {
+            batch[len] = i;
+            len += 1;
+            if len == W {
+                book.look(s, &coarse, &batch, &mut top);
+                len = 0;
             }
         }
     }
-    if !batch.is_empty() {
-        look(s, &coarse, &batch, &mut full);
-        record(&full, &batch, &mut top);
-    }
+    book.look(s, &coarse, &batch[..len], &mut top);
+    stats::lap(10);
     stats::add(0, 1);
     stats::add(1, open.len());
-    stats::add(2, full.iter().filter(|a| a.is_some()).count());
+    stats::add(2, book.looks.len());
     if top.len < FINE_CANDIDATES {
         stats::add(3, 1);
         return None;
     }
     let t = threshold(&top);
     // the candidates that may make the eight, and those surely in
-    let maybe: Vec<(usize, Approx)> = open
-        .iter()
-        .filter_map(|&i| full[i].map(|a| (i, a)))
-        .filter(|(_, a)| a.class != Class::Infeasible && a.lo <= t)
-        .collect();
+    let maybe: Vec<(usize, Approx)> =
+        book.looks.iter().copied().filter(|(_, a)| a.class != Class::Infeasible && a.lo <= t).collect();
+    stats::add(6, maybe.len());
     let mut eight = Vec::with_capacity(FINE_CANDIDATES);
     let mut undecided = Vec::new();
     for &(i, a) in &maybe {
@@ -183,12 +227,15 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     if eight.len() != FINE_CANDIDATES {
         return None;
     }
+    stats::lap(11);
     // the fine look at the eight
     let fine = Table::new(true, [d.x, d.y], s.reach, s.l, limits);
-    let p = lanes_of(s, &eight);
+    stats::lap(12);
+    let (p, tc) = book.lanes(&eight);
     let mut acc = Acc::default();
     run(&fine, &p, 0, fine.len(), &mut acc);
-    let looks = approx(&fine, &acc, s.reach, s.l, &turn_costs(s, &eight), None);
+    let looks = approx(&fine, &acc, s.reach, s.l, &tc, None);
+    stats::lap(13);
     let best = (0..FINE_CANDIDATES)
         .filter(|&j| looks[j].class == Class::Feasible)
         .min_by(|&a, &b| looks[a].hi.total_cmp(&looks[b].hi));
@@ -212,7 +259,7 @@ fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lane
     order.sort_by(|(i, a), (j, b)| rank(a, b).then(i.cmp(j)));
     let mut best: Option<(usize, Figures)> = None;
     for &(i, _) in &order {
-        let tc = turn_cost(s, i);
+        let tc = s.groups[i / GROUP].turn_cost;
         let cost = match best {
             Some((_, b)) if b.feasible => margin(b.cost, tc),
             _ => f64::INFINITY,
@@ -226,4 +273,10 @@ fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lane
         }
     }
     best.expect("eight candidates").0
+}
+
+#[cfg(test)]
+pub(super) fn book_for_test(s: &Search) -> f32 {
+    let b = Book::new(s);
+    b.v0x[17] + b.lb[3] as f32
 }
