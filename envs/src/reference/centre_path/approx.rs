@@ -95,22 +95,16 @@ op!(Sub, sub, -);
 op!(Mul, mul, *);
 op!(Div, div, /);
 
-/// One sample's constants for the f32 look: the d parts of c' and c'' (per problem), the
-/// basis values of v0 and v1, du/dt's shape sqrt(u (1 - u)), the bending weight, and dc.
+/// One sample's constants for the f32 look that do not depend on the problem: the basis values
+/// of v0 and v1, du/dt's shape sqrt(u (1 - u)), the bending weight.
 #[derive(Debug, Clone, Copy, Default)]
 struct Sample {
-    px: f32,
-    py: f32,
-    qx: f32,
-    qy: f32,
     b: f32,
     c: f32,
     b2: f32,
     c2: f32,
     root: f32,
     weight: f32,
-    /// The error bound of the cross product (module doc).
-    dc: f32,
 }
 
 /// Basis values of a grid's samples, goal end first (the order of the lanes code), in f64, and
@@ -178,9 +172,15 @@ impl Basis {
 pub(super) struct Table {
     basis: &'static Basis,
     n: usize,
-    samples: [Sample; FINE_SAMPLES],
-    /// Prefix sums of delta_s over the samples in order (ds_sum[k] = sum over k' < k).
-    ds_sum: [f64; FINE_SAMPLES + 1],
+    /// The d parts of c' and c'' per sample, and dc (the error bound of the cross product).
+    px: [f32; FINE_SAMPLES],
+    py: [f32; FINE_SAMPLES],
+    qx: [f32; FINE_SAMPLES],
+    qy: [f32; FINE_SAMPLES],
+    dc: [f32; FINE_SAMPLES],
+    /// Sums of delta_s over the screened samples and over all, and its largest value.
+    ds_screened: f64,
+    ds_all: f64,
     ds_max: f64,
     /// Bound of the f32 error of the closed-form sum of c' over the samples after the screened
     /// ones (see [`Table::rest_sum`]), and the d part of it.
@@ -221,8 +221,13 @@ impl Table {
         let mut t = Table {
             basis,
             n,
-            samples: [Sample::default(); FINE_SAMPLES],
-            ds_sum: [0.0; FINE_SAMPLES + 1],
+            px: [0.0; FINE_SAMPLES],
+            py: [0.0; FINE_SAMPLES],
+            qx: [0.0; FINE_SAMPLES],
+            qy: [0.0; FINE_SAMPLES],
+            dc: [0.0; FINE_SAMPLES],
+            ds_screened: 0.0,
+            ds_all: 0.0,
             ds_max: 0.0,
             rest_err: 0.0,
             rest_d: [0.0; 2],
@@ -231,7 +236,7 @@ impl Table {
             test: Tests::new(l, limits),
         };
         // in simple loops over arrays, so that they run as vector code
-        let (mut dc, mut ds) = ([0.0f32; FINE_SAMPLES], [0.0f64; FINE_SAMPLES]);
+        let mut ds = [0.0f64; FINE_SAMPLES];
         let (abs_a, abs_bc, abs_a2, abs_bc2) = (&basis.abs_a[..n], &basis.abs_bc[..n], &basis.abs_a2[..n], &basis.abs_bc2[..n]);
         for k in 0..n {
             let m1 = abs_a[k] * dn + g * abs_bc[k];
@@ -239,24 +244,19 @@ impl Table {
             let d1 = 8.0 * U * m1 + ETA * big_m;
             let d2 = 8.0 * U * m2 + ETA * big_m;
             let (m1, m2) = (m1 + d1, m2 + d2);
-            dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
+            t.dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
             ds[k] = 1.42 * d1;
         }
         let (a, a2) = (&basis.a[..n], &basis.a2[..n]);
         for k in 0..n {
-            t.samples[k] = Sample {
-                px: (a[k] * d[0]) as f32,
-                py: (a[k] * d[1]) as f32,
-                qx: (a2[k] * d[0]) as f32,
-                qy: (a2[k] * d[1]) as f32,
-                dc: dc[k],
-                ..basis.template[k]
-            };
+            t.px[k] = (a[k] * d[0]) as f32;
+            t.py[k] = (a[k] * d[1]) as f32;
+            t.qx[k] = (a2[k] * d[0]) as f32;
+            t.qy[k] = (a2[k] * d[1]) as f32;
         }
-        for k in 0..n {
-            t.ds_sum[k + 1] = t.ds_sum[k] + ds[k];
-            t.ds_max = t.ds_max.max(ds[k]);
-        }
+        t.ds_screened = ds[..SCREENED.min(n)].iter().sum();
+        t.ds_all = ds[..n].iter().sum();
+        t.ds_max = ds[..n].iter().fold(0.0, |m, &x| if x > m { x } else { m });
         if !fine {
             let rest = SCREENED..n;
             let sa: f64 = rest.clone().map(|k| basis.a[k]).sum();
@@ -368,7 +368,7 @@ fn madd<const FMA: bool>(a: F8, b: F8, c: F8) -> F8 {
 fn run_lanes<const FMA: bool>(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
     let goal = t.basis.goal;
     let p = *p;
-    let te = t.test;
+    assert!(to <= t.n && t.n <= FINE_SAMPLES && t.basis.template.len() == t.n);
     let mut k = from;
     while k < to {
         let end = to.min(k + BLOCK);
@@ -376,13 +376,13 @@ fn run_lanes<const FMA: bool>(t: &Table, p: &Lanes, from: usize, to: usize, acc:
         let split = end.min(goal).max(k);
         let mut a = Sums::new(acc);
         let (mut peak, mut e1g) = (acc.peak, acc.e1g);
-        for sample in &t.samples[k..split] {
-            let (ak, e1) = step::<FMA>(sample, &te, &p, &mut a);
+        for k in k..split {
+            let (ak, e1) = step::<FMA>(t, k, &p, &mut a);
             peak = peak.max(ak);
             e1g = e1g.max(e1);
         }
-        for sample in &t.samples[split..end] {
-            step::<FMA>(sample, &te, &p, &mut a);
+        for k in split..end {
+            step::<FMA>(t, k, &p, &mut a);
         }
         (acc.peak, acc.e1g) = (peak, e1g);
         a.store(acc);
@@ -424,13 +424,14 @@ impl Sums {
 /// One sample for every lane: the sums, the minimum speed and the limit scores into `acc`;
 /// returns |curvature| and its error part e1.
 #[inline(always)]
-fn step<const FMA: bool>(k: &Sample, te: &Tests, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
+fn step<const FMA: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
     let s = F8::splat;
+    let (k, te) = (&t.basis.template[i], &t.test);
     let (b, c, b2, c2) = (s(k.b), s(k.c), s(k.b2), s(k.c2));
-    let x = madd::<FMA>(c, p.v1x, madd::<FMA>(b, p.v0x, s(k.px)));
-    let y = madd::<FMA>(c, p.v1y, madd::<FMA>(b, p.v0y, s(k.py)));
-    let x2 = madd::<FMA>(c2, p.v1x, madd::<FMA>(b2, p.v0x, s(k.qx)));
-    let y2 = madd::<FMA>(c2, p.v1y, madd::<FMA>(b2, p.v0y, s(k.qy)));
+    let x = madd::<FMA>(c, p.v1x, madd::<FMA>(b, p.v0x, s(t.px[i])));
+    let y = madd::<FMA>(c, p.v1y, madd::<FMA>(b, p.v0y, s(t.py[i])));
+    let x2 = madd::<FMA>(c2, p.v1x, madd::<FMA>(b2, p.v0x, s(t.qx[i])));
+    let y2 = madd::<FMA>(c2, p.v1y, madd::<FMA>(b2, p.v0y, s(t.qy[i])));
     let s2 = madd::<FMA>(y, y, x * x);
     let sp = s2.map(f32::sqrt);
     let cr = madd::<FMA>(x, y2, (y * x2).map(|v| -v)).map(f32::abs);
@@ -438,7 +439,7 @@ fn step<const FMA: bool>(k: &Sample, te: &Tests, p: &Lanes, acc: &mut Sums) -> (
     let ak = cr * inv3;
     let sw = sp * s(k.weight);
     let tb = ak * sw;
-    let e1 = s(k.dc) * inv3;
+    let e1 = s(t.dc[i]) * inv3;
     acc.len = acc.len + sp;
     acc.bend = madd::<FMA>(tb, ak, acc.bend);
     acc.eb = madd::<FMA>(e1, madd::<FMA>(e1, sw, tb + tb), acc.eb);
@@ -456,59 +457,98 @@ fn step<const FMA: bool>(k: &Sample, te: &Tests, p: &Lanes, acc: &mut Sums) -> (
     (ak, e1)
 }
 
-/// The screening look at lanes `p` (turn costs `tc`): samples `0..SCREENED` of the coarse
-/// table `t`; per lane a lower bound on the cost (the terms so far less their error bounds,
-/// plus the chord of the samples to come, all in f32 and lowered by 2^-18 of their sum to
-/// cover its rounding; minus infinity where the look is not well-conditioned), and whether a
-/// limit is surely broken.
-pub(super) fn screen(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
+/// Per-candidate lane parameters of a whole problem, candidate by candidate.
+pub(super) struct AllLanes<'a> {
+    pub v0x: &'a [f32],
+    pub v0y: &'a [f32],
+    pub v1x: &'a [f32],
+    pub v1y: &'a [f32],
+    pub rate: &'a [f32],
+    pub turn_cost: &'a [f32],
+}
+
+/// The screening look at every candidate of `all` (a multiple of [`W`]): samples
+/// `0..SCREENED` of the coarse table `t`; per candidate a lower bound on the cost into `lb`
+/// (the terms so far less their error bounds, plus the chord of the samples to come, all in
+/// f32 and lowered by 2^-18 of their sum to cover its rounding; minus infinity where the look is
+/// not well-conditioned), and into `broken` whether a limit is surely broken.
+pub(super) fn screen(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only()
     {
         // SAFETY: the CPU has AVX2 and FMA, checked just above.
-        return unsafe { screen_avx2(t, p, scale, l, tc) };
+        return unsafe { screen_avx2(t, all, scale, l, lb, broken) };
     }
-    screen_lanes::<false>(t, p, scale, l, tc)
+    screen_lanes::<false>(t, all, scale, l, lb, broken)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn screen_avx2(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
-    screen_lanes::<true>(t, p, scale, l, tc)
+fn screen_avx2(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
+    screen_lanes::<true>(t, all, scale, l, lb, broken)
 }
 
+/// The screened sums of one vector of candidates.
+#[derive(Clone, Copy)]
+struct Screened {
+    sums: Sums,
+    peak: F8,
+    e1g: F8,
+    chord: F8,
+}
+
+/// Most vectors of candidates per problem.
+const MAX_VECTORS: usize = 45;
+
 #[inline(always)]
-fn screen_lanes<const FMA: bool>(t: &Table, p: &Lanes, scale: f64, l: f64, tc: F8) -> ([f32; W], [bool; W]) {
+fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
     const DOWN: f32 = 1.0 - 1.0 / (1 << 18) as f32;
     const UP: f32 = 1.0 + 1.0 / (1 << 18) as f32;
-    let mut acc = Acc::default();
-    run_lanes::<FMA>(t, p, 0, SCREENED, &mut acc);
-    let [cx, cy] = t.rest_sum(p);
+    let vectors = all.v0x.len() / W;
+    assert!(vectors <= MAX_VECTORS && SCREENED <= BLOCK && SCREENED <= t.n && t.basis.template.len() == t.n);
     let s = F8::splat;
-    let f = |a: &[f64; W]| F8([a[0] as f32, a[1] as f32, a[2] as f32, a[3] as f32, a[4] as f32, a[5] as f32, a[6] as f32, a[7] as f32]);
-    let (len, bend, eb) = (f(&acc.len64), f(&acc.bend64), f(&acc.eb64));
-    let (peak, e1g, smin) = (acc.peak, acc.e1g, acc.smin);
+    let load = |v: &[f32], i: usize| F8(v[i * W..(i + 1) * W].try_into().expect("W lanes"));
+    // first every vector's sums (independent work, which overlaps), then every bound
+    let mut done = [Screened { sums: Sums::new(&Acc::default()), peak: s(0.0), e1g: s(0.0), chord: s(0.0) }; MAX_VECTORS];
+    for (i, out) in done.iter_mut().enumerate().take(vectors) {
+        let p = Lanes { v0x: load(all.v0x, i), v0y: load(all.v0y, i), v1x: load(all.v1x, i), v1y: load(all.v1y, i), rate: load(all.rate, i) };
+        let mut a = Sums::new(&Acc::default());
+        let (mut peak, mut e1g) = (s(0.0), s(0.0));
+        for k in 0..SCREENED {
+            let (ak, e1) = step::<FMA>(t, k, &p, &mut a);
+            if k < t.basis.goal {
+                peak = peak.max(ak);
+                e1g = e1g.max(e1);
+            }
+        }
+        let [cx, cy] = t.rest_sum(&p);
+        let chord = madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt);
+        *out = Screened { sums: a, peak, e1g, chord };
+    }
     let h = s(t.basis.h as f32);
     let (ls, ds_max) = (s((l * scale) as f32), s(t.ds_max as f32 * UP));
-    let r_bar = ds_max / smin + s((5.0 * U) as f32);
-    let chord = ((madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt) * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
-    let main = len * h + ls * (bend * h) + s(2.0) * ls * peak + tc + chord;
-    let e_len = h * (s(t.ds_sum[SCREENED] as f32 * UP) + s((25.0 * U) as f32) * len);
-    let e_bend = h * (s(2.4) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
-    let e_peak = s(1.04) * e1g + (s(3.1) * r_bar + s((8.0 * U) as f32)) * peak;
-    let err = (e_len + ls * e_bend + s(2.0) * ls * e_peak) * s(UP);
-    let lb = main - err - main * s(1.0 - DOWN);
-    let sums = len + bend + eb + peak + e1g + smin + main + err;
     let cusp_at = (2e-2 * scale) as f32 * DOWN;
-    let (mut out, mut broken) = ([f32::NEG_INFINITY; W], [false; W]);
-    for j in 0..W {
-        let finite = sums.0[j].is_finite();
-        let known = finite & (smin.0[j] > 0.0) & (r_bar.0[j] <= (RG as f32) * DOWN);
-        let surely_cusp = finite & ((smin.0[j] * UP + ds_max.0[j]) * UP <= cusp_at);
-        broken[j] = surely_cusp | (known & (acc.lo.0[j] > 1.0 + SLACK));
-        out[j] = if known { lb.0[j] } else { f32::NEG_INFINITY };
+    for (i, d) in done.iter().enumerate().take(vectors) {
+        let Sums { len, bend, eb, smin, lo, .. } = d.sums;
+        let (peak, e1g) = (d.peak, d.e1g);
+        let tc = load(all.turn_cost, i);
+        let r_bar = ds_max / smin + s((5.0 * U) as f32);
+        let chord = ((d.chord * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
+        let main = len * h + ls * (bend * h) + s(2.0) * ls * peak + tc + chord;
+        let e_len = h * (s(t.ds_screened as f32 * UP) + s((25.0 * U) as f32) * len);
+        let e_bend = h * (s(2.4) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
+        let e_peak = s(1.04) * e1g + (s(3.1) * r_bar + s((8.0 * U) as f32)) * peak;
+        let err = (e_len + ls * e_bend + s(2.0) * ls * e_peak) * s(UP);
+        let bound = main - err - main * s(1.0 - DOWN);
+        let sums = len + bend + eb + peak + e1g + smin + main + err;
+        for j in 0..W {
+            let finite = sums.0[j].is_finite();
+            let known = finite & (smin.0[j] > 0.0) & (r_bar.0[j] <= (RG as f32) * DOWN);
+            let surely_cusp = finite & ((smin.0[j] * UP + ds_max.0[j]) * UP <= cusp_at);
+            broken[i * W + j] = surely_cusp | (known & (lo.0[j] > 1.0 + SLACK));
+            lb[i * W + j] = if known { bound.0[j] } else { f32::NEG_INFINITY };
+        }
     }
-    (out, broken)
 }
 
 /// What the f32 look says of a candidate.
@@ -554,7 +594,8 @@ fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], 
     let h = t.basis.h;
     // the cusp test of `assess`: min speed <= 2e-2 scale
     let cusp_at = 2e-2 * scale;
-    let ds_done = t.ds_sum[acc.done];
+    assert!(complete || (acc.done == SCREENED && rest.is_some()), "a full look, or the screened samples");
+    let ds_done = if complete { t.ds_all } else { t.ds_screened };
     // the lower bound on the length of the samples still to come: the norm of their sum
     let mut chord = [0.0f64; W];
     if let Some([x, y]) = rest {

@@ -13,7 +13,7 @@
 //! whatever the order, and wins. Anything else (fewer than eight surely feasible, a fine pass
 //! the look cannot decide) goes to exact assessments: None, or the exact fine pass.
 
-use super::approx::{approx, rate, run, screen, Acc, Approx, Class, Lanes, Table, F8, W};
+use super::approx::{approx, rate, run, screen, Acc, AllLanes, Approx, Class, Lanes, Table, F8, W};
 use super::lanes::{self, Bound};
 use super::search::{rank, Figures, Grid, Search, FINE_CANDIDATES, GAINS, GROUP, GROUPS};
 use super::{margin, PlanLimits, TopCosts};
@@ -54,6 +54,9 @@ struct Book {
     v1y: [f32; N],
     rate: [f32; GROUPS],
     turn_cost: [f64; GROUPS],
+    /// The rate and turn cost per candidate.
+    rates: [f32; N],
+    turn_costs: [f32; N],
     /// Lower bound of the screening look (infinite where a limit is surely broken).
     lb: [f32; N],
     /// Whether a candidate had its full coarse look, and the looks in the order taken.
@@ -74,9 +77,11 @@ impl Book {
             v1y: [0.0; N],
             rate: [0.0; GROUPS],
             turn_cost: [0.0; GROUPS],
+            rates: [0.0; N],
+            turn_costs: [0.0; N],
             lb: [f32::INFINITY; N],
             looked: [false; N],
-            looks: Vec::with_capacity(N),
+            looks: Vec::with_capacity(128),
         };
         // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group
         let scaled = GAINS.map(|g| g * s.reach);
@@ -93,6 +98,8 @@ impl Book {
         for (g, group) in s.groups.iter().enumerate() {
             book.rate[g] = rate(group.law.horizon);
             book.turn_cost[g] = group.turn_cost;
+            book.rates[g * GROUP..(g + 1) * GROUP].fill(book.rate[g]);
+            book.turn_costs[g * GROUP..(g + 1) * GROUP].fill(group.turn_cost as f32);
         }
         book
     }
@@ -148,18 +155,17 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let mut book = Book::new(s);
     stats::lap(8);
     // screening: the goal-end samples of every candidate
-    let mut open = Vec::with_capacity(N);
-    for first in (0..N).step_by(W) {
-        let ids: [usize; W] = std::array::from_fn(|j| first + j);
-        let (p, tc) = book.lanes(&ids);
-        let (lb, broken) = screen(&coarse, &p, s.reach, s.l, F8(tc.map(|x| x as f32)));
-        for j in 0..W {
-            if !broken[j] {
-                book.lb[first + j] = lb[j];
-                open.push(first + j);
-            }
-        }
-    }
+    let mut broken = [false; N];
+    let all = AllLanes {
+        v0x: &book.v0x,
+        v0y: &book.v0y,
+        v1x: &book.v1x,
+        v1y: &book.v1y,
+        rate: &book.rates,
+        turn_cost: &book.turn_costs,
+    };
+    screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
+    let open: Vec<usize> = (0..N).filter(|&i| !broken[i]).collect();
     stats::lap(9);
     // the eight most promising in full first, then all that may still make the eight
     let mut top = TopCosts::default();
@@ -215,9 +221,9 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
             undecided.push(i);
         }
     }
-    let mut terms = lanes::Terms::default();
     stats::add(4, undecided.len());
     if eight.len() < FINE_CANDIDATES {
+        let mut terms = lanes::Terms::default();
         let mut exacts: Vec<(usize, Figures)> =
             undecided.iter().map(|&i| (i, exact(s, i, limits, Grid::coarse(), &mut terms))).collect();
         exacts.sort_by(|(i, a), (j, b)| rank(a, b).then(i.cmp(j)));
@@ -247,7 +253,7 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         }
     }
     stats::add(5, 1);
-    Some(exact_fine(s, &eight, limits, &mut terms))
+    Some(exact_fine(s, &eight, limits, &mut lanes::Terms::default()))
 }
 
 /// The exhaustive reference's fine pass over `eight` (the best eight of the coarse pass, any
@@ -279,4 +285,33 @@ fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lane
 pub(super) fn book_for_test(s: &Search) -> f32 {
     let b = Book::new(s);
     b.v0x[17] + b.lb[3] as f32
+}
+
+/// Tuning aid: the time of each phase of [`choose`] on `problems`, ns per plan.
+#[cfg(test)]
+pub(super) fn phase_times(problems: &[(Search, PlanLimits)]) -> [f64; 4] {
+    use std::time::Instant;
+    let n = problems.len() as f64;
+    let mut out = [0.0; 4];
+    let tm = Instant::now();
+    let books: Vec<Book> = problems.iter().map(|(s, _)| Book::new(s)).collect();
+    out[0] = tm.elapsed().as_nanos() as f64 / n;
+    let tm = Instant::now();
+    let tables: Vec<Table> = problems.iter().map(|(s, l)| { let d = s.p1 - s.p0; Table::new(false, [d.x, d.y], s.reach, s.l, l) }).collect();
+    out[1] = tm.elapsed().as_nanos() as f64 / n;
+    let tm = Instant::now();
+    for (((s, _), book), t) in problems.iter().zip(&books).zip(&tables) {
+        let (mut lb, mut broken) = ([0.0f32; N], [false; N]);
+        let all = AllLanes { v0x: &book.v0x, v0y: &book.v0y, v1x: &book.v1x, v1y: &book.v1y, rate: &book.rates, turn_cost: &book.turn_costs };
+        screen(t, &all, s.reach, s.l, &mut lb, &mut broken);
+        std::hint::black_box((&lb, &broken));
+    }
+    out[2] = tm.elapsed().as_nanos() as f64 / n;
+    let tm = Instant::now();
+    for (s, l) in problems {
+        let d = s.p1 - s.p0;
+        std::hint::black_box(Table::new(true, [d.x, d.y], s.reach, s.l, l));
+    }
+    out[3] = tm.elapsed().as_nanos() as f64 / n;
+    out
 }
