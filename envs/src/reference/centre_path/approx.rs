@@ -24,7 +24,9 @@
 //!   + 4.1 u (m1 + delta1) (m2 + delta2);
 //! - curvature: with r <= 0.01, 1/S^3 = (1/s^3)(1 +- 3.1 r), so
 //!   | |k| - |K| | <= 1.04 e1 + |k| (3.1 r + 6 u), e1 = dc / s^3;
-//! - bending term k^2 s: off by at most 2.3 e1 (2 |k| + e1) s + k^2 s (7.9 r + 25 u);
+//! - bending term k^2 s: off by at most 2.3 e1 (2 |k| + e1) s + k^2 s (7.9 r + 25 u), which
+//!   is at most 4.8 e1' (|k| s + e1' s) + k^2 s (7.9 r + 25 u) with e1' = 1.05 e1, the value
+//!   the code computes (it stores 1.05 dc);
 //! - limits: where r <= RG for every sample (a "well-conditioned" candidate), the speed is
 //!   known to within a factor 1 +- (RG + 10 u) and the curvature within the bound above, so
 //!   a limit is surely broken, or surely kept, unless it is met within those margins.
@@ -97,7 +99,7 @@ op!(Div, div, /);
 
 /// One sample's constants for the f32 look that do not depend on the problem: the basis values
 /// of v0 and v1, du/dt's shape sqrt(u (1 - u)), the bending weight.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct Sample {
     b: f32,
     c: f32,
@@ -115,8 +117,6 @@ struct Basis {
     b: Vec<f64>,
     c: Vec<f64>,
     a2: Vec<f64>,
-    b2: Vec<f64>,
-    c2: Vec<f64>,
     template: Vec<Sample>,
     /// |A|, |B| + |C|, |A2|, |B2| + |C2|: the magnitudes in the error bounds.
     abs_a: Vec<f64>,
@@ -145,7 +145,6 @@ impl Basis {
                 c2: c2[n] as f32,
                 root: grid.root[order[n]] as f32,
                 weight: grid.weight[order[n]] as f32,
-                ..Sample::default()
             })
             .collect();
         let goal = order.iter().take_while(|&&k| grid.u[k] > 0.8).count();
@@ -153,7 +152,7 @@ impl Basis {
         let abs_bc = b.iter().zip(&c).map(|(x, y)| x.abs() + y.abs()).collect();
         let abs_a2 = a2.iter().map(|x| x.abs()).collect();
         let abs_bc2 = b2.iter().zip(&c2).map(|(x, y)| x.abs() + y.abs()).collect();
-        Self { h: grid.h, a, b, c, a2, b2, c2, template, abs_a, abs_bc, abs_a2, abs_bc2, goal }
+        Self { h: grid.h, a, b, c, a2, template, abs_a, abs_bc, abs_a2, abs_bc2, goal }
     }
 
     fn coarse() -> &'static Basis {
@@ -237,14 +236,15 @@ impl Table {
         };
         // in simple loops over arrays, so that they run as vector code
         let mut ds = [0.0f64; FINE_SAMPLES];
-        let (abs_a, abs_bc, abs_a2, abs_bc2) = (&basis.abs_a[..n], &basis.abs_bc[..n], &basis.abs_a2[..n], &basis.abs_bc2[..n]);
+        let (abs_a, abs_bc, abs_a2, abs_bc2) =
+            (&basis.abs_a[..n], &basis.abs_bc[..n], &basis.abs_a2[..n], &basis.abs_bc2[..n]);
         for k in 0..n {
             let m1 = abs_a[k] * dn + g * abs_bc[k];
             let m2 = abs_a2[k] * dn + g * abs_bc2[k];
             let d1 = 8.0 * U * m1 + ETA * big_m;
             let d2 = 8.0 * U * m2 + ETA * big_m;
             let (m1, m2) = (m1 + d1, m2 + d2);
-            t.dc[k] = ((2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
+            t.dc[k] = (1.05 * (2.0 * (m1 * d2 + m2 * d1) + 4.1 * U * m1 * m2) * (1.0 + 4.0 * U)) as f32;
             ds[k] = 1.42 * d1;
         }
         let (a, a2) = (&basis.a[..n], &basis.a2[..n]);
@@ -263,8 +263,8 @@ impl Table {
             t.rest_b = rest.clone().map(|k| basis.b[k]).sum();
             t.rest_c = rest.clone().map(|k| basis.c[k]).sum();
             t.rest_d = [sa * d[0], sa * d[1]];
-            t.rest_err = 8.0 * U * (sa.abs() * dn + g * (t.rest_b.abs() + t.rest_c.abs()))
-                + (n - SCREENED) as f64 * ETA * big_m;
+            t.rest_err =
+                8.0 * U * (sa.abs() * dn + g * (t.rest_b.abs() + t.rest_c.abs())) + (n - SCREENED) as f64 * ETA * big_m;
         }
         t
     }
@@ -292,7 +292,7 @@ impl Tests {
 
 /// The lanes' candidates: end tangents and the time law's rate pi / T.
 #[derive(Clone, Copy)]
-pub struct Lanes {
+pub(super) struct Lanes {
     pub v0x: F8,
     pub v0y: F8,
     pub v1x: F8,
@@ -302,7 +302,7 @@ pub struct Lanes {
 
 /// Running sums and extremes per lane.
 #[derive(Clone, Copy)]
-pub struct Acc {
+pub(super) struct Acc {
     /// Sums of the speed, of the bending terms, and of e1 (2 |k| + e1) s w (the bending's
     /// error from the cross product), per lane.
     len64: [f64; W],
@@ -338,8 +338,7 @@ impl Default for Acc {
 /// Samples `from..to` of `t` (in its order) for the lanes `p`, into `acc`.
 pub(super) fn run(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only()
-    {
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only() {
         // SAFETY: the CPU has AVX2 and FMA, checked just above.
         return unsafe { run_avx2(t, p, from, to, acc) };
     }
@@ -442,14 +441,13 @@ fn step<const FMA: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8,
     let e1 = s(t.dc[i]) * inv3;
     acc.len = acc.len + sp;
     acc.bend = madd::<FMA>(tb, ak, acc.bend);
-    acc.eb = madd::<FMA>(e1, madd::<FMA>(e1, sw, tb + tb), acc.eb);
+    acc.eb = madd::<FMA>(e1, madd::<FMA>(e1, sw, tb), acc.eb);
     acc.smin = acc.smin.min(sp);
     // limit scores: speed / v_max, and curvature * max(speed / w_max, 2 l) (turn rate and
     // curvature limit), both bounded above and below
     let v = sp * (p.rate * s(k.root));
     let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
-    let e = e1 * s(1.05);
-    let (k_hi, k_lo) = (madd::<FMA>(ak, s(te.k_hi), e), madd::<FMA>(ak, s(te.k_lo), e.map(|v| -v)));
+    let (k_hi, k_lo) = (madd::<FMA>(ak, s(te.k_hi), e1), madd::<FMA>(ak, s(te.k_lo), e1.map(|v| -v)));
     let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
     let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
     acc.hi = acc.hi.max(hi);
@@ -474,8 +472,7 @@ pub(super) struct AllLanes<'a> {
 /// not well-conditioned), and into `broken` whether a limit is surely broken.
 pub(super) fn screen(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only()
-    {
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only() {
         // SAFETY: the CPU has AVX2 and FMA, checked just above.
         return unsafe { screen_avx2(t, all, scale, l, lb, broken) };
     }
@@ -509,9 +506,16 @@ fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, 
     let s = F8::splat;
     let load = |v: &[f32], i: usize| F8(v[i * W..(i + 1) * W].try_into().expect("W lanes"));
     // first every vector's sums (independent work, which overlaps), then every bound
-    let mut done = [Screened { sums: Sums::new(&Acc::default()), peak: s(0.0), e1g: s(0.0), chord: s(0.0) }; MAX_VECTORS];
+    let mut done =
+        [Screened { sums: Sums::new(&Acc::default()), peak: s(0.0), e1g: s(0.0), chord: s(0.0) }; MAX_VECTORS];
     for (i, out) in done.iter_mut().enumerate().take(vectors) {
-        let p = Lanes { v0x: load(all.v0x, i), v0y: load(all.v0y, i), v1x: load(all.v1x, i), v1y: load(all.v1y, i), rate: load(all.rate, i) };
+        let p = Lanes {
+            v0x: load(all.v0x, i),
+            v0y: load(all.v0y, i),
+            v1x: load(all.v1x, i),
+            v1y: load(all.v1y, i),
+            rate: load(all.rate, i),
+        };
         let mut a = Sums::new(&Acc::default());
         let (mut peak, mut e1g) = (s(0.0), s(0.0));
         for k in 0..SCREENED {
@@ -536,8 +540,8 @@ fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, 
         let chord = ((d.chord * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
         let main = len * h + ls * (bend * h) + s(2.0) * ls * peak + tc + chord;
         let e_len = h * (s(t.ds_screened as f32 * UP) + s((25.0 * U) as f32) * len);
-        let e_bend = h * (s(2.4) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
-        let e_peak = s(1.04) * e1g + (s(3.1) * r_bar + s((8.0 * U) as f32)) * peak;
+        let e_bend = h * (s(4.8) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
+        let e_peak = e1g + (s(3.1) * r_bar + s((8.0 * U) as f32)) * peak;
         let err = (e_len + ls * e_bend + s(2.0) * ls * e_peak) * s(UP);
         let bound = main - err - main * s(1.0 - DOWN);
         let sums = len + bend + eb + peak + e1g + smin + main + err;
@@ -559,8 +563,7 @@ pub(super) enum Class {
     Unknown,
 }
 
-/// A candidate's class and an interval holding its exact cost (turn included); for a partial
-/// look (samples `0..done` of the grid), `lo` bounds the full cost from below.
+/// A candidate's class and an interval holding its exact cost (turn included).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Approx {
     pub class: Class,
@@ -568,43 +571,30 @@ pub(super) struct Approx {
     pub hi: f64,
 }
 
-/// The figures of every lane after `acc.done` samples of `t` (all of them, or the screened
-/// ones: then `rest` is the lanes' closed-form sum of c' over the samples still to come);
-/// `turn_cost` per lane.
-pub(super) fn approx(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
+/// The figures of every lane after a full look (every sample of `t`); `turn_cost` per lane.
+pub(super) fn approx(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && !super::lanes::portable_only() {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { approx_avx2(t, acc, scale, l, turn_cost, rest) };
+        return unsafe { approx_avx2(t, acc, scale, l, turn_cost) };
     }
-    approx_lanes(t, acc, scale, l, turn_cost, rest)
+    approx_lanes(t, acc, scale, l, turn_cost)
 }
 
 /// [`approx`] in AVX2 (the same f64 operations).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn approx_avx2(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
-    approx_lanes(t, acc, scale, l, turn_cost, rest)
+fn approx_avx2(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
+    approx_lanes(t, acc, scale, l, turn_cost)
 }
 
 /// [`approx`], lane by lane without branches (so that it runs as vector code).
 #[inline(always)]
-fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], rest: Option<[F8; 2]>) -> [Approx; W] {
-    let complete = acc.done == t.len();
+fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
+    assert_eq!(acc.done, t.len(), "a full look");
     let h = t.basis.h;
     // the cusp test of `assess`: min speed <= 2e-2 scale
     let cusp_at = 2e-2 * scale;
-    assert!(complete || (acc.done == SCREENED && rest.is_some()), "a full look, or the screened samples");
-    let ds_done = if complete { t.ds_all } else { t.ds_screened };
-    // the lower bound on the length of the samples still to come: the norm of their sum
-    let mut chord = [0.0f64; W];
-    if let Some([x, y]) = rest {
-        for j in 0..W {
-            let (x, y) = (x.0[j] as f64, y.0[j] as f64);
-            let norm = (x * x + y * y).sqrt() * (1.0 - 4.0 * U);
-            chord[j] = (norm - 1.42 * t.rest_err).max(0.0) * h * (1.0 - 1e-12);
-        }
-    }
     let (mut lo, mut hi, mut class) = ([0.0f64; W], [0.0f64; W], [0u8; W]);
     for j in 0..W {
         let (len, bend, eb) = (acc.len64[j], acc.bend64[j], acc.eb64[j]);
@@ -616,18 +606,28 @@ fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W], 
         let r_bar = t.ds_max / smin + 4.0 * U;
         let known = finite & (smin > 0.0) & (r_bar <= RG);
         let broken = known & (acc.lo.0[j] > 1.0 + SLACK);
-        let kept = known & complete & (acc.hi.0[j] < 1.0 - SLACK) & !maybe_cusp;
-        class[j] = if surely_cusp | broken { 1 } else if kept { 0 } else { 2 };
-        let e_len = h * (ds_done + 25.0 * U * len);
-        let e_bend = h * (2.4 * eb + bend * (7.9 * r_bar + 45.0 * U));
-        let e_peak = 1.04 * e1g + (3.1 * r_bar + 8.0 * U) * peak;
+        let kept = known & (acc.hi.0[j] < 1.0 - SLACK) & !maybe_cusp;
+        class[j] = if surely_cusp | broken {
+            1
+        } else if kept {
+            0
+        } else {
+            2
+        };
+        let e_len = h * (t.ds_all + 25.0 * U * len);
+        let e_bend = h * (4.8 * eb + bend * (7.9 * r_bar + 45.0 * U));
+        let e_peak = e1g + (3.1 * r_bar + 8.0 * U) * peak;
         let tc = turn_cost[j];
         let cost = len * h + l * scale * (bend * h) + 2.0 * scale * l * peak + tc;
         let err = e_len + l * scale * e_bend + 2.0 * scale * l * e_peak + 1e-12 * (cost.abs() + tc.abs() + 1.0);
-        lo[j] = if known { cost - err + chord[j] } else { f64::NEG_INFINITY };
-        hi[j] = if known & complete { cost + err } else { f64::INFINITY };
+        lo[j] = if known { cost - err } else { f64::NEG_INFINITY };
+        hi[j] = if known { cost + err } else { f64::INFINITY };
     }
-    std::array::from_fn(|j| Approx { class: [Class::Feasible, Class::Infeasible, Class::Unknown][class[j] as usize], lo: lo[j], hi: hi[j] })
+    std::array::from_fn(|j| Approx {
+        class: [Class::Feasible, Class::Infeasible, Class::Unknown][class[j] as usize],
+        lo: lo[j],
+        hi: hi[j],
+    })
 }
 
 impl Table {

@@ -19,32 +19,6 @@ use super::search::{rank, Figures, Grid, Search, FINE_CANDIDATES, GAINS, GROUP, 
 use super::{margin, PlanLimits, TopCosts};
 use std::cmp::Ordering;
 
-/// Counters of how the fast path went (tuning aid, tests only).
-#[cfg(test)]
-pub(super) mod stats {
-    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    pub static COUNTS: [AtomicUsize; 16] = [const { AtomicUsize::new(0) }; 16];
-    thread_local! { pub static T0: std::cell::Cell<Option<std::time::Instant>> = const { std::cell::Cell::new(None) }; }
-    /// Adds the ns since the last lap to counter `i`.
-    pub fn lap(i: usize) {
-        let now = std::time::Instant::now();
-        if let Some(t) = T0.get() {
-            add(i, (now - t).as_nanos() as usize);
-        }
-        T0.set(Some(now));
-    }
-    pub fn add(i: usize, n: usize) {
-        COUNTS[i].fetch_add(n, Relaxed);
-    }
-}
-#[cfg(not(test))]
-mod stats {
-    #[inline(always)]
-    pub fn add(_: usize, _: usize) {}
-    #[inline(always)]
-    pub fn lap(_: usize) {}
-}
-
 /// Every candidate's lane parameters (the f64 tangents rounded once), its turn cost, and
 /// what the looks found so far.
 struct Book {
@@ -127,7 +101,7 @@ impl Book {
         let (p, tc) = self.lanes(ids);
         let mut acc = Acc::default();
         run(t, &p, 0, t.len(), &mut acc);
-        let a = approx(t, &acc, s.reach, s.l, &tc, None);
+        let a = approx(t, &acc, s.reach, s.l, &tc);
         for (j, &i) in ids.iter().enumerate() {
             self.looked[i] = true;
             self.looks.push((i, a[j]));
@@ -149,11 +123,9 @@ fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lan
 
 /// The reference's choice among the candidates, or None where it takes the exact planner.
 pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
-    stats::lap(15);
     let d = s.p1 - s.p0;
     let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, limits);
     let mut book = Book::new(s);
-    stats::lap(8);
     // screening: the goal-end samples of every candidate
     let mut broken = [false; N];
     let all = AllLanes {
@@ -165,8 +137,8 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         turn_cost: &book.turn_costs,
     };
     screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
-    let open: Vec<usize> = (0..N).filter(|&i| !broken[i]).collect();
-    stats::lap(9);
+    let mut open = Vec::with_capacity(N);
+    open.extend((0..N).filter(|&i| !broken[i]));
     // the eight most promising in full first, then all that may still make the eight
     let mut top = TopCosts::default();
     let mut first = [0usize; FINE_CANDIDATES];
@@ -183,7 +155,8 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         }
     }
     book.look(s, &coarse, &first[..firsts], &mut top);
-    let threshold = |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
+    let threshold =
+        |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
     // the screening bounds are compared in f64 (exact for f32 values)
     let mut batch = [0usize; W];
     let mut len = 0;
@@ -198,19 +171,13 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         }
     }
     book.look(s, &coarse, &batch[..len], &mut top);
-    stats::lap(10);
-    stats::add(0, 1);
-    stats::add(1, open.len());
-    stats::add(2, book.looks.len());
     if top.len < FINE_CANDIDATES {
-        stats::add(3, 1);
         return None;
     }
     let t = threshold(&top);
     // the candidates that may make the eight, and those surely in
     let maybe: Vec<(usize, Approx)> =
         book.looks.iter().copied().filter(|(_, a)| a.class != Class::Infeasible && a.lo <= t).collect();
-    stats::add(6, maybe.len());
     let mut eight = Vec::with_capacity(FINE_CANDIDATES);
     let mut undecided = Vec::new();
     for &(i, a) in &maybe {
@@ -221,7 +188,6 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
             undecided.push(i);
         }
     }
-    stats::add(4, undecided.len());
     if eight.len() < FINE_CANDIDATES {
         let mut terms = lanes::Terms::default();
         let mut exacts: Vec<(usize, Figures)> =
@@ -233,26 +199,22 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     if eight.len() != FINE_CANDIDATES {
         return None;
     }
-    stats::lap(11);
     // the fine look at the eight
     let fine = Table::new(true, [d.x, d.y], s.reach, s.l, limits);
-    stats::lap(12);
     let (p, tc) = book.lanes(&eight);
     let mut acc = Acc::default();
     run(&fine, &p, 0, fine.len(), &mut acc);
-    let looks = approx(&fine, &acc, s.reach, s.l, &tc, None);
-    stats::lap(13);
+    let looks = approx(&fine, &acc, s.reach, s.l, &tc);
     let best = (0..FINE_CANDIDATES)
         .filter(|&j| looks[j].class == Class::Feasible)
         .min_by(|&a, &b| looks[a].hi.total_cmp(&looks[b].hi));
     if let Some(w) = best {
-        let beats_all = (0..FINE_CANDIDATES)
-            .all(|j| j == w || looks[j].class == Class::Infeasible || looks[j].lo > looks[w].hi);
+        let beats_all =
+            (0..FINE_CANDIDATES).all(|j| j == w || looks[j].class == Class::Infeasible || looks[j].lo > looks[w].hi);
         if beats_all {
             return Some(eight[w]);
         }
     }
-    stats::add(5, 1);
     Some(exact_fine(s, &eight, limits, &mut lanes::Terms::default()))
 }
 
@@ -282,36 +244,86 @@ fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lane
 }
 
 #[cfg(test)]
-pub(super) fn book_for_test(s: &Search) -> f32 {
-    let b = Book::new(s);
-    b.v0x[17] + b.lb[3] as f32
-}
+mod tests {
+    use super::super::search::assess;
+    use super::*;
+    use crate::robot::Pose;
+    use rand::{Rng, SeedableRng};
+    use std::f64::consts::PI;
 
-/// Tuning aid: the time of each phase of [`choose`] on `problems`, ns per plan.
-#[cfg(test)]
-pub(super) fn phase_times(problems: &[(Search, PlanLimits)]) -> [f64; 4] {
-    use std::time::Instant;
-    let n = problems.len() as f64;
-    let mut out = [0.0; 4];
-    let tm = Instant::now();
-    let books: Vec<Book> = problems.iter().map(|(s, _)| Book::new(s)).collect();
-    out[0] = tm.elapsed().as_nanos() as f64 / n;
-    let tm = Instant::now();
-    let tables: Vec<Table> = problems.iter().map(|(s, l)| { let d = s.p1 - s.p0; Table::new(false, [d.x, d.y], s.reach, s.l, l) }).collect();
-    out[1] = tm.elapsed().as_nanos() as f64 / n;
-    let tm = Instant::now();
-    for (((s, _), book), t) in problems.iter().zip(&books).zip(&tables) {
-        let (mut lb, mut broken) = ([0.0f32; N], [false; N]);
-        let all = AllLanes { v0x: &book.v0x, v0y: &book.v0y, v1x: &book.v1x, v1y: &book.v1y, rate: &book.rates, turn_cost: &book.turn_costs };
-        screen(t, &all, s.reach, s.l, &mut lb, &mut broken);
-        std::hint::black_box((&lb, &broken));
+    /// The f32 look's claims, checked against the exact assessment of every candidate of
+    /// random problems (task defaults and the pinning test's harder mixes): intervals hold the
+    /// exact cost, a surely feasible (infeasible) candidate is exactly so, and the screening
+    /// bound is below the exact coarse cost where no limit is surely broken.
+    #[test]
+    fn the_f32_look_bounds_the_exact_figures() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let (mut decided, mut checked) = (0usize, 0usize);
+        for (n, half, taus, ls, limits) in [
+            (60, 5.0, (30.0, 30.0), (0.1, 0.1), PlanLimits::default()),
+            (30, 0.8, (30.0, 30.0), (0.1, 0.1), PlanLimits::default()),
+            (30, 20.0, (5.0, 60.0), (0.1, 0.1), PlanLimits::default()),
+            (30, 6.0, (3.0, 40.0), (0.02, 0.6), PlanLimits::default()),
+            (30, 6.0, (5.0, 30.0), (0.1, 0.3), PlanLimits { v_max: 0.3, w_max: 0.5 }),
+        ] {
+            for _ in 0..n {
+                let goal = Pose::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0), rng.gen_range(0.0..2.0 * PI));
+                let start = Pose::new(
+                    goal.x + rng.gen_range(-half..half),
+                    goal.y + rng.gen_range(-half..half),
+                    rng.gen_range(-PI..PI),
+                );
+                let (tau, l) = (rng.gen_range(taus.0..=taus.1), rng.gen_range(ls.0..=ls.1));
+                let s = Search::new(&start, &goal, tau, l).unwrap();
+                let book = Book::new(&s);
+                let d = s.p1 - s.p0;
+                let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, &limits);
+                let fine = Table::new(true, [d.x, d.y], s.reach, s.l, &limits);
+                let (mut lb, mut broken) = ([0.0f32; N], [false; N]);
+                let all = AllLanes {
+                    v0x: &book.v0x,
+                    v0y: &book.v0y,
+                    v1x: &book.v1x,
+                    v1y: &book.v1y,
+                    rate: &book.rates,
+                    turn_cost: &book.turn_costs,
+                };
+                screen(&coarse, &all, s.reach, s.l, &mut lb, &mut broken);
+                for first in (0..N).step_by(W) {
+                    let ids: Vec<usize> = (first..first + W).collect();
+                    let (p, tc) = book.lanes(&ids);
+                    for (t, grid) in [(&coarse, Grid::coarse()), (&fine, Grid::fine())] {
+                        let mut acc = Acc::default();
+                        run(t, &p, 0, t.len(), &mut acc);
+                        let looks = approx(t, &acc, s.reach, s.l, &tc);
+                        for (j, &i) in ids.iter().enumerate() {
+                            let c = s.candidate(i);
+                            let mut f = assess(&c.path, s.reach, &limits, grid);
+                            f.cost += c.turn_cost;
+                            let a = looks[j];
+                            let at = format!(
+                                "candidate {i} of {start:?} -> {goal:?} tau {tau} l {l} {limits:?}: {a:?} {f:?}"
+                            );
+                            assert!(
+                                a.lo <= f.cost && f.cost <= a.hi || !f.cost.is_finite() && a.class != Class::Feasible,
+                                "{at}"
+                            );
+                            match a.class {
+                                Class::Feasible => assert!(f.feasible, "{at}"),
+                                Class::Infeasible => assert!(!f.feasible, "{at}"),
+                                Class::Unknown => {}
+                            }
+                            if std::ptr::eq(t, &coarse) {
+                                assert!(!broken[i] || !f.feasible, "screening: {at}");
+                                assert!(broken[i] || lb[i] as f64 <= f.cost, "screening bound {}: {at}", lb[i]);
+                            }
+                            decided += usize::from(a.class != Class::Unknown);
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(decided * 100 >= checked * 95, "only {decided} of {checked} looks decided");
     }
-    out[2] = tm.elapsed().as_nanos() as f64 / n;
-    let tm = Instant::now();
-    for (s, l) in problems {
-        let d = s.p1 - s.p0;
-        std::hint::black_box(Table::new(true, [d.x, d.y], s.reach, s.l, l));
-    }
-    out[3] = tm.elapsed().as_nanos() as f64 / n;
-    out
 }
