@@ -57,16 +57,19 @@ impl Book {
             looked: [false; N],
             looks: Vec::with_capacity(128),
         };
-        // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group
+        // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group: the
+        // start tangent follows the first gain, the goal tangent the second
         let scaled = GAINS.map(|g| g * s.reach);
         for (g, group) in s.groups.iter().enumerate() {
-            let v0 = scaled.map(|k| [(k * group.e0.x) as f32, (k * group.e0.y) as f32]);
-            let v1 = scaled.map(|k| [(k * group.e1.x) as f32, (k * group.e1.y) as f32]);
-            for (a, v0) in v0.iter().enumerate() {
-                for (c, v1) in v1.iter().enumerate() {
-                    let i = g * GROUP + a * GAINS.len() + c;
-                    (book.v0x[i], book.v0y[i], book.v1x[i], book.v1y[i]) = (v0[0], v0[1], v1[0], v1[1]);
-                }
+            let v1x = scaled.map(|k| (k * group.e1.x) as f32);
+            let v1y = scaled.map(|k| (k * group.e1.y) as f32);
+            for (a, &k) in scaled.iter().enumerate() {
+                let at = g * GROUP + a * GAINS.len();
+                let run = at..at + GAINS.len();
+                book.v0x[run.clone()].fill((k * group.e0.x) as f32);
+                book.v0y[run.clone()].fill((k * group.e0.y) as f32);
+                book.v1x[run.clone()].copy_from_slice(&v1x);
+                book.v1y[run].copy_from_slice(&v1y);
             }
         }
         for (g, group) in s.groups.iter().enumerate() {
@@ -90,6 +93,25 @@ impl Book {
             tc[j] = self.turn_cost[i / GROUP];
         }
         (p, tc)
+    }
+
+    /// Up to [`W`] candidates of `open` not looked at in full yet, those with the lowest
+    /// screening bounds.
+    fn lowest(&self, open: &[usize]) -> ([usize; W], usize) {
+        let (mut first, mut firsts) = ([0usize; W], 0);
+        for &i in open {
+            if self.looked[i] || (firsts == W && self.lb[i] >= self.lb[first[W - 1]]) {
+                continue;
+            }
+            let mut at = firsts.min(W - 1);
+            while at > 0 && self.lb[first[at - 1]] > self.lb[i] {
+                first[at] = first[at - 1];
+                at -= 1;
+            }
+            first[at] = i;
+            firsts = (firsts + 1).min(W);
+        }
+        (first, firsts)
     }
 
     /// The full coarse look at candidates `ids` (at most [`W`]); the surely feasible ones' upper
@@ -139,22 +161,16 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
     let mut open = Vec::with_capacity(N);
     open.extend((0..N).filter(|&i| !broken[i]));
-    // the eight most promising in full first, then all that may still make the eight
+    // the most promising in full first, eight at a time until eight are surely feasible (that
+    // sets the threshold), then all that may still make the eight
     let mut top = TopCosts::default();
-    let mut first = [0usize; FINE_CANDIDATES];
-    let mut firsts = 0;
-    for &i in &open {
-        if firsts < FINE_CANDIDATES || book.lb[i] < book.lb[first[firsts - 1]] {
-            let mut at = firsts.min(FINE_CANDIDATES - 1);
-            while at > 0 && book.lb[first[at - 1]] > book.lb[i] {
-                first[at] = first[at - 1];
-                at -= 1;
-            }
-            first[at] = i;
-            firsts = (firsts + 1).min(FINE_CANDIDATES);
+    while top.len < FINE_CANDIDATES {
+        let (first, firsts) = book.lowest(&open);
+        if firsts == 0 {
+            break;
         }
+        book.look(s, &coarse, &first[..firsts], &mut top);
     }
-    book.look(s, &coarse, &first[..firsts], &mut top);
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
     // the screening bounds are compared in f64 (exact for f32 values)
