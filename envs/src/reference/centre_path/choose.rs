@@ -224,18 +224,20 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let best = (0..FINE_CANDIDATES)
         .filter(|&j| looks[j].class == Class::Feasible)
         .min_by(|&a, &b| looks[a].hi.total_cmp(&looks[b].hi));
-    if let Some(w) = best {
-        let beats_all =
-            (0..FINE_CANDIDATES).all(|j| j == w || looks[j].class == Class::Infeasible || looks[j].lo > looks[w].hi);
-        if beats_all {
-            return Some(eight[w]);
-        }
+    // with a surely feasible candidate known, the surely infeasible ones and those surely
+    // costlier rank after it: they cannot win, whatever the order
+    let beaten =
+        |j: usize| best.is_some_and(|w| j != w && (looks[j].class == Class::Infeasible || looks[j].lo > looks[w].hi));
+    let contenders: Vec<usize> = (0..FINE_CANDIDATES).filter(|&j| !beaten(j)).map(|j| eight[j]).collect();
+    if let [winner] = contenders[..] {
+        return Some(winner);
     }
-    Some(exact_fine(s, &eight, limits, &mut lanes::Terms::default()))
+    Some(exact_fine(s, &contenders, limits, &mut lanes::Terms::default()))
 }
 
-/// The exhaustive reference's fine pass over `eight` (the best eight of the coarse pass, any
-/// order): their exact coarse figures give the reference's order, then the fine figures, the
+/// The exhaustive reference's fine pass over `eight` (those of the best eight of the coarse pass
+/// that may win, any order; leaving out candidates that rank after another changes no winner):
+/// their exact coarse figures give the reference's order, then the fine figures, the
 /// lowest-ranked winning, ties to the earlier.
 fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lanes::Terms) -> usize {
     let mut order: Vec<(usize, Figures)> =
