@@ -100,7 +100,7 @@ impl Book {
     fn lowest(&self, open: &[usize]) -> ([usize; W], usize) {
         let (mut first, mut firsts) = ([0usize; W], 0);
         for &i in open {
-            if self.looked[i] || (firsts == W && self.lb[i] >= self.lb[first[W - 1]]) {
+            if self.looked[i] | (firsts == W && self.lb[i] >= self.lb[first[W - 1]]) {
                 continue;
             }
             let mut at = firsts.min(W - 1);
@@ -173,17 +173,18 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
     }
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
-    // the screening bounds are compared in f64 (exact for f32 values)
-    let mut batch = [0usize; W];
+    // the screening bounds are compared in f64 (exact for f32 values); the batch fills without
+    // branches (the bound's test is unpredictable)
+    let mut batch = [0usize; W + 1];
     let mut len = 0;
+    let mut t = threshold(&top);
     for &i in &open {
-        if !book.looked[i] && book.lb[i] as f64 <= threshold(&top) {
-            batch[len] = i;
-            len += 1;
-            if len == W {
-                book.look(s, &coarse, &batch, &mut top);
-                len = 0;
-            }
+        batch[len] = i;
+        len += usize::from(!book.looked[i] & (book.lb[i] as f64 <= t));
+        if len == W {
+            book.look(s, &coarse, &batch[..W], &mut top);
+            len = 0;
+            t = threshold(&top);
         }
     }
     book.look(s, &coarse, &batch[..len], &mut top);
