@@ -99,17 +99,23 @@ impl Book {
     /// screening bounds.
     fn lowest(&self, open: &[usize]) -> ([usize; W], usize) {
         let (mut first, mut firsts) = ([0usize; W], 0);
+        // the bound to beat once `first` is full
+        let mut worst = f32::INFINITY;
         for &i in open {
-            if self.looked[i] | (firsts == W && self.lb[i] >= self.lb[first[W - 1]]) {
+            let lb = self.lb[i];
+            if self.looked[i] | (lb >= worst) {
                 continue;
             }
             let mut at = firsts.min(W - 1);
-            while at > 0 && self.lb[first[at - 1]] > self.lb[i] {
+            while at > 0 && self.lb[first[at - 1]] > lb {
                 first[at] = first[at - 1];
                 at -= 1;
             }
             first[at] = i;
             firsts = (firsts + 1).min(W);
+            if firsts == W {
+                worst = self.lb[first[W - 1]];
+            }
         }
         (first, firsts)
     }
