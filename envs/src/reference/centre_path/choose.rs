@@ -33,8 +33,7 @@ struct Book {
     turn_costs: [f32; N],
     /// Lower bound of the screening look (infinite where a limit is surely broken).
     lb: [f32; N],
-    /// Whether a candidate had its full coarse look, and the looks in the order taken.
-    looked: [bool; N],
+    /// The full coarse looks, in the order taken.
     looks: Vec<(usize, Approx)>,
 }
 
@@ -54,7 +53,6 @@ impl Book {
             rates: [0.0; N],
             turn_costs: [0.0; N],
             lb: [f32::INFINITY; N],
-            looked: [false; N],
             looks: Vec::with_capacity(128),
         };
         // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group: the
@@ -95,31 +93,6 @@ impl Book {
         (p, tc)
     }
 
-    /// Up to [`W`] candidates of `open` not looked at in full yet, those with the lowest
-    /// screening bounds.
-    fn lowest(&self, open: &[usize]) -> ([usize; W], usize) {
-        let (mut first, mut firsts) = ([0usize; W], 0);
-        // the bound to beat once `first` is full
-        let mut worst = f32::INFINITY;
-        for &i in open {
-            let lb = self.lb[i];
-            if self.looked[i] | (lb >= worst) {
-                continue;
-            }
-            let mut at = firsts.min(W - 1);
-            while at > 0 && self.lb[first[at - 1]] > lb {
-                first[at] = first[at - 1];
-                at -= 1;
-            }
-            first[at] = i;
-            firsts = (firsts + 1).min(W);
-            if firsts == W {
-                worst = self.lb[first[W - 1]];
-            }
-        }
-        (first, firsts)
-    }
-
     /// The full coarse look at candidates `ids` (at most [`W`]); the surely feasible ones' upper
     /// bounds into `top`.
     fn look(&mut self, s: &Search, t: &Table, ids: &[usize], top: &mut TopCosts) {
@@ -131,13 +104,34 @@ impl Book {
         run(t, &p, 0, t.len(), &mut acc);
         let a = approx(t, &acc, s.reach, s.l, &tc);
         for (j, &i) in ids.iter().enumerate() {
-            self.looked[i] = true;
             self.looks.push((i, a[j]));
             if a[j].class == Class::Feasible {
                 top.insert(a[j].hi);
             }
         }
     }
+}
+
+/// The positions of the (up to) [`W`] lowest values of `bound` (NaNs left out), lowest first.
+fn lowest(bound: &[f32]) -> ([usize; W], usize) {
+    let (mut first, mut firsts) = ([0usize; W], 0);
+    // the value to beat once `first` is full
+    let mut worst = f32::INFINITY;
+    for (k, &b) in bound.iter().enumerate() {
+        if b < worst {
+            let mut at = firsts.min(W - 1);
+            while at > 0 && bound[first[at - 1]] > b {
+                first[at] = first[at - 1];
+                at -= 1;
+            }
+            first[at] = k;
+            firsts = (firsts + 1).min(W);
+            if firsts == W {
+                worst = bound[first[W - 1]];
+            }
+        }
+    }
+    (first, firsts)
 }
 
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
@@ -165,28 +159,38 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         turn_cost: &book.turn_costs,
     };
     screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
-    let mut open = Vec::with_capacity(N);
-    open.extend((0..N).filter(|&i| !broken[i]));
+    // the candidates left, and their bounds (NaN once looked at in full: no test passes)
+    let (mut open, mut bound) = (Vec::with_capacity(N), Vec::with_capacity(N));
+    for (i, (&broken, &lb)) in broken.iter().zip(&book.lb).enumerate() {
+        if !broken {
+            open.push(i);
+            bound.push(lb);
+        }
+    }
     // the most promising in full first, eight at a time until eight are surely feasible (that
     // sets the threshold), then all that may still make the eight
     let mut top = TopCosts::default();
+    let mut batch = [0usize; W + 1];
     while top.len < FINE_CANDIDATES {
-        let (first, firsts) = book.lowest(&open);
+        let (first, firsts) = lowest(&bound);
         if firsts == 0 {
             break;
         }
-        book.look(s, &coarse, &first[..firsts], &mut top);
+        for (j, &k) in first[..firsts].iter().enumerate() {
+            batch[j] = open[k];
+            bound[k] = f32::NAN;
+        }
+        book.look(s, &coarse, &batch[..firsts], &mut top);
     }
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
     // the screening bounds are compared in f64 (exact for f32 values); the batch fills without
     // branches (the bound's test is unpredictable)
-    let mut batch = [0usize; W + 1];
     let mut len = 0;
     let mut t = threshold(&top);
-    for &i in &open {
+    for (&i, &b) in open.iter().zip(&bound) {
         batch[len] = i;
-        len += usize::from(!book.looked[i] & (book.lb[i] as f64 <= t));
+        len += usize::from(b as f64 <= t);
         if len == W {
             book.look(s, &coarse, &batch[..W], &mut top);
             len = 0;
