@@ -376,12 +376,12 @@ fn run_lanes<const FMA: bool>(t: &Table, p: &Lanes, from: usize, to: usize, acc:
         let mut a = Sums::new(acc);
         let (mut peak, mut e1g) = (acc.peak, acc.e1g);
         for k in k..split {
-            let (ak, e1) = step::<FMA>(t, k, &p, &mut a);
+            let (ak, e1) = step::<FMA, true>(t, k, &p, &mut a);
             peak = peak.max(ak);
             e1g = e1g.max(e1);
         }
         for k in split..end {
-            step::<FMA>(t, k, &p, &mut a);
+            step::<FMA, true>(t, k, &p, &mut a);
         }
         (acc.peak, acc.e1g) = (peak, e1g);
         a.store(acc);
@@ -420,10 +420,10 @@ impl Sums {
     }
 }
 
-/// One sample for every lane: the sums, the minimum speed and the limit scores into `acc`;
-/// returns |curvature| and its error part e1.
+/// One sample for every lane: the sums, the minimum speed and the limit scores into `acc` (the
+/// upper one only where `HI`); returns |curvature| and its error part e1.
 #[inline(always)]
-fn step<const FMA: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
+fn step<const FMA: bool, const HI: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
     let s = F8::splat;
     let (k, te) = (&t.basis.template[i], &t.test);
     let (b, c, b2, c2) = (s(k.b), s(k.c), s(k.b2), s(k.c2));
@@ -448,9 +448,11 @@ fn step<const FMA: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8,
     let v = sp * (p.rate * s(k.root));
     let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
     let (k_hi, k_lo) = (madd::<FMA>(ak, s(te.k_hi), e1), madd::<FMA>(ak, s(te.k_lo), e1.map(|v| -v)));
-    let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
+    if HI {
+        let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
+        acc.hi = acc.hi.max(hi);
+    }
     let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
-    acc.hi = acc.hi.max(hi);
     acc.lo = acc.lo.max(lo);
     (ak, e1)
 }
@@ -485,30 +487,18 @@ fn screen_avx2(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], br
     screen_lanes::<true>(t, all, scale, l, lb, broken)
 }
 
-/// The screened sums of one vector of candidates.
-#[derive(Clone, Copy)]
-struct Screened {
-    sums: Sums,
-    peak: F8,
-    e1g: F8,
-    chord: F8,
-}
-
-/// Most vectors of candidates per problem.
-const MAX_VECTORS: usize = 45;
-
 #[inline(always)]
 fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
     const DOWN: f32 = 1.0 - 1.0 / (1 << 18) as f32;
     const UP: f32 = 1.0 + 1.0 / (1 << 18) as f32;
     let vectors = all.v0x.len() / W;
-    assert!(vectors <= MAX_VECTORS && SCREENED <= BLOCK && SCREENED <= t.n && t.basis.template.len() == t.n);
+    assert!(SCREENED <= BLOCK && SCREENED <= t.n && t.basis.template.len() == t.n);
     let s = F8::splat;
     let load = |v: &[f32], i: usize| F8(v[i * W..(i + 1) * W].try_into().expect("W lanes"));
-    // first every vector's sums (independent work, which overlaps), then every bound
-    let mut done =
-        [Screened { sums: Sums::new(&Acc::default()), peak: s(0.0), e1g: s(0.0), chord: s(0.0) }; MAX_VECTORS];
-    for (i, out) in done.iter_mut().enumerate().take(vectors) {
+    let h = s(t.basis.h as f32);
+    let (ls, ds_max) = (s((l * scale) as f32), s(t.ds_max as f32 * UP));
+    let cusp_at = (2e-2 * scale) as f32 * DOWN;
+    for i in 0..vectors {
         let p = Lanes {
             v0x: load(all.v0x, i),
             v0y: load(all.v0y, i),
@@ -519,25 +509,19 @@ fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, 
         let mut a = Sums::new(&Acc::default());
         let (mut peak, mut e1g) = (s(0.0), s(0.0));
         for k in 0..SCREENED {
-            let (ak, e1) = step::<FMA>(t, k, &p, &mut a);
+            // (the upper limit score is of no use here: screening only drops)
+            let (ak, e1) = step::<FMA, false>(t, k, &p, &mut a);
             if k < t.basis.goal {
                 peak = peak.max(ak);
                 e1g = e1g.max(e1);
             }
         }
         let [cx, cy] = t.rest_sum(&p);
-        let chord = madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt);
-        *out = Screened { sums: a, peak, e1g, chord };
-    }
-    let h = s(t.basis.h as f32);
-    let (ls, ds_max) = (s((l * scale) as f32), s(t.ds_max as f32 * UP));
-    let cusp_at = (2e-2 * scale) as f32 * DOWN;
-    for (i, d) in done.iter().enumerate().take(vectors) {
-        let Sums { len, bend, eb, smin, lo, .. } = d.sums;
-        let (peak, e1g) = (d.peak, d.e1g);
+        let norm = madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt);
+        let Sums { len, bend, eb, smin, lo, .. } = a;
         let tc = load(all.turn_cost, i);
         let r_bar = ds_max / smin + s((5.0 * U) as f32);
-        let chord = ((d.chord * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
+        let chord = ((norm * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
         let main = len * h + ls * (bend * h) + s(2.0) * ls * peak + tc + chord;
         let e_len = h * (s(t.ds_screened as f32 * UP) + s((25.0 * U) as f32) * len);
         let e_bend = h * (s(4.8) * eb + bend * (s(7.9) * r_bar + s((45.0 * U) as f32)));
