@@ -254,9 +254,18 @@ impl Table {
             t.qx[k] = (a2[k] * d[0]) as f32;
             t.qy[k] = (a2[k] * d[1]) as f32;
         }
-        t.ds_screened = ds[..SCREENED.min(n)].iter().sum();
-        t.ds_all = ds[..n].iter().sum();
-        t.ds_max = ds[..n].iter().fold(0.0, |m, &x| if x > m { x } else { m });
+        // sums and maximum in eight lanes (not one long chain of dependent additions); the
+        // sums rounded up by far more than their rounding
+        let (mut sum, mut max) = ([0.0f64; 8], [0.0f64; 8]);
+        for chunk in ds[..n].chunks(8) {
+            for (j, &x) in chunk.iter().enumerate() {
+                sum[j] += x;
+                max[j] = if x > max[j] { x } else { max[j] };
+            }
+        }
+        t.ds_screened = ds[..SCREENED.min(n)].iter().sum::<f64>() * (1.0 + 1e-12);
+        t.ds_all = sum.iter().sum::<f64>() * (1.0 + 1e-12);
+        t.ds_max = max.iter().fold(0.0, |m, &x| if x > m { x } else { m });
         if !fine {
             let rest = SCREENED..n;
             let sa: f64 = rest.clone().map(|k| basis.a[k]).sum();
