@@ -2,16 +2,18 @@
 //! `approx.rs` wherever its intervals decide it, and from exact assessments of the few
 //! candidates they leave open.
 //!
-//! Steps (coarse grid): every candidate is looked at on its [`SCREENED`] goal-end samples (a
-//! lower bound on its cost, or a limit it surely breaks); the eight with the lowest bounds are
-//! looked at in full, which sets `T`, the eighth lowest upper bound of a surely feasible
-//! candidate; then every candidate whose bound is at most `T`. A candidate is out if it surely
-//! breaks a limit or its cost is surely above `T` (eight feasible ones surely beat it); in if
-//! at most seven others could beat it; the rest ("open") are assessed exactly and the best of
-//! them fill the places left. The eight are then looked at on the fine grid: if one of them is
-//! surely feasible and surely cheaper than every other that may be feasible, it ranks first
-//! whatever the order, and wins. Anything else (fewer than eight surely feasible, a fine pass
-//! the look cannot decide) goes to exact assessments: None, or the exact fine pass.
+//! Steps (coarse grid): every candidate is screened on its goal-end samples
+//! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); the eight with
+//! the lowest bounds are looked at in full, and once eight candidates are surely feasible the
+//! eighth lowest upper bound among them is `T`; then every candidate whose bound is at most
+//! `T` is looked at in full. A candidate is out if it surely breaks a limit or its cost is
+//! surely above `T` (eight feasible ones surely beat it); in if at most seven others could beat
+//! it; the rest ("undecided") are assessed exactly and the best of them fill the places left.
+//! The eight are then looked at on the fine grid: if one of them is surely feasible and surely
+//! cheaper than every other that may be feasible, it ranks first whatever the order, and wins.
+//! Anything else goes to exact assessments: with fewer than eight surely feasible candidates,
+//! None (the caller runs the exact planner); where the fine look cannot name the winner, the
+//! exact fine pass over the candidates it cannot rule out.
 
 use super::approx::{approx, rate, run, screen, Acc, AllLanes, Approx, Class, Lanes, Table, F8, W};
 use super::lanes::{self, Bound};
@@ -167,21 +169,17 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
             bound.push(lb);
         }
     }
-    // the most promising in full first, eight at a time until eight are surely feasible (that
-    // sets the threshold), then all that may still make the eight
+    // the eight most promising in full first (once eight are surely feasible, the eighth
+    // lowest upper bound is the threshold), then all that may still make the eight (should
+    // the first eight not all be surely feasible, all at first, until eight are)
     let mut top = TopCosts::default();
     let mut batch = [0usize; W + 1];
-    while top.len < FINE_CANDIDATES {
-        let (first, firsts) = lowest(&bound);
-        if firsts == 0 {
-            break;
-        }
-        for (j, &k) in first[..firsts].iter().enumerate() {
-            batch[j] = open[k];
-            bound[k] = f32::NAN;
-        }
-        book.look(s, &coarse, &batch[..firsts], &mut top);
+    let (first, firsts) = lowest(&bound);
+    for (j, &k) in first[..firsts].iter().enumerate() {
+        batch[j] = open[k];
+        bound[k] = f32::NAN;
     }
+    book.look(s, &coarse, &batch[..firsts], &mut top);
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
     // the screening bounds are compared in f64 (exact for f32 values); the batch fills without
