@@ -23,7 +23,7 @@ fn main() {
             let mut c = Controller::paper(kind);
             let t = Instant::now();
             while !ep.done() {
-                let (v, w) = ep.baseline_command(&mut c);
+                let (v, w) = ep.baseline_command(&mut c).expect("Episode::new plans");
                 ep.advance(v, w);
             }
             per_step.push(t.elapsed().as_secs_f64() * 1e9 / ep.n as f64);
@@ -55,8 +55,17 @@ fn main() {
         "task env step (agent action, observation written): {:.0} ns/step (median of 7 episodes)",
         median(per_step)
     );
-    for n in [64usize, 1024, 4096] {
-        let mut envs: Vec<PoseEnv> = (0..n).map(|_| PoseEnv::new(TaskConfig::default()).unwrap()).collect();
+    // the default config plans every episode (its observation has the reference entries);
+    // without them nothing reads the plan, so no episode plans (see `PoseEnv`)
+    let no_reference = TaskConfig { include_reference: false, ..TaskConfig::default() };
+    for (n, cfg, what) in [
+        (64usize, TaskConfig::default(), ""),
+        (1024, TaskConfig::default(), ""),
+        (4096, TaskConfig::default(), ""),
+        (1024, no_reference.clone(), ", no reference entries (no plan)"),
+        (4096, no_reference, ", no reference entries (no plan)"),
+    ] {
+        let mut envs: Vec<PoseEnv> = (0..n).map(|_| PoseEnv::new(cfg.clone()).unwrap()).collect();
         let d = envs[0].obs_dim();
         let mut out = vec![0.0f32; n * d];
         for (i, e) in envs.iter_mut().enumerate() {
@@ -76,7 +85,10 @@ fn main() {
             per_step.push(t.elapsed().as_secs_f64() * 1e9 / (50 * n) as f64);
         }
         let ns = median(per_step);
-        println!("task env step in a batch of {n} (one thread): {ns:.0} ns/env-step = {:.2e} env-steps/s", 1e9 / ns);
+        println!(
+            "task env step in a batch of {n}{what} (one thread): {ns:.0} ns/env-step = {:.2e} env-steps/s",
+            1e9 / ns
+        );
     }
     let (mut resets, mut plans) = (Vec::new(), Vec::new());
     for seed in 0..50 {

@@ -8,16 +8,24 @@ use serde::{Deserialize, Serialize};
 
 /// The metrics of a run over its horizon [0, tau]: what every run reports, the env's
 /// episodes included (`task::EpisodeMetrics` flattens them).
+///
+/// Two of them are defined against the reference plan: the virtual point z (2) sits ahead of
+/// or behind the centre by the plan's direction, and the tracking error is |z - z^d|. An env
+/// episode in a config that never needs the plan never makes one (see `task::PoseEnv`), so
+/// they are `Option`s: absent (`null` in JSON, `None` in Python), never NaN nor a made-up
+/// number. An offline run (`sim::run`, `wmr-server baseline`) always plans: both are present.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HorizonMetrics {
-    /// |z(tau) - z^f|, m.
-    pub final_point_error_m: f64,
+    /// |z(tau) - z^f|, m; None if the episode never planned.
+    pub final_point_error_m: Option<f64>,
     /// |centre(tau) - goal position|, m.
     pub final_centre_error_m: f64,
     /// wrap(theta(tau) - theta^f), degrees, signed.
     pub final_orientation_error_deg: f64,
-    /// Mean of |z - z^d|^2 over the control instants of [0, tau], m^2.
-    pub tracking_mse_m2: f64,
+    /// Mean of |z - z^d|^2 over the control instants of [0, tau], m^2; None unless the
+    /// episode was planned before its first step (the error before a later plan was never
+    /// measured).
+    pub tracking_mse_m2: Option<f64>,
     /// Peak |v| (m/s) and |w| (rad/s) of the applied command over [0, tau].
     pub peak_v: f64,
     pub peak_w: f64,
@@ -79,16 +87,17 @@ impl MetricsAccumulator {
             self.settle_n += 1;
         }
     }
-    /// Final metrics from the true pose at tau.
-    pub fn finish(&self, final_pose: &Pose, plan: &Plan) -> RunMetrics {
-        let z = virtual_point(final_pose, plan.direction, plan.l);
+    /// Final metrics from the true pose at tau and the task's `goal`: the point error only
+    /// with a `plan`, the tracking MSE only when `tracked` (recorded from t = 0 on).
+    pub fn finish(&self, final_pose: &Pose, goal: &Pose, plan: Option<&Plan>, tracked: bool) -> RunMetrics {
         let n = self.settle_n.max(1) as f64;
+        let point_error = |p: &Plan| (virtual_point(final_pose, p.direction, p.l) - p.goal_point).norm(); // (2)
         RunMetrics {
             horizon: HorizonMetrics {
-                final_point_error_m: (z - plan.goal_point).norm(),
-                final_centre_error_m: (final_pose.position() - plan.goal.position()).norm(),
-                final_orientation_error_deg: wrap(final_pose.theta - plan.goal.theta).to_degrees(),
-                tracking_mse_m2: self.sq_sum / self.samples.max(1) as f64,
+                final_point_error_m: plan.map(point_error),
+                final_centre_error_m: (final_pose.position() - goal.position()).norm(),
+                final_orientation_error_deg: wrap(final_pose.theta - goal.theta).to_degrees(),
+                tracking_mse_m2: (tracked && plan.is_some()).then(|| self.sq_sum / self.samples.max(1) as f64),
                 peak_v: self.peak_v,
                 peak_w: self.peak_w,
                 control_effort: self.effort,
@@ -112,24 +121,35 @@ impl HorizonMetrics {
         "control_effort",
     ];
 
-    /// The figures in the order of [`Self::NAMES`].
-    pub fn values(&self) -> [f64; 7] {
+    /// The figures in the order of [`Self::NAMES`] (None: absent, see the type's doc).
+    pub fn values(&self) -> [Option<f64>; 7] {
         [
             self.final_point_error_m,
-            self.final_centre_error_m,
-            self.final_orientation_error_deg,
+            Some(self.final_centre_error_m),
+            Some(self.final_orientation_error_deg),
             self.tracking_mse_m2,
-            self.peak_v,
-            self.peak_w,
-            self.control_effort,
+            Some(self.peak_v),
+            Some(self.peak_w),
+            Some(self.control_effort),
         ]
+    }
+
+    /// |z(tau) - z^f| of a run that planned (every offline run does), m.
+    pub fn point_error(&self) -> f64 {
+        self.final_point_error_m.expect("a planned run has a point error")
+    }
+
+    /// Tracking MSE of a run planned from t = 0 (every offline run is), m^2.
+    pub fn tracking_mse(&self) -> f64 {
+        self.tracking_mse_m2.expect("a run planned from t = 0 has a tracking MSE")
     }
 }
 
 impl RunMetrics {
-    /// True when every figure is finite.
+    /// True when every figure present is finite (an absent one, see [`HorizonMetrics`], is
+    /// not a number to check).
     pub fn is_finite(&self) -> bool {
-        self.horizon.values().iter().chain(&[self.settled_v, self.settled_w]).all(|v| v.is_finite())
+        self.horizon.values().iter().flatten().chain(&[self.settled_v, self.settled_w]).all(|v| v.is_finite())
     }
 }
 
@@ -143,20 +163,26 @@ mod names_tests {
     fn names_and_values_are_the_serialised_fields() {
         let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
         let m = HorizonMetrics {
-            final_point_error_m: v[0],
+            final_point_error_m: Some(v[0]),
             final_centre_error_m: v[1],
             final_orientation_error_deg: v[2],
-            tracking_mse_m2: v[3],
+            tracking_mse_m2: Some(v[3]),
             peak_v: v[4],
             peak_w: v[5],
             control_effort: v[6],
         };
-        assert_eq!(m.values(), v);
+        assert_eq!(m.values(), v.map(Some));
         let json = serde_json::to_value(m).unwrap();
         let obj = json.as_object().unwrap();
         assert_eq!(obj.len(), HorizonMetrics::NAMES.len());
         for (name, value) in HorizonMetrics::NAMES.iter().zip(v) {
             assert_eq!(obj[*name].as_f64(), Some(value), "{name}");
         }
+        // absent plan-derived figures are JSON nulls (the key stays), and read back as None
+        let absent = HorizonMetrics { final_point_error_m: None, tracking_mse_m2: None, ..m };
+        let json = serde_json::to_value(absent).unwrap();
+        assert!(json["final_point_error_m"].is_null() && json["tracking_mse_m2"].is_null(), "{json}");
+        assert_eq!(json.as_object().unwrap().len(), HorizonMetrics::NAMES.len());
+        assert_eq!(serde_json::from_value::<HorizonMetrics>(json).unwrap(), absent);
     }
 }

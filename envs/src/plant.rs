@@ -35,7 +35,8 @@ impl Plant {
     pub fn step(&mut self, v: f64, w: f64, dt: f64) {
         if self.disturbance.is_constant() {
             let d = self.disturbance.at(self.t);
-            (self.pose, self.heading_sc) = integrate_arc_sc(&self.pose, v + d[0], w + d[1], dt); // (1), exact arc
+            (self.pose, self.heading_sc) = integrate_arc_sc(&self.pose, v + d[0], w + d[1], dt);
+        // (1), exact arc
         } else {
             let h = dt / RK4_SUBSTEPS as f64;
             for i in 0..RK4_SUBSTEPS {

@@ -5,7 +5,6 @@ use crate::controller::{Controller, ControllerKind};
 use crate::episode::Episode;
 use crate::metrics::RunMetrics;
 use crate::reference::{Plan, PlanError, PlanLimits, ReferenceMode};
-use crate::robot::virtual_point;
 use crate::scenario::Scenario;
 use serde::Serialize;
 
@@ -69,7 +68,7 @@ pub fn run(scenario: &Scenario, mut controller: Controller, opts: &RunOptions) -
     let n_total = ep.n + step_count(SETTLE_WINDOW, ep.dt);
     let mut trace = opts.record_trace.then(|| Vec::with_capacity(n_total + 1));
     while ep.k < n_total {
-        let (v, w) = ep.baseline_command(&mut controller);
+        let (v, w) = ep.baseline_command(&mut controller).expect("Episode::new plans");
         if let Some(tr) = trace.as_mut() {
             tr.push(row(&ep, v, w));
         }
@@ -79,12 +78,11 @@ pub fn run(scenario: &Scenario, mut controller: Controller, opts: &RunOptions) -
         tr.push(row(&ep, f64::NAN, f64::NAN));
     }
     let metrics = ep.metrics().expect("the run reached tau");
-    Ok(RunOutcome { plan: ep.plan, controller: controller.kind(), metrics, trace })
+    Ok(RunOutcome { plan: ep.into_plan().expect("Episode::new plans"), controller: controller.kind(), metrics, trace })
 }
 
 fn row(ep: &Episode, v: f64, w: f64) -> TraceRow {
     let p = ep.plant.pose;
-    let z = virtual_point(&p, ep.plan.direction, ep.plan.l);
-    let (zd, _) = ep.reference();
+    let (z, (zd, _)) = (ep.point().expect("planned"), ep.reference().expect("planned"));
     TraceRow { t: ep.t(), x: p.x, y: p.y, theta: p.theta, z_x: z.x, z_y: z.y, zd_x: zd.x, zd_y: zd.y, v, w }
 }

@@ -15,8 +15,8 @@ fn paper_mode_matches_the_papers_results() {
             let o = run(&s, Controller::paper(kind), &RunOptions::default()).unwrap();
             let m = o.metrics;
             let tag = format!("{} {}", s.name, kind.name());
-            assert!(m.final_point_error_m < 0.01, "{tag}: point error {}", m.final_point_error_m);
-            assert!(m.tracking_mse_m2 < 10e-4, "{tag}: MSE {} m^2", m.tracking_mse_m2);
+            assert!(m.point_error() < 0.01, "{tag}: point error {}", m.point_error());
+            assert!(m.tracking_mse() < 10e-4, "{tag}: MSE {} m^2", m.tracking_mse());
             assert_eq!(Some(o.plan.direction), paper_stated_direction(&s.name), "{tag}: direction");
             let paper = paper_reported_error_deg(&s.name).unwrap();
             assert!(

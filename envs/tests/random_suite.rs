@@ -14,7 +14,7 @@ fn success_rate(suite: &[Scenario], kind: ControllerKind, mode: ReferenceMode) -
     for s in suite {
         let m = run(s, Controller::paper(kind), &RunOptions { mode, ..Default::default() }).unwrap().metrics;
         assert!(m.is_finite(), "{}: {m:?}", s.name);
-        let err = if mode == ReferenceMode::Paper { m.final_point_error_m } else { m.final_centre_error_m };
+        let err = if mode == ReferenceMode::Paper { m.point_error() } else { m.final_centre_error_m };
         if err < 0.01 && m.final_orientation_error_deg.abs() < 1.0 {
             ok += 1;
         }

@@ -159,6 +159,11 @@ pub enum TaskError {
 /// Metrics of a finished episode: its metrics over [0, tau] as `wmr-server baseline` computes
 /// them ([`HorizonMetrics`], flattened: each is a top-level field, as in `baseline --json`),
 /// and what the episode was.
+///
+/// An episode that never planned (see [`PoseEnv`]: a config that reads no plan, and no
+/// baseline step) has no point error, tracking MSE, direction nor trajectory: they are None
+/// (JSON `null`). One that planned after its first step (a baseline joined mid-episode) has
+/// all but the tracking MSE.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     #[serde(flatten)]
@@ -166,10 +171,11 @@ pub struct EpisodeMetrics {
     /// Control periods stepped.
     pub steps: usize,
     pub left_arena: bool,
-    /// Reference mode, direction and trajectory of the baseline plan.
+    /// Reference mode of the episode (planned or not).
     pub reference: String,
-    pub direction: String,
-    pub trajectory: String,
+    /// Direction and trajectory of the baseline plan, None if the episode never planned.
+    pub direction: Option<String>,
+    pub trajectory: Option<String>,
 }
 
 impl EpisodeMetrics {
@@ -178,9 +184,9 @@ impl EpisodeMetrics {
             run: m.horizon,
             steps: ep.k,
             left_arena,
-            reference: ep.plan.mode.name().into(),
-            direction: ep.plan.direction.name().into(),
-            trajectory: ep.plan.trajectory.label().into(),
+            reference: ep.mode.name().into(),
+            direction: ep.plan().map(|p| p.direction.name().into()),
+            trajectory: ep.plan().map(|p| p.trajectory.label().into()),
         }
     }
 }
@@ -196,6 +202,12 @@ pub const STATE_COLUMNS: [&str; 8] = ["t", "x", "y", "theta", "z_x", "z_y", "zd_
 
 /// What was drawn or planned at a reset: what a client needs to render an episode and to check
 /// its physics independently (start, goal, realised disturbance, the baseline plan).
+///
+/// Asking for it plans nothing the config would not plan anyway: in a config that needs the
+/// plan (see [`PoseEnv`]) it is made now (the first step would make it: same plan); in one that
+/// does not, `direction` and `trajectory` are None until something plans the episode. So a
+/// reset's info is the same for the same seed either way, and a single env's `reset()`, which
+/// always returns info, does not undo the saving.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeInfo {
     /// Start pose [x m, y m, theta rad], world frame.
@@ -206,10 +218,10 @@ pub struct EpisodeInfo {
     pub disturbance_at_start: [f64; 2],
     /// True when the disturbance is constant over the episode.
     pub disturbance_constant: bool,
-    /// Motion direction of the baseline plan (forward or backward).
-    pub direction: String,
-    /// Trajectory label of the baseline plan.
-    pub trajectory: String,
+    /// Motion direction of the baseline plan (forward or backward), None if not planned.
+    pub direction: Option<String>,
+    /// Trajectory label of the baseline plan, None if not planned.
+    pub trajectory: Option<String>,
     /// Reference construction ("paper" or "centre").
     pub reference: String,
     /// Virtual point offset l, m.
@@ -222,22 +234,31 @@ pub struct EpisodeInfo {
     pub episode_steps: usize,
 }
 
-/// A reset whose planning waits for the first step (see [`PoseEnv::reset`]).
-#[derive(Debug, Clone)]
-struct Deferred {
-    scenario: Scenario,
-    mode: ReferenceMode,
-    seed: u64,
+/// True when a config reads the reference plan in every episode: the observation's reference
+/// entries, a residual's baseline command, a tracking reward term. Otherwise an episode plans
+/// only if a baseline steps it, or a state row is asked for (see [`PoseEnv`]).
+pub fn config_needs_plan(cfg: &TaskConfig) -> bool {
+    cfg.include_reference || cfg.residual.is_some() || cfg.reward.tracking != 0.0
 }
 
 /// One environment of the task.
+///
+/// Planning is lazy. A centre-mode plan (a search over 360 candidate curves, ~27 us) is made
+/// only when something needs it: in every episode if the config reads it
+/// ([`config_needs_plan`], e.g. the default config, whose observation has the reference
+/// entries); else at the first baseline (PI/STC) step, at a [`Self::state_row`] (its z, z^d
+/// columns; rendering reads them) or by [`Self::ensure_plan`]. An episode without a plan
+/// evaluates no reference per step either. A plan made late is the plan of the reset (a pure
+/// function of start, goal, tau, l) and the episode goes on bit for bit as if planned at reset
+/// (see [`Episode::ensure_plan`]); only its tracking MSE is absent. Paper-mode episodes plan at
+/// reset whatever the config: their planning can fail, and such a reset is refused.
 #[derive(Debug, Clone)]
 pub struct PoseEnv {
     cfg: TaskConfig,
     obs_dim: usize,
+    /// [`config_needs_plan`] of `cfg`.
+    needs_plan: bool,
     episode: Option<Episode>,
-    /// Set between a reset that deferred its planning and the first use of the episode.
-    deferred: Option<Deferred>,
     pi: Controller,
     stc: Controller,
     applied: [f64; 2],
@@ -263,12 +284,12 @@ impl PoseEnv {
         let limits = ActuatorLimits { v_max: cfg.v_max, w_max: cfg.w_max };
         Ok(Self {
             obs_dim: space_spec(&cfg).observation.len(),
+            needs_plan: config_needs_plan(&cfg),
             pi: Controller::Pi(PiController::new(PiGains::default(), limits)),
             stc: Controller::Stc(StcController::new(StcGains::default(), limits)),
             heading_tol: reward::heading_tolerance(&cfg.success),
             cfg,
             episode: None,
-            deferred: None,
             applied: [0.0; 2],
             measured_velocity: [0.0; 2],
             goal_sc: (0.0, 1.0),
@@ -307,24 +328,43 @@ impl PoseEnv {
         self.phase = Phase::Refused;
     }
 
-    /// The current episode, if reset (planned now if the reset deferred it).
+    /// The current episode, if reset, with the plan the config needs made now if it was
+    /// pending (see [`Self::plan_pending`]); a config that needs none leaves it unplanned.
     pub fn episode(&mut self) -> Option<&Episode> {
         self.plan_deferred();
         self.episode.as_ref()
     }
 
-    /// True between a reset that deferred its planning (see [`Self::reset`]) and the first
+    /// True when the config needs the plan ([`config_needs_plan`]) and the current episode has
+    /// none yet: between a reset that deferred its planning (see [`Self::reset`]) and the first
     /// step, which then plans first.
     pub fn plan_pending(&self) -> bool {
-        self.deferred.is_some()
+        self.needs_plan && self.unplanned()
     }
 
-    /// Builds the episode of a reset that deferred its planning; no-op otherwise.
+    /// True when a step in mode `mode` (a [`Mode`] code) would plan the current episode first:
+    /// its plan is pending, or it has none and `mode` is a baseline's.
+    pub fn plans_on_step(&self, mode: u8) -> bool {
+        self.plan_pending() || (self.unplanned() && matches!(Mode::from_code(mode), Some(Mode::Pi | Mode::Stc)))
+    }
+
+    /// True when the current episode runs and has no plan.
+    fn unplanned(&self) -> bool {
+        self.phase == Phase::Running && self.episode.as_ref().is_some_and(|e| e.plan().is_none())
+    }
+
+    /// Plans the current episode now, whatever the config (no-op if planned or never reset);
+    /// the episode is unchanged by it (see [`Episode::ensure_plan`]).
+    pub fn ensure_plan(&mut self) {
+        if let Some(ep) = self.episode.as_mut() {
+            ep.ensure_plan(&PlanLimits::default()).expect("a running episode's planning cannot fail");
+        }
+    }
+
+    /// Makes the plan a config needs if it is pending; no-op otherwise.
     fn plan_deferred(&mut self) {
-        if let Some(d) = self.deferred.take() {
-            let ep = Episode::new(&d.scenario, d.mode, &PlanLimits::default(), d.seed)
-                .expect("centre-mode planning of checked inputs cannot fail");
-            self.episode = Some(ep);
+        if self.plan_pending() {
+            self.ensure_plan();
         }
     }
 
@@ -382,10 +422,12 @@ impl PoseEnv {
     ///
     /// In the centre reference mode without sensor noise the first observation does not depend
     /// on the plan (the reference starts at rest on the robot's own virtual point, so its
-    /// entries are 0), and planning (~0.07 ms, far more than a step) waits for the first step.
+    /// entries are 0), and planning (~0.03 ms, far more than a step) waits for the first step.
     /// Why: a server steps a batch on several threads, so the plans of the envs that reset
     /// between two batch steps are then made in parallel with the other envs' steps instead of
-    /// one by one in the reset request. The episode is the same either way.
+    /// one by one in the reset request. The episode is the same either way. In a config that
+    /// needs no plan a centre-mode episode does not plan at all unless something asks (see
+    /// [`PoseEnv`]); a paper-mode one plans here, since its planning can fail.
     /// A refused reset leaves the env [`Phase::Refused`].
     pub fn reset(&mut self, seed: u64, opts: &ResetOptions, obs: &mut [f32]) -> Result<(), TaskError> {
         let r = self.start_episode(seed, opts, obs);
@@ -406,19 +448,23 @@ impl PoseEnv {
         self.goal_sc = s.goal.theta.sin_cos();
         self.start = Some(s.start);
         self.pose_now = self.goal_frame(&s.start, &s.goal);
-        if mode == ReferenceMode::Centre && s.noise.is_zero() {
-            crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
-            self.episode = None;
-            self.write_first_obs(obs, self.pose_now);
-            self.deferred = Some(Deferred { scenario: s, mode, seed });
-            return Ok(());
-        }
-        self.deferred = None;
         self.episode = None;
-        let ep = Episode::new(&s, mode, &PlanLimits::default(), seed)?;
-        let measured = self.goal_frame(&ep.measured, &ep.plan.goal);
+        crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
+        let mut ep = Episode::unplanned(&s, mode, seed);
+        // plan now: paper mode (it can fail: refuse the reset), or a first observation that
+        // needs the reference at a noisy measured pose
+        if mode == ReferenceMode::Paper || (self.needs_plan && !s.noise.is_zero()) {
+            ep.ensure_plan(&PlanLimits::default())?;
+        }
+        let planned = ep.plan().is_some();
         self.episode = Some(ep);
-        self.write_obs(obs, measured);
+        if planned || !s.noise.is_zero() {
+            let ep = self.episode.as_ref().expect("just set");
+            let measured = self.goal_frame(&ep.measured, &ep.goal);
+            self.write_obs(obs, measured);
+        } else {
+            self.write_first_obs(obs, self.pose_now);
+        }
         Ok(())
     }
 
@@ -427,7 +473,9 @@ impl PoseEnv {
         self.check_buffer(obs)?;
         self.check_steppable()?;
         action.check()?;
-        self.plan_deferred();
+        if self.plan_pending() || matches!(action, Action::Baseline(_)) {
+            self.ensure_plan(); // no-op once planned
+        }
         let (v_max, w_max) = (self.cfg.v_max, self.cfg.w_max);
         let ep = self.episode.as_mut().expect("checked");
         let mut correction = None;
@@ -438,15 +486,15 @@ impl PoseEnv {
                     None => (a0 * v_max, a1 * w_max),
                     Some(kind) => {
                         let c = if kind == ControllerKind::Pi { &mut self.pi } else { &mut self.stc };
-                        let (bv, bw) = ep.baseline_command(c);
+                        let (bv, bw) = ep.baseline_command(c).expect("a residual config plans");
                         let k = self.cfg.residual_scale;
                         correction = Some([a0 as f32, a1 as f32]);
                         ((bv + k * a0 * v_max).clamp(-v_max, v_max), (bw + k * a1 * w_max).clamp(-w_max, w_max))
                     }
                 }
             }
-            Action::Baseline(ControllerKind::Pi) => ep.baseline_command(&mut self.pi),
-            Action::Baseline(ControllerKind::Stc) => ep.baseline_command(&mut self.stc),
+            Action::Baseline(ControllerKind::Pi) => ep.baseline_command(&mut self.pi).expect("planned above"),
+            Action::Baseline(ControllerKind::Stc) => ep.baseline_command(&mut self.stc).expect("planned above"),
         };
         let a = [v / v_max, w / w_max];
         let before = ep.measured;
@@ -459,7 +507,7 @@ impl PoseEnv {
             odometry(&before, &ep.measured, ep.dt)
         };
         let (pose, heading) = (ep.plant.pose, ep.plant.heading_sc());
-        let goal = ep.plan.goal;
+        let goal = ep.goal;
         let left = (pose.position() - goal.position()).norm() > self.cfg.arena_radius;
         let terminated = ep.done() || left;
         if terminated {
@@ -480,7 +528,8 @@ impl PoseEnv {
         }
         if self.cfg.reward.tracking != 0.0 {
             let ep = self.episode.as_ref().expect("checked");
-            let error = (ep.point() - ep.reference().0).norm(); // (5)
+            let (z, (zd, _)) = (ep.point().expect("planned"), ep.reference().expect("planned"));
+            let error = (z - zd).norm(); // (5)
             r -= reward::tracking_penalty(&self.cfg.reward, error as f32);
         }
         let seen = if exact { now } else { self.goal_frame(&measured, &goal) };
@@ -488,34 +537,39 @@ impl PoseEnv {
         Ok(StepOutcome { reward: r, terminated, truncated: false, applied, success })
     }
 
-    /// What the last reset drew and planned (None before the first reset).
+    /// What the last reset drew and planned (None before the first reset). Plans only what
+    /// the config plans anyway (see [`EpisodeInfo`]): without a plan, direction and trajectory
+    /// are None.
     pub fn episode_info(&mut self) -> Option<EpisodeInfo> {
         self.plan_deferred();
         let ep = self.episode.as_ref()?;
         let p = self.start?;
-        let g = ep.plan.goal;
+        let g = ep.goal;
         Some(EpisodeInfo {
             start: [p.x, p.y, p.theta],
             goal: [g.x, g.y, g.theta],
             disturbance_at_start: ep.plant.disturbance.at(0.0),
             disturbance_constant: ep.plant.disturbance.is_constant(),
-            direction: ep.plan.direction.name().into(),
-            trajectory: ep.plan.trajectory.label().into(),
-            reference: ep.plan.mode.name().into(),
-            l: ep.plan.l,
-            tau: ep.plan.tau,
+            direction: ep.plan().map(|p| p.direction.name().into()),
+            trajectory: ep.plan().map(|p| p.trajectory.label().into()),
+            reference: ep.mode.name().into(),
+            l: ep.l,
+            tau: ep.tau,
             control_period: ep.dt,
             episode_steps: ep.n,
         })
     }
 
-    /// True state now, columns [`STATE_COLUMNS`], f64 (None before the first reset).
+    /// True state now, columns [`STATE_COLUMNS`], f64 (None before the first reset). The z and
+    /// z^d columns need the plan: an unplanned episode plans now (whatever the config; the
+    /// episode is unchanged by it, see [`Episode::ensure_plan`]), so a rendered env, which
+    /// reads a state row after every step, always plans.
     pub fn state_row(&mut self) -> Option<[f64; 8]> {
-        self.plan_deferred();
+        self.ensure_plan();
         let ep = self.episode.as_ref()?;
         let p = ep.plant.pose;
-        let z = ep.point();
-        let (zd, _) = ep.reference();
+        let z = ep.point().expect("planned");
+        let (zd, _) = ep.reference().expect("planned");
         Some([ep.t(), p.x, p.y, p.theta, z.x, z.y, zd.x, zd.y])
     }
 
@@ -566,7 +620,7 @@ impl PoseEnv {
         let (s, c) = self.goal_sc;
         let to_goal = |dx: f64, dy: f64| (c * dx + s * dy, -s * dx + c * dy);
         let pb = f64::from(spec::position_bound(&self.cfg));
-        let ttg = ((ep.plan.tau - ep.t()) / ep.plan.tau).clamp(0.0, 1.0);
+        let ttg = ((ep.tau - ep.t()) / ep.tau).clamp(0.0, 1.0);
         let ob = f64::from(spec::ODOMETRY_BOUND);
         obs[..4].copy_from_slice(&pose);
         obs[ix::TIME_TO_GO] = ttg as f32;
@@ -575,8 +629,8 @@ impl PoseEnv {
         obs[ix::V_MEASURED] = (self.measured_velocity[0] / self.cfg.v_max).clamp(-ob, ob) as f32;
         obs[ix::W_MEASURED] = (self.measured_velocity[1] / self.cfg.w_max).clamp(-ob, ob) as f32;
         if self.cfg.include_reference {
-            let (zd, dzd) = ep.reference();
-            let z = ep.measured_point();
+            let (zd, dzd) = ep.reference().expect("a config with reference entries plans");
+            let z = ep.measured_point().expect("planned");
             let (rx, ry) = to_goal(zd.x - z.x, zd.y - z.y);
             let (vx, vy) = to_goal(dzd.x, dzd.y);
             let vb = f64::from(spec::REF_SPEED_BOUND);

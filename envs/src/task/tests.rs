@@ -135,7 +135,7 @@ fn deferred_planning_gives_the_observation_and_episode_of_planning_at_reset() {
         assert!(e.plan_pending(), "centre mode without noise defers planning");
         // what the planned episode writes at t = 0
         let ep = e.episode().unwrap();
-        let (measured, goal) = (ep.measured, ep.plan.goal);
+        let (measured, goal) = (ep.measured, ep.goal);
         let mut planned = vec![0.0; obs.len()];
         e.write_obs(&mut planned, e.goal_frame(&measured, &goal));
         let n = spec::index::BASE_LEN;
@@ -308,7 +308,7 @@ fn the_tracking_term_charges_the_baselines_tracking_error() {
         let a = free.step(Action::Agent([1.0, 0.5]), &mut o1).unwrap();
         let b = paid.step(Action::Agent([1.0, 0.5]), &mut o2).unwrap();
         let ep = paid.episode().unwrap();
-        let err = (ep.point() - ep.reference().0).norm();
+        let err = (ep.point().unwrap() - ep.reference().unwrap().0).norm();
         assert!(
             err > 0.0 && (f64::from(a.reward - b.reward) - 2.0 * err).abs() < 1e-4,
             "{} {} {err}",
@@ -316,4 +316,230 @@ fn the_tracking_term_charges_the_baselines_tracking_error() {
             b.reward
         );
     }
+}
+
+/// FNV-1a over the bits of every observation, reward, flag and applied command of a set of
+/// episodes, and of their reset info and metrics as JSON.
+fn golden_digest() -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h = (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    let noise = crate::disturbance::PoseNoise { position_std: 0.01, heading_std: 0.01 };
+    let configs = [
+        TaskConfig::default(),
+        TaskConfig { residual: Some(ControllerKind::Pi), ..TaskConfig::default() },
+        TaskConfig { reward: RewardWeights { tracking: 1.0, ..RewardWeights::default() }, ..TaskConfig::default() },
+        TaskConfig { noise, ..TaskConfig::default() },
+    ];
+    let paper = ResetOptions { reference: Some(crate::reference::ReferenceMode::Paper), ..Default::default() };
+    for cfg in configs {
+        for (seed, opts) in [(1u64, ResetOptions::default()), (2, ResetOptions::default()), (3, paper.clone())] {
+            let (mut e, mut obs) = env(cfg.clone());
+            e.reset(seed, &opts, &mut obs).unwrap();
+            eat(serde_json::to_string(&e.episode_info()).unwrap().as_bytes());
+            for k in 0..700usize {
+                let a = match k % 5 {
+                    0 | 1 => Action::Agent([((k as f32) * 0.21).sin(), ((k as f32) * 0.07).cos()]),
+                    2 => Action::Baseline(ControllerKind::Pi),
+                    _ => Action::Baseline(ControllerKind::Stc),
+                };
+                let r = e.step(a, &mut obs).unwrap();
+                obs.iter().for_each(|v| eat(&v.to_bits().to_le_bytes()));
+                eat(&r.reward.to_bits().to_le_bytes());
+                eat(&[u8::from(r.terminated), u8::from(r.success)]);
+                r.applied.iter().for_each(|v| eat(&v.to_bits().to_le_bytes()));
+                if r.terminated {
+                    break;
+                }
+            }
+            eat(serde_json::to_string(&e.episode_metrics()).unwrap().as_bytes());
+        }
+    }
+    h
+}
+
+/// The configs that need the plan behave bit for bit as before lazy planning: the digest was
+/// taken at main `e0260a8` (before it), over the default config, a residual one, a tracking
+/// reward, sensor noise, centre and paper mode, agent and baseline steps. (At `aefb8e6`, before
+/// the plant kept its heading's sine and cosine, both gave 0xc1e8_2677_57a7_e0c4.)
+#[test]
+fn configs_that_read_the_plan_are_unchanged_by_lazy_planning() {
+    assert_eq!(golden_digest(), 0x74f4_1150_623c_4bed);
+}
+
+fn no_reference() -> TaskConfig {
+    TaskConfig { include_reference: false, ..TaskConfig::default() }
+}
+
+fn agent(k: usize) -> Action {
+    Action::Agent([((k as f32) * 0.37).sin(), ((k as f32) * 0.11).cos()])
+}
+
+#[test]
+fn which_configs_need_the_plan() {
+    assert!(config_needs_plan(&TaskConfig::default()));
+    assert!(!config_needs_plan(&no_reference()));
+    assert!(config_needs_plan(&TaskConfig { residual: Some(ControllerKind::Stc), ..no_reference() }));
+    let tracking = RewardWeights { tracking: 0.5, ..RewardWeights::default() };
+    assert!(config_needs_plan(&TaskConfig { reward: tracking, ..no_reference() }));
+    for cfg in [TaskConfig::default(), TaskConfig { residual: Some(ControllerKind::Pi), ..no_reference() }] {
+        let (mut e, mut obs) = env(cfg);
+        e.reset(0, &ResetOptions::default(), &mut obs).unwrap();
+        assert!(e.plan_pending());
+        e.step(Action::Agent([0.0, 0.0]), &mut obs).unwrap();
+        assert!(!e.plan_pending() && e.episode().unwrap().plan().is_some());
+    }
+}
+
+/// Without the reference entries (and no residual, no tracking reward, no baseline step) no
+/// episode plans; its plan-free metrics, observations and rewards are those of the default
+/// config's episode, and the plan-derived ones are absent.
+#[test]
+fn a_config_that_reads_no_plan_makes_none_and_its_plan_metrics_are_absent() {
+    for seed in [0u64, 7, 19] {
+        let (mut lazy, mut lo) = env(no_reference());
+        let (mut full, mut fo) = env(TaskConfig::default());
+        lazy.reset(seed, &ResetOptions::default(), &mut lo).unwrap();
+        full.reset(seed, &ResetOptions::default(), &mut fo).unwrap();
+        assert!(!lazy.plan_pending() && !lazy.plans_on_step(Mode::Agent as u8));
+        assert!(lazy.plans_on_step(Mode::Pi as u8) && lazy.plans_on_step(Mode::Stc as u8));
+        let info = lazy.episode_info().unwrap();
+        assert_eq!((info.direction.as_deref(), info.trajectory.as_deref()), (None, None), "info plans nothing");
+        let planned_info = full.episode_info().unwrap();
+        assert!(planned_info.direction.is_some() && planned_info.trajectory.is_some());
+        assert_eq!(EpisodeInfo { direction: None, trajectory: None, ..planned_info }, info);
+        assert_eq!(lo[..], fo[..spec::index::BASE_LEN]);
+        for k in 0..700 {
+            let a = lazy.step(agent(k), &mut lo).unwrap();
+            let b = full.step(agent(k), &mut fo).unwrap();
+            assert!(lazy.episode().unwrap().plan().is_none(), "seed {seed} step {k}: planned");
+            assert_eq!(a, b);
+            assert_eq!(lo[..], fo[..spec::index::BASE_LEN], "seed {seed} step {k}");
+            if a.terminated {
+                break;
+            }
+        }
+        let (m, f) = (lazy.episode_metrics().unwrap(), full.episode_metrics().unwrap());
+        assert_eq!((m.run.final_point_error_m, m.run.tracking_mse_m2), (None, None));
+        assert_eq!((m.direction.as_deref(), m.trajectory.as_deref()), (None, None));
+        let expect = EpisodeMetrics {
+            run: HorizonMetrics { final_point_error_m: None, tracking_mse_m2: None, ..f.run },
+            direction: None,
+            trajectory: None,
+            ..f.clone()
+        };
+        assert_eq!(*m, expect, "the plan-free metrics are the planned episode's");
+        let json = serde_json::to_value(m).unwrap();
+        assert!(json["final_point_error_m"].is_null() && json["direction"].is_null(), "{json}");
+    }
+}
+
+/// A baseline step in a config that reads no plan plans then, from the start pose: from that
+/// step on the episode is bit for bit the one planned at reset, with the same point error,
+/// direction and trajectory; the tracking MSE is there only when the plan came at t = 0.
+#[test]
+fn a_baseline_joining_mid_episode_plans_and_then_matches_the_episode_planned_at_reset() {
+    for (seed, join, kind) in [
+        (3u64, 0usize, ControllerKind::Pi),
+        (3, 1, ControllerKind::Stc),
+        (5, 40, ControllerKind::Pi),
+        (8, 333, ControllerKind::Stc),
+    ] {
+        let (mut lazy, mut lo) = env(no_reference());
+        let (mut eager, mut eo) = env(no_reference());
+        let (mut full, mut fo) = env(TaskConfig::default());
+        lazy.reset(seed, &ResetOptions::default(), &mut lo).unwrap();
+        eager.reset(seed, &ResetOptions::default(), &mut eo).unwrap();
+        eager.ensure_plan(); // planned at reset
+        full.reset(seed, &ResetOptions::default(), &mut fo).unwrap();
+        for k in 0..700 {
+            let action = if k < join { agent(k) } else { Action::Baseline(kind) };
+            assert_eq!(lazy.episode().unwrap().plan().is_some(), k > join, "seed {seed} step {k}");
+            let a = lazy.step(action, &mut lo).unwrap();
+            let b = eager.step(action, &mut eo).unwrap();
+            let c = full.step(action, &mut fo).unwrap();
+            assert_eq!(a, b, "seed {seed} step {k}");
+            assert_eq!(a, c);
+            assert_eq!(
+                lo.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                eo.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
+            assert_eq!(lo[..], fo[..spec::index::BASE_LEN]);
+            if a.terminated {
+                break;
+            }
+        }
+        let (m, e, f) =
+            (lazy.episode_metrics().unwrap(), eager.episode_metrics().unwrap(), full.episode_metrics().unwrap());
+        assert_eq!(e, f, "planned at reset: every metric of the default config");
+        assert!(e.run.tracking_mse_m2.is_some() && e.direction.is_some());
+        let mse = if join == 0 { e.run.tracking_mse_m2 } else { None };
+        let expect = EpisodeMetrics { run: HorizonMetrics { tracking_mse_m2: mse, ..e.run }, ..e.clone() };
+        assert_eq!(*m, expect, "seed {seed}, joined at step {join}");
+        assert_eq!(lazy.episode().unwrap().plan(), eager.episode().unwrap().plan(), "the reset's plan");
+    }
+}
+
+/// A state row plans an unplanned episode (its z and z^d columns need the plan) and changes
+/// nothing of it; asked at t = 0, as a rendered env does right after its reset, the episode has
+/// every metric.
+#[test]
+fn a_state_row_plans_without_changing_the_episode() {
+    for ask_at in [0usize, 25] {
+        let (mut asked, mut ao) = env(no_reference());
+        let (mut plain, mut po) = env(no_reference());
+        let (mut full, mut fo) = env(TaskConfig::default());
+        for (e, o) in [(&mut asked, &mut ao), (&mut plain, &mut po), (&mut full, &mut fo)] {
+            e.reset(12, &ResetOptions::default(), o).unwrap();
+        }
+        for k in 0..700 {
+            if k == ask_at {
+                let row = asked.state_row().unwrap();
+                assert!(row.iter().all(|v| v.is_finite()), "{row:?}");
+                assert_eq!(row, full.state_row().unwrap(), "step {k}: the planned episode's state");
+                assert!(asked.episode().unwrap().plan().is_some());
+            }
+            let a = asked.step(agent(k), &mut ao).unwrap();
+            let b = plain.step(agent(k), &mut po).unwrap();
+            full.step(agent(k), &mut fo).unwrap();
+            assert_eq!((a, &ao), (b, &po), "step {k}");
+            if a.terminated {
+                break;
+            }
+        }
+        assert!(plain.episode().unwrap().plan().is_none());
+        let (m, f) = (asked.episode_metrics().unwrap(), full.episode_metrics().unwrap());
+        assert_eq!(m.run.final_point_error_m, f.run.final_point_error_m);
+        assert_eq!(m.direction, f.direction);
+        let mse = if ask_at == 0 { f.run.tracking_mse_m2 } else { None };
+        assert_eq!(m.run.tracking_mse_m2, mse, "asked at step {ask_at}");
+    }
+}
+
+/// With sensor noise a config that reads no plan plans nothing either (its first observation
+/// needs no reference); a paper-mode reset plans at once (its planning can fail), and then
+/// reports everything.
+#[test]
+fn noise_and_paper_mode_in_a_config_that_reads_no_plan() {
+    let noise = crate::disturbance::PoseNoise { position_std: 0.01, heading_std: 0.01 };
+    let (mut e, mut obs) = env(TaskConfig { noise, ..no_reference() });
+    let (mut f, mut fo) = env(TaskConfig { noise, ..TaskConfig::default() });
+    e.reset(4, &ResetOptions::default(), &mut obs).unwrap();
+    f.reset(4, &ResetOptions::default(), &mut fo).unwrap();
+    assert!(e.episode().unwrap().plan().is_none());
+    assert_eq!(obs[..], fo[..spec::index::BASE_LEN], "the noisy first observation");
+    for k in 0..10 {
+        assert_eq!(e.step(agent(k), &mut obs).unwrap(), f.step(agent(k), &mut fo).unwrap());
+        assert_eq!(obs[..], fo[..spec::index::BASE_LEN]);
+    }
+    let paper = ResetOptions { reference: Some(crate::reference::ReferenceMode::Paper), ..Default::default() };
+    let (mut e, mut obs) = env(no_reference());
+    e.reset(4, &paper, &mut obs).unwrap();
+    assert!(e.episode().unwrap().plan().is_some());
+    while !e.step(agent(0), &mut obs).unwrap().terminated {}
+    let m = e.episode_metrics().unwrap();
+    assert!(m.run.final_point_error_m.is_some() && m.run.tracking_mse_m2.is_some() && m.direction.is_some());
 }

@@ -111,7 +111,7 @@ impl RunRecord {
     /// The position error the mode regulates: the virtual point (paper) or the centre (centre).
     pub fn goal_error_m(&self) -> f64 {
         if self.reference == ReferenceMode::Paper.name() {
-            self.metrics.final_point_error_m
+            self.metrics.point_error()
         } else {
             self.metrics.final_centre_error_m
         }
@@ -283,10 +283,10 @@ fn print_table(out: &mut impl Write, records: &[RunRecord]) -> Result<()> {
             r.reference,
             r.direction,
             r.trajectory,
-            r.metrics.final_point_error_m * 100.0,
+            r.metrics.point_error() * 100.0,
             r.metrics.final_centre_error_m * 100.0,
             r.metrics.final_orientation_error_deg,
-            r.metrics.tracking_mse_m2 * 1e4,
+            r.metrics.tracking_mse() * 1e4,
             r.metrics.peak_v,
             r.metrics.peak_w,
             r.metrics.settled_v,
@@ -317,10 +317,10 @@ fn print_summary(out: &mut impl Write, records: &[RunRecord], args: &BaselineArg
             .iter()
             .filter(|r| {
                 [
-                    r.metrics.final_point_error_m,
+                    r.metrics.point_error(),
                     r.metrics.final_centre_error_m,
                     r.metrics.final_orientation_error_deg,
-                    r.metrics.tracking_mse_m2,
+                    r.metrics.tracking_mse(),
                 ]
                 .iter()
                 .all(|v| v.is_finite())
