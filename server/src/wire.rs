@@ -31,7 +31,12 @@ use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
-pub const PROTOCOL_VERSION: u32 = 4;
+///
+/// 5: metrics and reset info may hold `null` for what is defined against the reference plan
+/// (`final_point_error_m`, `tracking_mse_m2`, `direction`, `trajectory`) when an episode never
+/// planned (lazy planning, `wmr_envs::task::PoseEnv`); a version-4 client would read them as
+/// numbers and strings.
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
 pub use crate::task::STATE_COLUMNS;

@@ -587,3 +587,39 @@ fn a_sigterm_sent_while_stopped_shuts_the_server_down_after_sigcont() {
         drop((s, c));
     }
 }
+
+/// A config that reads no plan over the wire (protocol 5): reset info and metrics carry `null`
+/// for what is defined against the plan, the server serves them (they are absent, not
+/// non-finite), and an env a baseline stepped from its first step has them all.
+#[test]
+fn a_config_without_a_plan_serves_null_plan_metrics() {
+    let name = test_name("noplan");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let mut c = Client::connect(&name, T).unwrap();
+    let s = c.open(2, serde_json::json!({"include_reference": false, "tau": 1.0})).unwrap();
+    let mut obs = vec![0.0; 2 * s.obs_dim];
+    let info = c.reset_json(&s, None, &[5, 6], &[], true, &mut obs).unwrap();
+    let info: serde_json::Value = serde_json::from_slice(&info).unwrap();
+    for i in 0..2 {
+        assert!(info[i]["direction"].is_null() && info[i]["trajectory"].is_null(), "{info}");
+        assert!(info[i]["start"].is_array());
+    }
+    // env 0 the agent, env 1 the PI baseline from its first step
+    let mut out = Out::new(&s);
+    while !out.terminated[0] {
+        c.step(&s, &[0.3, 0.1, 0.0, 0.0], &[0, 1], out.bufs()).unwrap();
+    }
+    assert!(out.terminated[1], "same tau");
+    let typed = c.metrics(&s, None).unwrap();
+    let (agent, pi) = (typed[0].as_ref().unwrap(), typed[1].as_ref().unwrap());
+    assert_eq!(
+        (agent.run.final_point_error_m, agent.run.tracking_mse_m2, agent.direction.as_deref()),
+        (None, None, None)
+    );
+    assert!(agent.run.final_centre_error_m.is_finite() && agent.run.control_effort > 0.0);
+    assert!(pi.run.final_point_error_m.is_some() && pi.run.tracking_mse_m2.is_some() && pi.direction.is_some());
+    let raw: serde_json::Value = serde_json::from_slice(&c.metrics_json(&s, None).unwrap()).unwrap();
+    assert!(raw[0]["final_point_error_m"].is_null() && raw[0]["tracking_mse_m2"].is_null(), "{raw}");
+    assert!(raw[0]["direction"].is_null() && raw[0]["trajectory"].is_null());
+    assert!(raw[1]["final_point_error_m"].is_f64() && raw[1]["direction"].is_string(), "{raw}");
+}

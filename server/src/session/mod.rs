@@ -83,7 +83,8 @@ pub struct ResetBatch<'a> {
     pub seeds: &'a [u64],
     /// Empty (no options), or one per reset env.
     pub options: &'a [ResetOptions],
-    /// Also return what each reset drew and planned (which plans deferred episodes now).
+    /// Also return what each reset drew and planned (which makes now the plans the config reads
+    /// anyway, and no other: see `EpisodeInfo`).
     pub with_info: bool,
 }
 
@@ -422,7 +423,7 @@ impl Sessions {
                 format!("state buffer of {} values for {} envs of {c} columns", out.len(), s.envs.len()),
             ));
         }
-        // in parallel: envs whose planning was deferred plan now
+        // in parallel: envs without a plan plan now (the z, z^d columns need it)
         out.par_chunks_exact_mut(c).zip(s.envs.par_iter_mut()).with_max_len(16).for_each(|(row, env)| {
             match env.state_row() {
                 Some(r) => row.copy_from_slice(&r),
@@ -437,7 +438,7 @@ impl Sessions {
     pub fn info(&mut self, owner: u128, id: u64, envs: Option<&[u32]>) -> Handled<Vec<Option<EpisodeInfo>>> {
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, envs, "info")?;
-        // in parallel: envs whose planning was deferred plan now
+        // in parallel: envs whose config reads the plan and whose planning was deferred plan now
         Ok(chosen(&mut s.envs, &idx).into_par_iter().with_max_len(1).map(|(_, env)| env.episode_info()).collect())
     }
 }
@@ -469,9 +470,14 @@ fn step_session<'o>(
     }
     let part = Part { first: 0, envs: &mut s.envs, input, out };
     let threads = rayon::current_num_threads();
-    // envs reset since the last step plan first (~0.07 ms each): worth spreading even in a
+    // envs that plan at this step (reset since the last one in a config that reads the plan,
+    // or unplanned and stepped by a baseline; ~0.03 ms each): worth spreading even in a
     // small batch
-    let plans = if n < PARALLEL_MIN_ENVS { part.envs.iter().filter(|e| e.plan_pending()).count() } else { 0 };
+    let plans = if n < PARALLEL_MIN_ENVS {
+        part.envs.iter().zip(input.modes).filter(|(e, &m)| e.plans_on_step(m)).count()
+    } else {
+        0
+    };
     if threads < 2 || (n < PARALLEL_MIN_ENVS && plans < 2) {
         return part.step(d);
     }
