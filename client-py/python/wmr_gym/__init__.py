@@ -36,7 +36,9 @@ from .vector import PoseRegulationVectorEnv
 
 __version__: str = _core.__version__
 PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION
-#: Names of the metrics of a finished episode (``info["metrics"]``), as the server reports them.
+#: Names of the metrics of a finished episode (``info["metrics"]``), as the server reports them;
+#: ``final_point_error_m`` and ``tracking_mse_m2`` are None for an episode that never planned
+#: its reference (see ``PoseRegulationEnv``, "Planning").
 METRIC_NAMES: tuple[str, ...] = tuple(_core.METRIC_NAMES)
 
 register_all()

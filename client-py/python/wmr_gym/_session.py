@@ -130,8 +130,9 @@ class Session:
             actions = check_actions(actions, self.num_envs)
         return self._native.step(actions, self._modes if modes is None else modes)
 
-    def metrics(self, index: int) -> dict[str, float] | None:
-        """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them."""
+    def metrics(self, index: int) -> dict[str, Any] | None:
+        """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them
+        (the plan's figures None for an episode that never planned: see ``PoseRegulationEnv``)."""
         return self._native.metrics(index)
 
     def metrics_many(self, indices: NDArray[np.uint32]) -> list[dict[str, Any] | None]:

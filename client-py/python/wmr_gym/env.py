@@ -102,6 +102,17 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     the episode's success (SB3's Monitor and HER log it). On the final step ``info["metrics"]``
     holds the run's metrics exactly as ``wmr-server baseline`` computes them.
 
+    ## Planning
+    The baseline reference is planned only when something needs it: in every episode when the
+    config reads it (``include_reference``, the default; ``residual``; a ``tracking`` reward
+    weight), else at the first baseline step, or at a :meth:`state` read (a render mode reads
+    one after every reset and step). The plan is the one a reset would make and changes nothing
+    of the episode. An episode that never planned has ``None`` for what is defined against the
+    plan: ``final_point_error_m``, ``tracking_mse_m2``, ``direction`` and ``trajectory`` in
+    ``info["metrics"]``, and ``direction`` and ``trajectory`` in the reset info (which never
+    plans by itself in such a config); one planned after its first step has all of them but
+    ``tracking_mse_m2``.
+
     ## Arguments
     ``gym.make("WMR/PoseRegulation-v0", render_mode=None, server_name=None, spawn_server=True,
     backend="server", timeout_s=1.0, request_timeout_s=None, reset_options=None, **config)``

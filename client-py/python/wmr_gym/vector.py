@@ -38,6 +38,9 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
     Episode seeds after the first reset come from each env's own generator, seeded from the
     reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
     `num_envs` and `autoreset_mode` (an ``AutoresetMode`` or its value, e.g. ``"NextStep"``).
+    Planning is the single env's (its docs, "Planning"): with ``include_reference=False`` and
+    no residual or tracking reward, no env plans unless a baseline steps it or :meth:`state` is
+    read, and the plan's metrics of such episodes are None.
 
     With ``render_mode="rgb_array"``, ``render()`` draws env 0 as the single env draws itself,
     its path recorded from each of its resets on (one more round trip per step). Copies and

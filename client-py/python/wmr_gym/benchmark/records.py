@@ -107,7 +107,7 @@ def make_record(
         "success_point": is_success(m, tolerance_cm, tolerance_deg, point="final_point_error_m"),
     }
     for k in METRICS:
-        rec[k] = float(m[k])
+        rec[k] = None if m[k] is None else float(m[k])  # None: an episode that never planned
     rec["return"] = float(r.episode_return)
     rec["options"] = json.dumps(r.episode.options, sort_keys=True, separators=(",", ":"))
     return rec
@@ -121,15 +121,19 @@ def is_success(
     and learned policies are held to the same physical outcome; ``success_point`` judges the
     virtual point instead (``point="final_point_error_m"``), which is what the paper reference
     regulates (its centre error is l = 10 cm by construction) and what ``wmr-server baseline``'s
-    summary counts in paper mode."""
+    summary counts in paper mode. An absent figure (an episode that never planned) is no
+    success."""
     return bool(
         not m["left_arena"]
+        and m[point] is not None
         and m[point] * 100.0 < tolerance_cm
         and abs(m["final_orientation_error_deg"]) < tolerance_deg
     )
 
 
 def _cell(v: Any) -> str:
+    if v is None:
+        return ""  # absent (read back as None)
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
@@ -162,7 +166,9 @@ def read_csv(path: Path) -> list[dict[str, Any]]:
         for row in csv.DictReader(f):
             rec: dict[str, Any] = {}
             for k, v in row.items():
-                if k in ints:
+                if v == "" and k not in strs:
+                    rec[k] = None
+                elif k in ints:
                     rec[k] = int(v)
                 elif k in bools:
                     rec[k] = v == "true"
@@ -197,7 +203,11 @@ def summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         "left_arena": sum(r["left_arena"] for r in records),
     }
     for key, field, scale, absolute in SUMMARY_FIELDS:
-        x = np.array([r[field] for r in records], dtype=np.float64) * scale
+        # absent figures (episodes that never planned) are left out, not counted as numbers
+        x = np.array([r[field] for r in records if r[field] is not None], dtype=np.float64) * scale
+        if not x.size:
+            out[key] = {"mean": math.nan, "median": math.nan, "p95": math.nan}
+            continue
         if absolute:
             x = np.abs(x)
         out[key] = {

@@ -41,7 +41,13 @@ class EpisodeVectorEnv(PoseRegulationVectorEnv):
         """
         if len(episodes) != self.num_envs:
             raise ValueError(f"need {self.num_envs} episodes, got {len(episodes)}")
-        return self.reset_each([e.seed for e in episodes], [e.options for e in episodes])
+        out = self.reset_each([e.seed for e in episodes], [e.options for e in episodes])
+        # every policy gets every metric: a config that reads no plan (a model trained without
+        # the reference entries) would not plan, and its point error, tracking MSE, direction
+        # and trajectory would be absent. A state read plans every env now, at t = 0, which
+        # changes nothing of the episodes (the plan is the one a reset makes).
+        self.state()
+        return out
 
     def true_state(self) -> NDArray[np.float64]:
         """True state of every env, (num_envs, len(STATE_COLUMNS)), world frame."""

@@ -46,6 +46,11 @@ def summary_table(summaries: list[tuple[str, dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def _scaled(v: float | None, scale: float, width: int) -> str:
+    """`v * scale` in a column of `width`, or "-" for an absent figure (never planned)."""
+    return f"{'-':>{width}}" if v is None else f"{v * scale:>{width}.3f}"
+
+
 def episode_table(records: list[dict[str, Any]]) -> str:
     """One row per episode, laid out like ``wmr-server baseline``'s table."""
     head = (
@@ -56,8 +61,8 @@ def episode_table(records: list[dict[str, Any]]) -> str:
     for r in records:
         lines.append(
             f"{r['name']:<16} {r['policy']:<10} {r['reference']:<7} {r['direction']:<9} {r['trajectory']:<8} "
-            f"{r['final_point_error_m'] * 100:>9.3f} {r['final_centre_error_m'] * 100:>9.3f} "
-            f"{r['final_orientation_error_deg']:>9.3f} {r['tracking_mse_m2'] * 1e4:>8.3f} "
+            f"{_scaled(r['final_point_error_m'], 100, 9)} {r['final_centre_error_m'] * 100:>9.3f} "
+            f"{r['final_orientation_error_deg']:>9.3f} {_scaled(r['tracking_mse_m2'], 1e4, 8)} "
             f"{r['peak_v']:>6.3f} {r['peak_w']:>6.3f} {r['control_effort']:>8.3f} {r['return']:>9.4g} "
             f"{'yes' if r['success'] else 'no':>9} {'yes' if r['success_point'] else 'no':>8}"
         )
