@@ -40,7 +40,8 @@ use std::f64::consts::PI;
 pub enum Action {
     /// (v / v_max, w / w_max), clipped to [-1, 1].
     Agent([f32; 2]),
-    /// The paper's PI (6) or STC (13) tracking the reference planned at reset.
+    /// The paper's PI (6) or STC (13) tracking the reference of the reset (planned at this
+    /// step if the episode has no plan yet: the same plan, see [`PoseEnv`]).
     Baseline(ControllerKind),
 }
 
@@ -250,7 +251,8 @@ pub fn config_needs_plan(cfg: &TaskConfig) -> bool {
 /// columns; rendering reads them) or by [`Self::ensure_plan`]. An episode without a plan
 /// evaluates no reference per step either. A plan made late is the plan of the reset (a pure
 /// function of start, goal, tau, l) and the episode goes on bit for bit as if planned at reset
-/// (see [`Episode::ensure_plan`]); only its tracking MSE is absent. Paper-mode episodes plan at
+/// (see [`Episode::ensure_plan`]); made after the first step, only its tracking MSE is
+/// absent. Paper-mode episodes plan at
 /// reset whatever the config: their planning can fail, and such a reset is refused.
 #[derive(Debug, Clone)]
 pub struct PoseEnv {
