@@ -44,7 +44,7 @@ echo "== Ray RLlib and gymnasium 1.2.2 (venv in .venv-rllib, reused when present
 started=$SECONDS
 bash scripts/venv-rllib.sh
 gym_tests=(vector checkers goal_env rollouts success_and_residual baselines_faults
-  benchmark_fairness benchmark_suites sb3_training)
+  benchmark_fairness benchmark_suites sb3_training lazy_plan)
 .venv-rllib/bin/python -m pytest -W error -q -p no:cacheprovider client-py/tests/rllib \
   $(printf "client-py/tests/test_%s.py " "${gym_tests[@]}") \
   -k "not test_sac_learns_better_than_random and not test_her_with_the_dict_env"
