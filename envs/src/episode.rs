@@ -114,9 +114,9 @@ impl Episode {
     pub fn ensure_plan(&mut self, limits: &PlanLimits) -> Result<&Plan, PlanError> {
         if self.plan.is_none() {
             let plan = plan(&self.start, &self.goal, self.tau, self.l, self.mode, limits)?;
-            self.zd = plan.eval(self.t()); // (5)
-            // (2) as the planned episode holds it: computed at its start, then from the
-            // plant's sine and cosine after each step
+            // z^d(t_k) (5), and z (2) as the planned episode holds it: computed at its start,
+            // then from the plant's sine and cosine after each step
+            self.zd = plan.eval(self.t());
             self.z = if self.k == 0 {
                 virtual_point(&self.plant.pose, plan.direction, plan.l)
             } else {
