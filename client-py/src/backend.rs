@@ -23,10 +23,22 @@ pub use wmr_server::session::StepOut;
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
 pub use wmr_server::wire::STATE_COLUMNS;
 
-/// A batch of K environments. The config, options, spec, reset info and metrics cross this
-/// trait in the JSON data model (`serde_json::Value`), never as JSON text: `pyvalue` converts
-/// them from and to Python objects, the server backend encodes and decodes each once on the
-/// wire, the local backend converts them to and from the engine's types.
+/// Per-env records (reset info, metrics) as a backend has them: the server's JSON reply as it
+/// came, turned into Python objects in one pass once the GIL is back (`pyvalue::json_to_python`:
+/// no value tree in between, which cost more than the rest for thousands of envs), or values
+/// from the in-process engine.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Records {
+    /// A JSON array, one element per env, from the server.
+    Json(Vec<u8>),
+    /// One value per env.
+    Values(Vec<serde_json::Value>),
+}
+
+/// A batch of K environments. The config, options and spec cross this trait in the JSON data
+/// model (`serde_json::Value`), reset info and metrics as [`Records`]: `pyvalue` converts them
+/// from and to Python objects, the server backend encodes and decodes each once on the wire,
+/// the local backend converts them to and from the engine's types.
 pub trait Backend: Send {
     fn num_envs(&self) -> usize;
     fn obs_dim(&self) -> usize;
@@ -43,13 +55,13 @@ pub trait Backend: Send {
         options: &[serde_json::Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<serde_json::Value>, Error>;
+    ) -> Result<Records, Error>;
     /// Steps all K envs; `modes[i]` a [`wmr_server::wire::Mode`] code. The batch is checked
     /// whole (modes, finite agent actions, every env mid-episode) before any env steps.
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
     /// Metrics of the finished episodes of envs `indices` (checked in range), `Null` for an env
     /// whose episode runs: one round trip for any number of envs.
-    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<serde_json::Value>, Error>;
+    fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.

@@ -3,7 +3,7 @@
 //! same lifecycle and the same stepping as a server, so `backend="local"` measures what the
 //! transport costs and nothing else.
 
-use crate::backend::{Backend, Error, StepOut};
+use crate::backend::{Backend, Error, Records, StepOut};
 use serde_json::Value;
 use wmr_envs::task::{ResetOptions, TaskConfig};
 use wmr_server::session::{Failure, ResetBatch, Sessions, StepIn};
@@ -69,7 +69,7 @@ impl Backend for Local {
         options: &[Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<Value>, Error> {
+    ) -> Result<Records, Error> {
         let opts = options
             .iter()
             .enumerate()
@@ -86,14 +86,14 @@ impl Backend for Local {
         let batch = ResetBatch { envs: Some(indices), seeds, options: &opts, with_info };
         let r = self.engine.reset(OWNER, self.id, batch).map_err(request)?;
         obs.copy_from_slice(&r.obs);
-        r.info.iter().map(|i| value("reset info", i)).collect()
+        r.info.iter().map(|i| value("reset info", i)).collect::<Result<_, _>>().map(Records::Values)
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         self.engine.step(OWNER, self.id, StepIn { actions, modes }, |_, _| Ok(out)).map_err(request)
     }
-    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<Value>, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let m = self.engine.metrics(OWNER, self.id, Some(indices)).map_err(request)?;
-        m.iter().map(|m| value("metrics", m)).collect()
+        m.iter().map(|m| value("metrics", m)).collect::<Result<_, _>>().map(Records::Values)
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         self.engine.state(OWNER, self.id, out).map_err(request)

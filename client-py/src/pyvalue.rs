@@ -17,6 +17,101 @@ const MAX_DEPTH: usize = 32;
 
 /// `v` as Python objects: objects as dicts, arrays as lists, integers as int, floats as float.
 pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    convert_out(py, v, &mut Keys::new())
+}
+
+/// `values` as a Python list of their [`to_python`] objects, each distinct object key made
+/// once: a list of records (metrics, reset info of thousands of envs) repeats the same dozen
+/// keys, and a fresh string per key and record cost more than the rest of the conversion
+/// (its allocation, and Python hashing it again on every insert; a shared string keeps its
+/// hash).
+pub fn to_python_list<'py>(py: Python<'py>, values: &[Value]) -> PyResult<Bound<'py, PyList>> {
+    let mut keys = Keys::new();
+    let l = PyList::empty(py);
+    for v in values {
+        l.append(convert_out(py, v, &mut keys)?)?;
+    }
+    Ok(l)
+}
+
+/// A JSON array (a server's reply of per-env records) as a Python list, parsed straight into
+/// Python objects (no value tree in between), each distinct object key made once.
+pub fn json_to_python<'py>(py: Python<'py>, json: &[u8]) -> Result<Bound<'py, PyList>, serde_json::Error> {
+    use serde::de::DeserializeSeed;
+    let mut de = serde_json::Deserializer::from_slice(json);
+    let mut keys = OwnedKeys::new();
+    let v = Builder { py, keys: &mut keys }.deserialize(&mut de)?;
+    de.end()?;
+    v.cast_into::<PyList>().map_err(|_| serde::de::Error::custom("expected a JSON array of records"))
+}
+
+/// Object keys met so far while parsing, as Python strings.
+type OwnedKeys<'py> = std::collections::HashMap<String, Bound<'py, PyString>>;
+
+/// Builds the Python object of one JSON value as serde_json parses it.
+struct Builder<'a, 'py> {
+    py: Python<'py>,
+    keys: &'a mut OwnedKeys<'py>,
+}
+
+impl<'de, 'py> serde::de::DeserializeSeed<'de> for Builder<'_, 'py> {
+    type Value = Bound<'py, PyAny>;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de, 'py> serde::de::Visitor<'de> for Builder<'_, 'py> {
+    type Value = Bound<'py, PyAny>;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_unit<E: serde::de::Error>(self) -> Result<Self::Value, E> {
+        Ok(self.py.None().into_bound(self.py))
+    }
+    fn visit_bool<E: serde::de::Error>(self, b: bool) -> Result<Self::Value, E> {
+        b.into_bound_py_any(self.py).map_err(E::custom)
+    }
+    fn visit_i64<E: serde::de::Error>(self, i: i64) -> Result<Self::Value, E> {
+        i.into_bound_py_any(self.py).map_err(E::custom)
+    }
+    fn visit_u64<E: serde::de::Error>(self, u: u64) -> Result<Self::Value, E> {
+        u.into_bound_py_any(self.py).map_err(E::custom)
+    }
+    fn visit_f64<E: serde::de::Error>(self, x: f64) -> Result<Self::Value, E> {
+        x.into_bound_py_any(self.py).map_err(E::custom)
+    }
+    fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<Self::Value, E> {
+        Ok(PyString::new(self.py, s).into_any())
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let (py, keys) = (self.py, self.keys);
+        let l = PyList::empty(py);
+        while let Some(v) = seq.next_element_seed(Builder { py, keys: &mut *keys })? {
+            l.append(v).map_err(serde::de::Error::custom)?;
+        }
+        Ok(l.into_any())
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        let (py, keys) = (self.py, self.keys);
+        let d = PyDict::new(py);
+        while let Some(k) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+            let key = match keys.get(k.as_ref()) {
+                Some(key) => key.clone(),
+                None => keys.entry(k.clone().into_owned()).or_insert_with(|| PyString::new(py, &k)).clone(),
+            };
+            let v = map.next_value_seed(Builder { py, keys: &mut *keys })?;
+            d.set_item(key, v).map_err(serde::de::Error::custom)?;
+        }
+        Ok(d.into_any())
+    }
+}
+
+/// The Python strings of the object keys met so far in one conversion.
+type Keys<'v, 'py> = std::collections::HashMap<&'v str, Bound<'py, PyString>>;
+
+fn convert_out<'v, 'py>(py: Python<'py>, v: &'v Value, keys: &mut Keys<'v, 'py>) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         Value::Null => py.None().into_bound(py),
         Value::Bool(b) => b.into_bound_py_any(py)?,
@@ -29,14 +124,15 @@ pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
         Value::Array(a) => {
             let l = PyList::empty(py);
             for x in a {
-                l.append(to_python(py, x)?)?;
+                l.append(convert_out(py, x, keys)?)?;
             }
             l.into_any()
         }
         Value::Object(m) => {
             let d = PyDict::new(py);
             for (k, x) in m {
-                d.set_item(k, to_python(py, x)?)?;
+                let key = keys.entry(k.as_str()).or_insert_with(|| PyString::new(py, k)).clone();
+                d.set_item(key, convert_out(py, x, keys)?)?;
             }
             d.into_any()
         }

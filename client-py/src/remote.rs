@@ -10,7 +10,7 @@
 //! (SIGSTOP) as `ServerTimeout` after the request timeout, naming its pid, and in the connect
 //! as `ServerUnavailable` within `timeout_s`.
 
-use crate::backend::{Backend, Error, StepOut};
+use crate::backend::{Backend, Error, Records, StepOut};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -132,14 +132,14 @@ impl Backend for Remote {
         options: &[serde_json::Value],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Vec<serde_json::Value>, Error> {
+    ) -> Result<Records, Error> {
         let s = self.s()?;
         let opts = if options.iter().all(serde_json::Value::is_null) { &[][..] } else { options };
         let all = indices.len() == s.n_envs && indices.iter().enumerate().all(|(j, &i)| i as usize == j);
         let envs = if all { None } else { Some(indices) };
         match self.client.reset_json(&s, envs, seeds, opts, with_info, obs) {
-            Ok(info) if with_info => parse("reset", &info),
-            Ok(_) => Ok(Vec::new()),
+            Ok(info) if with_info => Ok(Records::Json(info)),
+            Ok(_) => Ok(Records::Values(Vec::new())),
             Err(e) => Err(self.fail(e)),
         }
     }
@@ -147,10 +147,10 @@ impl Backend for Remote {
         let s = self.s()?;
         self.client.step(&s, actions, modes, out).map_err(|e| self.fail(e))
     }
-    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<serde_json::Value>, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let s = self.s()?;
         match self.client.metrics_json(&s, Some(indices)) {
-            Ok(m) => parse("metrics", &m),
+            Ok(m) => Ok(Records::Json(m)),
             Err(e) => Err(self.fail(e)),
         }
     }

@@ -2,7 +2,7 @@
 //! NumPy arrays. Calls release the GIL while they wait and check for Python signals
 //! (Ctrl-C) between bounded waiting slices.
 
-use crate::backend::{Backend, Error, StepOut, STATE_COLUMNS};
+use crate::backend::{Backend, Error, Records, StepOut, STATE_COLUMNS};
 use crate::errors::{err, request, Kind};
 use crate::pyvalue::{from_python, to_python};
 use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
@@ -85,13 +85,14 @@ impl Session {
     }
 }
 
-/// Python objects of JSON-model values, as a list.
-fn py_list<'py>(py: Python<'py>, values: &[serde_json::Value]) -> PyResult<Bound<'py, PyList>> {
-    let l = PyList::empty(py);
-    for v in values {
-        l.append(to_python(py, v)?)?;
+/// Per-env records as a Python list: a server's JSON reply parsed straight into Python
+/// objects (a reply that does not parse means the server broke the protocol: `ServerDied`).
+fn py_list<'py>(py: Python<'py>, records: &Records, what: &str) -> PyResult<Bound<'py, PyList>> {
+    match records {
+        Records::Values(v) => crate::pyvalue::to_python_list(py, v),
+        Records::Json(j) => crate::pyvalue::json_to_python(py, j)
+            .map_err(|e| err(Kind::Died, format!("bad {what} reply from the server: {e}"))),
     }
-    Ok(l)
 }
 
 /// `config` (a dict of `TaskConfig` fields, or None) in the JSON data model.
@@ -231,7 +232,7 @@ impl Session {
         let mut obs = vec![0f32; m * d];
         let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, with_info, &mut obs))?;
         let obs = Array2::from_shape_vec((m, d), obs).expect("shape").into_pyarray(py);
-        Ok((obs, py_list(py, &infos)?))
+        Ok((obs, py_list(py, &infos, "reset")?))
     }
 
     /// Steps all K envs: `actions` float32 (K, 2), `modes` uint8 (K,) (0 agent, 1 PI, 2 STC).
@@ -343,8 +344,9 @@ impl Session {
         if index >= self.num_envs {
             return Err(request(format!("env index {index} out of range (num_envs {})", self.num_envs)));
         }
-        let mut all = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
-        to_python(py, &all.pop().unwrap_or(serde_json::Value::Null))
+        let records = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
+        let one = py_list(py, &records, "metrics")?;
+        Ok(if one.len() == 1 { one.get_item(0)? } else { py.None().into_bound(py) })
     }
 
     /// Metrics of the last finished episodes of envs `indices` (u32, M) in one round trip, as
@@ -354,7 +356,7 @@ impl Session {
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
             return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
         }
-        py_list(py, &without_gil(py, &self.backend, |b| b.metrics(&idx))?)
+        py_list(py, &without_gil(py, &self.backend, |b| b.metrics(&idx))?, "metrics")
     }
 
     /// True state of every env, float64 (K, len(STATE_COLUMNS)), world frame, SI units.

@@ -130,3 +130,31 @@ def test_autoreset_mode_is_checked() -> None:
         wmr_gym.PoseRegulationVectorEnv(2, backend="local", autoreset_mode="Disabled")
     with pytest.raises(ValueError, match="autoreset_mode must be"):
         wmr_gym.PoseRegulationVectorEnv(2, backend="local", autoreset_mode="sometimes")
+
+
+def test_episode_seeds_are_each_envs_own_generator_draws_one_by_one() -> None:
+    """The vector env draws episode seeds in blocks; they must be exactly the seeds of one
+    draw per episode from each env's generator (seeded s + i), whichever envs end together,
+    and a reseed must start the env's stream afresh."""
+    from wmr_gym import _core
+
+    n = 5
+    venv = wmr_gym.PoseRegulationVectorEnv(n, backend="local", **SHORT)
+    try:
+        venv.reset(seed=100)  # draws one seed per env
+        ref = [np.random.default_rng(100 + i) for i in range(n)]
+        for r in ref:
+            r.integers(0, _core.SEED_BOUND)
+        pick = np.random.default_rng(0)
+        for k in range(120):  # several blocks per env, irregular subsets
+            idx = np.flatnonzero(pick.random(n) < 0.6).astype(np.uint32)
+            if k == 50:
+                venv.reset_each([None, 7, None, None, None], [{}] * n)  # reseeds env 1, draws for all
+                ref[1] = np.random.default_rng(7)
+                for r in ref:
+                    r.integers(0, _core.SEED_BOUND)
+            got = venv._seeds(idx)
+            want = [ref[i].integers(0, _core.SEED_BOUND) for i in idx]
+            assert got.dtype == np.uint64 and [int(g) for g in got] == [int(w) for w in want], k
+    finally:
+        venv.close()

@@ -637,7 +637,7 @@ impl Host {
                     free_envs: self.sessions.free_envs(),
                     pid: std::process::id(),
                 };
-                self.json_reply(req, h, &reply, 0, 0)
+                json_reply(&mut self.scratch, req, h, &reply, 0, 0)
             }
             RequestKind::Open => {
                 let open: OpenRequest = parse("open", payload, MAX_OPEN_REQUEST_BYTES)?;
@@ -649,7 +649,7 @@ impl Host {
                 };
                 let o = self.sessions.open(origin, open.n_envs, config)?;
                 let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
-                self.json_reply(req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
+                json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
             }
             RequestKind::Spec => {
                 self.scratch.clear();
@@ -713,7 +713,7 @@ impl Host {
                     parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
                 };
                 let metrics = self.sessions.metrics(origin, h.session, m.envs.as_deref())?;
-                self.json_reply(req, h, &metrics, 0, 0)
+                json_reply(&mut self.scratch, req, h, &metrics, 0, 0)
             }
             RequestKind::State => {
                 let (n, _) = self.sessions.shape(origin, h.session)?;
@@ -728,7 +728,7 @@ impl Host {
                     parse("info", payload, MAX_JSON_REQUEST_BYTES)?
                 };
                 let info = self.sessions.info(origin, h.session, i.envs.as_deref())?;
-                self.json_reply(req, h, &info, 0, 0)
+                json_reply(&mut self.scratch, req, h, &info, 0, 0)
             }
             RequestKind::Close => {
                 self.sessions.close(origin, h.session)?;
@@ -736,20 +736,23 @@ impl Host {
             }
         }
     }
+}
 
-    fn json_reply<T: serde::Serialize>(
-        &mut self,
-        req: &Request,
-        h: &RequestHeader,
-        value: &T,
-        n: u32,
-        d: u32,
-    ) -> Result<(), Failure> {
-        self.scratch.clear();
-        crate::finite::to_writer(&mut self.scratch, value)
-            .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reply: {e}")))?;
-        send_bytes(req, h, &self.scratch, n, d)
-    }
+/// Sends `value` as a JSON reply (refusing non-finite numbers, see `finite.rs`), encoded into
+/// `scratch`, the host's reused buffer, passed apart from the session table so that a reply can
+/// borrow from the table (metrics are serialised where they lie, not cloned first).
+fn json_reply<T: serde::Serialize>(
+    scratch: &mut Vec<u8>,
+    req: &Request,
+    h: &RequestHeader,
+    value: &T,
+    n: u32,
+    d: u32,
+) -> Result<(), Failure> {
+    scratch.clear();
+    crate::finite::to_writer(scratch, value)
+        .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reply: {e}")))?;
+    send_bytes(req, h, scratch, n, d)
 }
 
 /// Largest JSON request (reset, metrics, info: they grow with the number of envs), bytes.

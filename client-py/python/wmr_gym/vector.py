@@ -16,6 +16,10 @@ from ._session import Session, check_actions
 
 
 
+#: Episode seeds drawn per env at a time (see ``PoseRegulationVectorEnv._seeds``).
+_SEED_BLOCK = 16
+
+
 class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
 
@@ -107,10 +111,31 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         self._pending_seeds = np.zeros(0, dtype=np.uint64)
         self._default_options = dict(reset_options or {})
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        #: the next seeds of each env's generator, drawn _SEED_BLOCK at a time, and how many
+        #: of each row are used (a full row: draw again)
+        self._seed_rows = np.zeros((self.num_envs, _SEED_BLOCK), dtype=np.uint64)
+        self._seeds_used = np.full(self.num_envs, _SEED_BLOCK)
         self._all = np.arange(self.num_envs, dtype=np.uint32)
 
+    def _reseed(self, i: int, seed: int) -> None:
+        """Env i's episode seeds from now on come from a generator seeded with `seed`."""
+        self._rngs[i] = np.random.default_rng(seed)
+        self._seeds_used[i] = _SEED_BLOCK
+
     def _seeds(self, idx: NDArray[np.uint32]) -> NDArray[np.uint64]:
-        return np.array([self._rngs[i].integers(0, _core.SEED_BOUND) for i in idx], dtype=np.uint64)
+        """The next episode seed of each env of `idx` (unique), from its own generator.
+
+        Drawn in blocks: a generator's block of n draws is the same stream as n single draws
+        (NumPy's bounded integers; tested), so the seeds are exactly those of one draw per
+        episode, at a fraction of the cost when thousands of envs end together.
+        """
+        idx = np.asarray(idx, dtype=np.intp)
+        for i in idx[self._seeds_used[idx] >= _SEED_BLOCK]:
+            self._seed_rows[i] = self._rngs[i].integers(0, _core.SEED_BOUND, size=_SEED_BLOCK)
+            self._seeds_used[i] = 0
+        out = self._seed_rows[idx, self._seeds_used[idx]]
+        self._seeds_used[idx] += 1
+        return out
 
     def reset(
         self,
@@ -125,7 +150,7 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
                 raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
             for i, s in enumerate(seeds):
                 if s is not None:
-                    self._rngs[i] = np.random.default_rng(s)
+                    self._reseed(i, s)
         merged = {**self._default_options, **(options or {})} or None
         self._pending = np.zeros(0, dtype=np.uint32)
         obs, infos = self._session.reset(
@@ -146,7 +171,7 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
             raise ValueError(f"need {self.num_envs} seeds and options, got {len(seeds)} and {len(options)}")
         for i, s in enumerate(seeds):
             if s is not None:
-                self._rngs[i] = np.random.default_rng(s)
+                self._reseed(i, s)
         merged = [{**self._default_options, **o} for o in options]
         return self._session.reset(self._all, self._seeds(self._all), merged)
 

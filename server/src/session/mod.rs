@@ -406,10 +406,10 @@ impl Sessions {
 
     /// Metrics of the finished episodes of envs `envs` (`None`: all), `None` for an env whose
     /// episode has not ended.
-    pub fn metrics(&mut self, owner: u128, id: u64, envs: Option<&[u32]>) -> Handled<Vec<Option<EpisodeMetrics>>> {
+    pub fn metrics(&mut self, owner: u128, id: u64, envs: Option<&[u32]>) -> Handled<Vec<Option<&EpisodeMetrics>>> {
         let s = self.session(owner, id)?;
         let idx = Self::env_indices(s, envs, "metrics")?;
-        Ok(idx.iter().map(|&i| s.envs[i].episode_metrics().cloned()).collect())
+        Ok(idx.iter().map(|&i| s.envs[i].episode_metrics()).collect())
     }
 
     /// True state of every env of a session into `out`, [`STATE_COLUMNS`] per env, env-major
