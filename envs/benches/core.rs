@@ -21,6 +21,10 @@ fn main() {
         planning();
         return;
     }
+    if std::env::var("WMR_BENCH").is_ok_and(|v| v == "planner-only") {
+        planner_only();
+        return;
+    }
     steps();
     planning();
     suite();
@@ -131,6 +135,24 @@ fn planning() {
         "centre planning: {fast:.1} us per plan, exhaustive reference {slow:.1} us: {:.2}x cheaper (medians of 7 passes)",
         slow / fast
     );
+}
+
+/// `WMR_BENCH=planner-only`: the planner alone for a few seconds (a target for `perf record`
+/// without the reference's samples); the fastest and the median pass of 200 plans (the
+/// fastest is the least disturbed by a busy neighbour).
+fn planner_only() {
+    let problems = random_suite(200, 12, 5.0);
+    let t = Instant::now();
+    let mut passes = Vec::new();
+    while t.elapsed().as_secs_f64() < 5.0 {
+        let p = Instant::now();
+        for s in &problems {
+            std::hint::black_box(centre_path::plan(&s.start, &s.goal, s.tau, s.l, &PlanLimits::default()));
+        }
+        passes.push(p.elapsed().as_secs_f64() * 1e6 / problems.len() as f64);
+    }
+    let fastest = passes.iter().copied().fold(f64::INFINITY, f64::min);
+    println!("centre planner alone: {fastest:.2} us per plan in the fastest pass, {:.2} median", median(passes));
 }
 
 fn suite() {

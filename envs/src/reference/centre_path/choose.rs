@@ -115,21 +115,29 @@ impl Book {
 }
 
 /// The positions of the (up to) [`W`] lowest values of `bound` (NaNs left out), lowest first.
-fn lowest(bound: &[f32]) -> ([usize; W], usize) {
+///
+/// Eight values at a time: a chunk with none below the value to beat (most, once eight are
+/// held) costs one vector comparison instead of eight unpredictable branches.
+fn lowest(bound: &[f32; N]) -> ([usize; W], usize) {
     let (mut first, mut firsts) = ([0usize; W], 0);
     // the value to beat once `first` is full
     let mut worst = f32::INFINITY;
-    for (k, &b) in bound.iter().enumerate() {
-        if b < worst {
-            let mut at = firsts.min(W - 1);
-            while at > 0 && bound[first[at - 1]] > b {
-                first[at] = first[at - 1];
-                at -= 1;
-            }
-            first[at] = k;
-            firsts = (firsts + 1).min(W);
-            if firsts == W {
-                worst = bound[first[W - 1]];
+    for (c, chunk) in bound.chunks_exact(W).enumerate() {
+        if !chunk.iter().fold(false, |any, &b| any | (b < worst)) {
+            continue;
+        }
+        for (j, &b) in chunk.iter().enumerate() {
+            if b < worst {
+                let mut at = firsts.min(W - 1);
+                while at > 0 && bound[first[at - 1]] > b {
+                    first[at] = first[at - 1];
+                    at -= 1;
+                }
+                first[at] = c * W + j;
+                firsts = (firsts + 1).min(W);
+                if firsts == W {
+                    worst = bound[first[W - 1]];
+                }
             }
         }
     }
@@ -147,6 +155,26 @@ fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lan
 
 /// The reference's choice among the candidates, or None where it takes the exact planner.
 pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && !lanes::portable_only() {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { choose_avx2(s, limits) };
+    }
+    choose_portable(s, limits)
+}
+
+/// [`choose`] compiled for AVX2: the bookkeeping (the per-problem tables, the lane
+/// parameters, the passes over the bounds) inlined into it runs four f64 or eight f32 lanes
+/// wide instead of SSE2's two or four. No fused multiply-add is enabled (and Rust never fuses
+/// on its own), so every figure is the same bits as the portable code's.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn choose_avx2(s: &Search, limits: &PlanLimits) -> Option<usize> {
+    choose_portable(s, limits)
+}
+
+#[inline(always)]
+fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let d = s.p1 - s.p0;
     let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, limits);
     let mut book = Book::new(s);
@@ -161,38 +189,45 @@ pub(super) fn choose(s: &Search, limits: &PlanLimits) -> Option<usize> {
         turn_cost: &book.turn_costs,
     };
     screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
-    // the candidates left, and their bounds (NaN once looked at in full: no test passes)
-    let (mut open, mut bound) = (Vec::with_capacity(N), Vec::with_capacity(N));
-    for (i, (&broken, &lb)) in broken.iter().zip(&book.lb).enumerate() {
-        if !broken {
-            open.push(i);
-            bound.push(lb);
-        }
+    // every candidate's bound, NaN where a limit is surely broken or once looked at in full
+    // (no test passes NaN): one branch-free pass instead of a list of the candidates left,
+    // whose test is unpredictable
+    let mut bound = [0.0f32; N];
+    for ((b, &lb), &broken) in bound.iter_mut().zip(&book.lb).zip(&broken) {
+        *b = if broken { f32::NAN } else { lb };
     }
     // the eight most promising in full first (once eight are surely feasible, the eighth
     // lowest upper bound is the threshold), then all that may still make the eight (should
     // the first eight not all be surely feasible, all at first, until eight are)
     let mut top = TopCosts::default();
-    let mut batch = [0usize; W + 1];
+    let mut batch = [0usize; W];
     let (first, firsts) = lowest(&bound);
-    for (j, &k) in first[..firsts].iter().enumerate() {
-        batch[j] = open[k];
-        bound[k] = f32::NAN;
+    for (j, &i) in first[..firsts].iter().enumerate() {
+        batch[j] = i;
+        bound[i] = f32::NAN;
     }
     book.look(s, &coarse, &batch[..firsts], &mut top);
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
-    // the screening bounds are compared in f64 (exact for f32 values); the batch fills without
-    // branches (the bound's test is unpredictable)
+    // the screening bounds are compared in f64 (exact for f32 values), eight at a time into a
+    // mask whose set bits are the batch's next candidates, in order; when a batch is looked at
+    // the threshold changes, and the rest of the mask is tested again against the new one (the
+    // same tests, candidate by candidate, as one pass with the threshold of the moment)
+    let passing = |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
     let mut len = 0;
     let mut t = threshold(&top);
-    for (&i, &b) in open.iter().zip(&bound) {
-        batch[len] = i;
-        len += usize::from(b as f64 <= t);
-        if len == W {
-            book.look(s, &coarse, &batch[..W], &mut top);
-            len = 0;
-            t = threshold(&top);
+    for (c, chunk) in bound.chunks_exact(W).enumerate() {
+        let mut mask = passing(chunk, t);
+        while mask != 0 {
+            batch[len] = c * W + mask.trailing_zeros() as usize;
+            len += 1;
+            mask &= mask - 1;
+            if len == W {
+                book.look(s, &coarse, &batch, &mut top);
+                len = 0;
+                t = threshold(&top);
+                mask &= passing(chunk, t);
+            }
         }
     }
     book.look(s, &coarse, &batch[..len], &mut top);
