@@ -187,22 +187,22 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
 
 /// The exhaustive reference's choice by exact assessments alone, with candidates that can no
 /// longer win dropped early: what the fast path falls back to where its f32 look cannot decide
-/// (fewer than eight surely feasible candidates).
+/// (fewer than eight surely feasible candidates). The candidates are built as needed, not
+/// collected first.
 fn pruned(search: &Search, limits: &PlanLimits) -> usize {
-    let all: Vec<_> = (0..search.len()).map(|i| search.candidate(i)).collect();
     let reach = search.reach;
     // coarse pass over every candidate, then a fine pass over the most promising ones
-    let mut figures = vec![Figures::LOST; all.len()];
+    let mut figures = vec![Figures::LOST; search.len()];
     let mut terms = lanes::Terms::default();
     let mut top = TopCosts::default();
     let coarse = |i: usize, drop_infeasible: bool, top: &TopCosts, terms: &mut lanes::Terms| {
-        let c = &all[i];
+        let c = search.candidate(i);
         let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible };
         let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::coarse(), terms);
         f.cost += c.turn_cost;
         f
     };
-    let groups = all.len() / GROUP;
+    let groups = search.len() / GROUP;
     for g in HEAD_ORDER.into_iter().flat_map(|hi| (hi..groups).step_by(HEADS)) {
         for (i, fig) in figures.iter_mut().enumerate().skip(g * GROUP).take(GROUP) {
             *fig = coarse(i, true, &top, &mut terms);
@@ -223,7 +223,7 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
     }
     let mut best: Option<(usize, Figures)> = None;
     for i in best_few(&figures) {
-        let c = &all[i];
+        let c = search.candidate(i);
         let cost = match best {
             Some((_, b)) if b.feasible => margin(b.cost, c.turn_cost),
             _ => f64::INFINITY,
