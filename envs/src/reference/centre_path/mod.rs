@@ -129,25 +129,34 @@ impl CentrePlan {
 /// pass (feasible candidates rank first, and partial costs only grow), so the coarse pass stops
 /// sampling it early. The candidates that do make it, and their order, are exactly those of an
 /// exhaustive coarse pass, so plans are unchanged; only the work is less.
-#[derive(Default)]
 struct TopCosts {
+    /// The costs, ascending; infinite past `len`.
     costs: [f64; FINE_CANDIDATES],
     len: usize,
 }
 
+impl Default for TopCosts {
+    fn default() -> Self {
+        Self { costs: [f64::INFINITY; FINE_CANDIDATES], len: 0 }
+    }
+}
+
 impl TopCosts {
+    /// `cost` into the list (the largest falls out when it is full).
+    ///
+    /// Without branches: with c the list (ascending, c[-1] = -inf), the new list is
+    /// min(c[k], max(c[k - 1], cost)) at every k: c[k] below the insertion point, `cost` at
+    /// it, c[k - 1] above. Why: the feasible looks' costs arrive in no useful order, and an
+    /// insertion loop mispredicted on most of them (a fifth of the bookkeeping's time). The
+    /// costs are never NaN (finite, or infinite at worst), so min and max are exact.
+    #[inline(always)]
     fn insert(&mut self, cost: f64) {
-        let n = self.len;
-        if n == FINE_CANDIDATES && cost >= self.costs[n - 1] {
-            return;
-        }
-        let mut i = n.min(FINE_CANDIDATES - 1);
-        while i > 0 && self.costs[i - 1] > cost {
-            self.costs[i] = self.costs[i - 1];
-            i -= 1;
-        }
-        self.costs[i] = cost;
-        self.len = (n + 1).min(FINE_CANDIDATES);
+        let c = self.costs;
+        self.costs = std::array::from_fn(|k| {
+            let below = if k == 0 { f64::NEG_INFINITY } else { c[k - 1] };
+            c[k].min(below.max(cost))
+        });
+        self.len = (self.len + 1).min(FINE_CANDIDATES);
     }
 
     /// The partial-cost bound for a candidate whose turn costs `tc`: infinite until the list is
