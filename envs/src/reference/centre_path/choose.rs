@@ -236,11 +236,12 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     }
     let t = threshold(&top);
     // the candidates that may make the eight, and those surely in
-    let maybe: Vec<(usize, Approx)> =
-        book.looks.iter().copied().filter(|(_, a)| a.class != Class::Infeasible && a.lo <= t).collect();
+    // (filtered in place: no allocation)
+    book.looks.retain(|(_, a)| a.class != Class::Infeasible && a.lo <= t);
+    let maybe = &book.looks;
     let mut eight = Vec::with_capacity(FINE_CANDIDATES);
     let mut undecided = Vec::new();
-    for &(i, a) in &maybe {
+    for &(i, a) in maybe {
         let rivals = maybe.iter().filter(|(j, b)| *j != i && b.lo <= a.hi).count();
         if a.class == Class::Feasible && a.hi <= t && rivals < FINE_CANDIDATES {
             eight.push(i);
@@ -272,11 +273,15 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     // costlier rank after it: they cannot win, whatever the order
     let beaten =
         |j: usize| best.is_some_and(|w| j != w && (looks[j].class == Class::Infeasible || looks[j].lo > looks[w].hi));
-    let contenders: Vec<usize> = (0..FINE_CANDIDATES).filter(|&j| !beaten(j)).map(|j| eight[j]).collect();
-    if let [winner] = contenders[..] {
+    let (mut contenders, mut len) = ([0usize; FINE_CANDIDATES], 0);
+    for j in (0..FINE_CANDIDATES).filter(|&j| !beaten(j)) {
+        contenders[len] = eight[j];
+        len += 1;
+    }
+    if let [winner] = contenders[..len] {
         return Some(winner);
     }
-    Some(exact_fine(s, &contenders, limits, &mut lanes::Terms::default()))
+    Some(exact_fine(s, &contenders[..len], limits, &mut lanes::Terms::default()))
 }
 
 /// The exhaustive reference's fine pass over `eight` (those of the best eight of the coarse pass
