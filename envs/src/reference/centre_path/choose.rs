@@ -147,7 +147,7 @@ fn lowest(bound: &[f32; N]) -> ([usize; W], usize) {
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
 fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lanes::Terms) -> Figures {
     let c = s.candidate(i);
-    let bound = Bound { cost: f64::INFINITY, drop_infeasible: false };
+    let bound = Bound { cost: f64::INFINITY, drop_infeasible: false, excess: f64::INFINITY };
     let mut f = lanes::assess(&c.path, s.reach, limits, bound, grid, terms);
     f.cost += c.turn_cost;
     f
@@ -300,7 +300,7 @@ fn exact_fine(s: &Search, eight: &[usize], limits: &PlanLimits, terms: &mut lane
             _ => f64::INFINITY,
         };
         let c = s.candidate(i);
-        let bound = Bound { cost, drop_infeasible: false };
+        let bound = Bound { cost, drop_infeasible: false, excess: f64::INFINITY };
         let mut f = lanes::assess(&c.path, s.reach, limits, bound, Grid::fine(), terms);
         f.cost += tc;
         if best.as_ref().is_none_or(|(_, b)| rank(&f, b) == Ordering::Less) {

@@ -72,6 +72,9 @@ impl Derivatives {
 pub(super) struct Bound {
     pub cost: f64,
     pub drop_infeasible: bool,
+    /// Past this excess (infinite: never) the candidate is lost too: where enough rivals are
+    /// known with less excess, it cannot make the best few.
+    pub excess: f64,
 }
 
 /// The terms `assess` sums, per sample, [`LANES`] at a time: reused from candidate to
@@ -154,7 +157,11 @@ fn assess_lanes(
     let n = grid.u.len();
     assert!(n.is_multiple_of(LANES) && n <= MAX_SAMPLES, "grid of {n} samples");
     let p = Derivatives::new(path);
-    let Bound { cost: bound, drop_infeasible } = bound;
+    let Bound { cost: bound, drop_infeasible, excess: excess_bound } = bound;
+    // the excess so far, summed in another order than `assess`'s: within 1e-13 of its part of
+    // the final sum (at most 256 non-negative terms), far inside the margin
+    let excess_cut = excess_bound + 1e-9 * (excess_bound.abs() + 1.0);
+    let mut excess_so_far = 0.0;
     let pruning = bound.is_finite();
     let (h, l) = (grid.h, path.l);
     let splat = F4::splat;
@@ -192,6 +199,12 @@ fn assess_lanes(
         // with a finite bound a feasible rival exists, so breaking a limit loses
         if infeasible && (pruning || drop_infeasible) {
             return Figures::LOST;
+        }
+        if infeasible && excess_cut.is_finite() {
+            excess_so_far += (over + curvature).sum();
+            if excess_so_far > excess_cut {
+                return Figures::LOST;
+            }
         }
         if pruning {
             partial = partial + (length + splat(l * scale) * bend);

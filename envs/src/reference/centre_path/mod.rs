@@ -204,9 +204,9 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
     let mut figures = vec![Figures::LOST; search.len()];
     let mut terms = lanes::Terms::default();
     let mut top = TopCosts::default();
-    let coarse = |i: usize, drop_infeasible: bool, top: &TopCosts, terms: &mut lanes::Terms| {
+    let coarse = |i: usize, drop_infeasible: bool, excess: f64, top: &TopCosts, terms: &mut lanes::Terms| {
         let c = search.candidate(i);
-        let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible };
+        let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible, excess };
         let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::coarse(), terms);
         f.cost += c.turn_cost;
         f
@@ -214,7 +214,7 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
     let groups = search.len() / GROUP;
     for g in HEAD_ORDER.into_iter().flat_map(|hi| (hi..groups).step_by(HEADS)) {
         for (i, fig) in figures.iter_mut().enumerate().skip(g * GROUP).take(GROUP) {
-            *fig = coarse(i, true, &top, &mut terms);
+            *fig = coarse(i, true, f64::INFINITY, &top, &mut terms);
             if fig.feasible {
                 top.insert(fig.cost);
             }
@@ -223,10 +223,22 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
     if top.len < FINE_CANDIDATES {
         // too few feasible: the best few include infeasible ones, ranked by their excess, so
         // the dropped ones are assessed in full (no bound was ever finite, so every dropped one
-        // broke a limit)
+        // broke a limit); but one whose excess surely passes that of `need` infeasible ones
+        // assessed in full (`low`, the lowest excesses so far) ranks after at least eight
+        // candidates and stays dropped
+        let need = FINE_CANDIDATES - top.len;
+        let mut low = TopCosts::default();
+        let full = |f: &Figures| !f.feasible && *f != Figures::LOST;
+        for f in figures.iter().filter(|f| full(f)) {
+            low.insert(f.excess);
+        }
         for (i, fig) in figures.iter_mut().enumerate() {
             if *fig == Figures::LOST {
-                *fig = coarse(i, false, &top, &mut terms);
+                let excess = if low.len >= need { low.costs[need - 1] } else { f64::INFINITY };
+                *fig = coarse(i, false, excess, &top, &mut terms);
+                if full(fig) {
+                    low.insert(fig.excess);
+                }
             }
         }
     }
@@ -237,7 +249,7 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
             Some((_, b)) if b.feasible => margin(b.cost, c.turn_cost),
             _ => f64::INFINITY,
         };
-        let bound = Bound { cost, drop_infeasible: false };
+        let bound = Bound { cost, drop_infeasible: false, excess: f64::INFINITY };
         let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::fine(), &mut terms);
         f.cost += c.turn_cost;
         if best.as_ref().is_none_or(|(_, b)| rank(&f, b) == std::cmp::Ordering::Less) {
