@@ -129,25 +129,34 @@ impl CentrePlan {
 /// pass (feasible candidates rank first, and partial costs only grow), so the coarse pass stops
 /// sampling it early. The candidates that do make it, and their order, are exactly those of an
 /// exhaustive coarse pass, so plans are unchanged; only the work is less.
-#[derive(Default)]
 struct TopCosts {
+    /// The costs, ascending; infinite past `len`.
     costs: [f64; FINE_CANDIDATES],
     len: usize,
 }
 
+impl Default for TopCosts {
+    fn default() -> Self {
+        Self { costs: [f64::INFINITY; FINE_CANDIDATES], len: 0 }
+    }
+}
+
 impl TopCosts {
+    /// `cost` into the list (the largest falls out when it is full).
+    ///
+    /// Without branches: with c the list (ascending, c[-1] = -inf), the new list is
+    /// min(c[k], max(c[k - 1], cost)) at every k: c[k] below the insertion point, `cost` at
+    /// it, c[k - 1] above. Why: the feasible looks' costs arrive in no useful order, and an
+    /// insertion loop mispredicted on most of them (a fifth of the bookkeeping's time). The
+    /// costs are never NaN (finite, or infinite at worst), so min and max are exact.
+    #[inline(always)]
     fn insert(&mut self, cost: f64) {
-        let n = self.len;
-        if n == FINE_CANDIDATES && cost >= self.costs[n - 1] {
-            return;
-        }
-        let mut i = n.min(FINE_CANDIDATES - 1);
-        while i > 0 && self.costs[i - 1] > cost {
-            self.costs[i] = self.costs[i - 1];
-            i -= 1;
-        }
-        self.costs[i] = cost;
-        self.len = (n + 1).min(FINE_CANDIDATES);
+        let c = self.costs;
+        self.costs = std::array::from_fn(|k| {
+            let below = if k == 0 { f64::NEG_INFINITY } else { c[k - 1] };
+            c[k].min(below.max(cost))
+        });
+        self.len = (self.len + 1).min(FINE_CANDIDATES);
     }
 
     /// The partial-cost bound for a candidate whose turn costs `tc`: infinite until the list is
@@ -187,25 +196,25 @@ pub fn plan(start: &Pose, goal: &Pose, tau: f64, l: f64, limits: &PlanLimits) ->
 
 /// The exhaustive reference's choice by exact assessments alone, with candidates that can no
 /// longer win dropped early: what the fast path falls back to where its f32 look cannot decide
-/// (fewer than eight surely feasible candidates).
+/// (fewer than eight surely feasible candidates). The candidates are built as needed, not
+/// collected first.
 fn pruned(search: &Search, limits: &PlanLimits) -> usize {
-    let all: Vec<_> = (0..search.len()).map(|i| search.candidate(i)).collect();
     let reach = search.reach;
     // coarse pass over every candidate, then a fine pass over the most promising ones
-    let mut figures = vec![Figures::LOST; all.len()];
+    let mut figures = vec![Figures::LOST; search.len()];
     let mut terms = lanes::Terms::default();
     let mut top = TopCosts::default();
-    let coarse = |i: usize, drop_infeasible: bool, top: &TopCosts, terms: &mut lanes::Terms| {
-        let c = &all[i];
-        let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible };
+    let coarse = |i: usize, drop_infeasible: bool, excess: f64, top: &TopCosts, terms: &mut lanes::Terms| {
+        let c = search.candidate(i);
+        let bound = Bound { cost: top.bound(c.turn_cost), drop_infeasible, excess };
         let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::coarse(), terms);
         f.cost += c.turn_cost;
         f
     };
-    let groups = all.len() / GROUP;
+    let groups = search.len() / GROUP;
     for g in HEAD_ORDER.into_iter().flat_map(|hi| (hi..groups).step_by(HEADS)) {
         for (i, fig) in figures.iter_mut().enumerate().skip(g * GROUP).take(GROUP) {
-            *fig = coarse(i, true, &top, &mut terms);
+            *fig = coarse(i, true, f64::INFINITY, &top, &mut terms);
             if fig.feasible {
                 top.insert(fig.cost);
             }
@@ -214,21 +223,33 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
     if top.len < FINE_CANDIDATES {
         // too few feasible: the best few include infeasible ones, ranked by their excess, so
         // the dropped ones are assessed in full (no bound was ever finite, so every dropped one
-        // broke a limit)
+        // broke a limit); but one whose excess surely passes that of `need` infeasible ones
+        // assessed in full (`low`, the lowest excesses so far) ranks after at least eight
+        // candidates and stays dropped
+        let need = FINE_CANDIDATES - top.len;
+        let mut low = TopCosts::default();
+        let full = |f: &Figures| !f.feasible && *f != Figures::LOST;
+        for f in figures.iter().filter(|f| full(f)) {
+            low.insert(f.excess);
+        }
         for (i, fig) in figures.iter_mut().enumerate() {
             if *fig == Figures::LOST {
-                *fig = coarse(i, false, &top, &mut terms);
+                let excess = if low.len >= need { low.costs[need - 1] } else { f64::INFINITY };
+                *fig = coarse(i, false, excess, &top, &mut terms);
+                if full(fig) {
+                    low.insert(fig.excess);
+                }
             }
         }
     }
     let mut best: Option<(usize, Figures)> = None;
     for i in best_few(&figures) {
-        let c = &all[i];
+        let c = search.candidate(i);
         let cost = match best {
             Some((_, b)) if b.feasible => margin(b.cost, c.turn_cost),
             _ => f64::INFINITY,
         };
-        let bound = Bound { cost, drop_infeasible: false };
+        let bound = Bound { cost, drop_infeasible: false, excess: f64::INFINITY };
         let mut f = lanes::assess(&c.path, reach, limits, bound, Grid::fine(), &mut terms);
         f.cost += c.turn_cost;
         if best.as_ref().is_none_or(|(_, b)| rank(&f, b) == std::cmp::Ordering::Less) {
