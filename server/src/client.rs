@@ -21,7 +21,7 @@
 //! Ports use `ipc_threadsafe::Service`, so a [`Client`] is `Send` and the Python module can
 //! release the GIL while it waits.
 
-use crate::ipc::spin::{AdaptiveSpin, Doze};
+use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
 use crate::session::StepOut;
 use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
@@ -158,9 +158,6 @@ pub struct ConnectOptions {
     pub liveness_every: Duration,
     /// Upper bound of the adaptive spin before blocking; 0 disables spinning.
     pub spin: Duration,
-    /// Sleep through most of an answer known to be slow before polling for it
-    /// ([`crate::ipc::spin::Doze`]); off, the client polls from the start.
-    pub doze: bool,
     /// Protocol version put in request headers; only tests change it (to check the server's
     /// refusal).
     pub protocol: u32,
@@ -176,7 +173,6 @@ impl Default for ConnectOptions {
             slice: Duration::from_millis(20),
             liveness_every: Duration::from_millis(200),
             spin: Duration::from_micros(1000),
-            doze: true,
             protocol: PROTOCOL_VERSION,
             fingerprint: LAYOUT_FINGERPRINT,
         }
@@ -206,8 +202,6 @@ pub struct Client {
     opts: ConnectOptions,
     seq: u64,
     spin: AdaptiveSpin,
-    /// Sleeps through most of answers known to be slow (big batches) instead of polling.
-    doze: Doze,
     hook: Option<WaitHook>,
     hello: HelloReply,
 }
@@ -303,7 +297,6 @@ impl Client {
             opts,
             seq: 0,
             spin,
-            doze: Doze::default(),
             hook,
             // the pid until the hello tells: the one in the server's node id
             hello: HelloReply {
@@ -574,13 +567,8 @@ impl Client {
         };
         fill(req.payload_mut());
         let pending = req.send().map_err(transport("send a request"))?;
-        let sent = Instant::now();
         self.wake.notify().map_err(transport("wake the server"))?;
 
-        let sleep = if self.opts.doze { self.doze.sleep_for(kind, session) } else { Duration::ZERO };
-        if !sleep.is_zero() {
-            std::thread::sleep(sleep);
-        }
         let receive = || pending.receive();
         let first = self.spin.spin(|| receive().ok().flatten());
         let resp = match first {
@@ -647,7 +635,6 @@ impl Client {
                 }
             }
         };
-        self.doze.answered(kind, session, sent.elapsed());
         let h = *resp.user_header();
         if h.seq != seq {
             return Err(ClientError::Protocol(format!("answer to request {} received for request {seq}", h.seq)));

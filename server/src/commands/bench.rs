@@ -335,7 +335,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = std::sync::mpsc::channel();
     let srv = {
-        let opts = ServeOptions { spin, max_envs: 2 * a.batch + 16, threads: a.threads, ..ServeOptions::new(&name) };
+        let opts = ServeOptions { spin, max_envs: a.batch + 16, threads: a.threads, ..ServeOptions::new(&name) };
         let st = stop.clone();
         std::thread::spawn(move || {
             host::serve_until(
@@ -358,12 +358,6 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let (ipc_rate, latb) = step_rate(&mut c, &sb, a.batch_iters)?;
     let lb = latency(latb);
     drop(c);
-    // the same batch from a client that polls from the start instead of dozing (ipc::spin::Doze)
-    let mut poller = Client::connect_with(&name, ConnectOptions { spin, doze: false, ..ConnectOptions::default() })?;
-    let sp = poller.open(a.batch, serde_json::Value::Null)?;
-    let _ = step_rate(&mut poller, &sp, a.batch_iters / 10)?;
-    let (poll_rate, _) = step_rate(&mut poller, &sp, a.batch_iters)?;
-    drop(poller);
     stop.store(true, Ordering::Relaxed);
     srv.join().map_err(|_| anyhow!("server thread panicked"))??;
     let inproc = in_process_rate(a.batch, a.batch_iters, a.threads)?;
@@ -397,12 +391,6 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         us(lb.p50),
         us(lb.p99),
         ipc_rate
-    );
-    println!(
-        "server step, {} envs, client polling instead of dozing: {:.3e} env-steps/s; dozing is {:.2}x faster",
-        a.batch,
-        poll_rate,
-        ipc_rate / poll_rate
     );
     println!(
         "in-process step, {} envs (no IPC): {:.3e} env-steps/s; IPC/in-process = {:.2}x (target >= 0.6x)",

@@ -72,67 +72,6 @@ impl AdaptiveSpin {
     }
 }
 
-/// How long a waiter sleeps before it starts to poll for an answer it knows to be slow.
-///
-/// Why: a big batch step takes the server hundreds of microseconds on every core it has; a
-/// client that polls all that time (even yielding) holds a share of a core, and on 2 vCPUs the
-/// server's second stepping thread then runs at about half speed (measured: 4,096 envs, client
-/// 0.70 cores, server 1.28 of 2). The answer times of the same request kind and session repeat,
-/// so the waiter sleeps through most of the shortest of the recent ones and polls only for the
-/// rest. It never sleeps past an answer that comes as fast as any of the last [`Self::KEEP`].
-#[derive(Debug, Clone, Default)]
-pub struct Doze {
-    /// Recent answer times per (request kind, session): a ring of the last [`Self::KEEP`].
-    recent: Vec<((u32, u64), [Duration; Doze::KEEP], usize)>,
-}
-
-impl Doze {
-    /// Answer times remembered per request kind and session.
-    pub const KEEP: usize = 8;
-    /// Share of the shortest recent answer time slept through.
-    const SHARE: f64 = 0.75;
-    /// Taken off the sleep for the kernel's timer slack (50 us by default on Linux), which may
-    /// end a sleep that much late.
-    const SLACK: Duration = Duration::from_micros(60);
-    /// Shorter sleeps are not worth their wake-up.
-    const MIN_SLEEP: Duration = Duration::from_micros(40);
-    /// Sessions remembered; the oldest is forgotten beyond it.
-    const SESSIONS: usize = 16;
-
-    /// How long to sleep before polling for the answer to a request of `kind` on `session`:
-    /// zero until [`Self::KEEP`] answers were timed, or when the shortest of them is short.
-    pub fn sleep_for(&self, kind: u32, session: u64) -> Duration {
-        let Some((_, times, _)) = self.recent.iter().find(|(k, ..)| *k == (kind, session)) else {
-            return Duration::ZERO;
-        };
-        let shortest = times.iter().min().copied().unwrap_or_default();
-        let sleep = shortest.mul_f64(Self::SHARE).saturating_sub(Self::SLACK);
-        if sleep < Self::MIN_SLEEP {
-            Duration::ZERO
-        } else {
-            sleep
-        }
-    }
-
-    /// Records that a request of `kind` on `session` was answered `took` after it was sent.
-    pub fn answered(&mut self, kind: u32, session: u64, took: Duration) {
-        let key = (kind, session);
-        let Some(i) = self.recent.iter().position(|(k, ..)| *k == key) else {
-            if self.recent.len() == Self::SESSIONS {
-                self.recent.remove(0);
-            }
-            // until KEEP answers are in, the unfilled slots read as zero: no sleep
-            let mut times = [Duration::ZERO; Self::KEEP];
-            times[0] = took;
-            self.recent.push((key, times, 1));
-            return;
-        };
-        let (_, times, next) = &mut self.recent[i];
-        times[*next % Self::KEEP] = took;
-        *next += 1;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,31 +99,5 @@ mod tests {
         assert_eq!(s.budget(), max / 2);
         let mut off = AdaptiveSpin::new(Duration::ZERO, Duration::ZERO);
         assert_eq!(off.spin(|| Some(1)), None);
-    }
-
-    #[test]
-    fn doze_sleeps_through_most_of_the_shortest_recent_answer() {
-        let us = Duration::from_micros;
-        let mut d = Doze::default();
-        for _ in 0..Doze::KEEP - 1 {
-            d.answered(3, 7, us(600));
-        }
-        assert_eq!(d.sleep_for(3, 7), Duration::ZERO, "not before KEEP answers");
-        d.answered(3, 7, us(600));
-        assert_eq!(d.sleep_for(3, 7), us(450 - 60));
-        assert_eq!(d.sleep_for(3, 8), Duration::ZERO, "per session");
-        assert_eq!(d.sleep_for(2, 7), Duration::ZERO, "per kind");
-        d.answered(3, 7, us(200)); // one fast answer among the recent ones caps the sleep
-        assert_eq!(d.sleep_for(3, 7), us(150 - 60));
-        d.answered(3, 7, us(100));
-        assert_eq!(d.sleep_for(3, 7), Duration::ZERO, "short answers: poll at once");
-        for _ in 0..Doze::KEEP {
-            d.answered(3, 7, us(1000));
-        }
-        assert_eq!(d.sleep_for(3, 7), us(750 - 60), "the fast ones age out");
-        for s in 0..40 {
-            d.answered(1, s, us(5));
-        }
-        assert!(d.recent.len() <= Doze::SESSIONS);
     }
 }

@@ -213,7 +213,8 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     // mask whose set bits are the batch's next candidates, in order; when a batch is looked at
     // the threshold changes, and the rest of the mask is tested again against the new one (the
     // same tests, candidate by candidate, as one pass with the threshold of the moment)
-    let passing = |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
+    let passing =
+        |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
     let mut len = 0;
     let mut t = threshold(&top);
     for (c, chunk) in bound.chunks_exact(W).enumerate() {
