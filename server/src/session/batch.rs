@@ -56,13 +56,21 @@ impl<'a> StepOut<'a> {
 }
 
 /// Checks a whole batch before any env steps, so a bad batch changes nothing: every mode is
-/// known, every agent action finite, every env mid-episode.
+/// known, every agent action finite, every env mid-episode. A large batch is checked on the
+/// rayon pool (the pass reads one cache line of every env: a few percent of a 4,096-env step
+/// on one thread); the failure named is always the first in env order.
 pub(super) fn check(envs: &[PoseEnv], input: StepIn<'_>) -> Handled<()> {
-    for (i, env) in envs.iter().enumerate() {
-        action(input, i).map_err(|e| env_failure(i, e))?;
-        env.check_steppable().map_err(|e| env_failure(i, e))?;
+    let bad = |i: usize| action(input, i).and_then(|_| envs[i].check_steppable()).err();
+    let first = if envs.len() >= super::PARALLEL_MIN_ENVS && rayon::current_num_threads() > 1 {
+        use rayon::prelude::*;
+        (0..envs.len()).into_par_iter().with_min_len(256).find_first(|&i| bad(i).is_some())
+    } else {
+        (0..envs.len()).find(|&i| bad(i).is_some())
+    };
+    match first.and_then(|i| bad(i).map(|e| (i, e))) {
+        Some((i, e)) => Err(env_failure(i, e)),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 fn action(input: StepIn<'_>, i: usize) -> Result<Action, TaskError> {

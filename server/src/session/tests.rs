@@ -227,3 +227,30 @@ fn too_costly_configs_are_refused_by_name() {
     t.open(1, 1, sines(wmr_envs::limits::MAX_SINUSOID_TERMS)).unwrap();
     assert_eq!(t.open(1, 0, TaskConfig::default()).unwrap_err().status, Status::BadRequest);
 }
+
+#[test]
+fn a_large_batch_names_its_first_bad_env_and_steps_none() {
+    // checked on the pool (PARALLEL_MIN_ENVS and more): still the first bad env in env order
+    let n = 4 * PARALLEL_MIN_ENVS;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+    pool.install(|| {
+        let mut t = Sessions::new(n);
+        let r = t.open(1, n, TaskConfig::default()).unwrap();
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        reset(&mut t, 1, r.session, None, &seeds, &[]).unwrap();
+        let mut before = vec![0f64; n * STATE_COLUMNS.len()];
+        t.state(1, r.session, &mut before).unwrap();
+        let mut b = StepBuffers::new(n, r.obs_dim);
+        for (bad_mode, bad_action) in [(n - 3, 300), (200, n - 1), (7, 9)] {
+            let (mut a, mut m) = (vec![0.1f32; 2 * n], vec![0u8; n]);
+            m[bad_mode] = 9;
+            a[2 * bad_action + 1] = f32::INFINITY;
+            let e = step(&mut t, 1, r.session, &a, &m, &mut b).unwrap_err();
+            let first = bad_mode.min(bad_action);
+            assert!(e.message.starts_with(&format!("env {first} ")), "{first}: {}", e.message);
+            let mut now = vec![0f64; n * STATE_COLUMNS.len()];
+            t.state(1, r.session, &mut now).unwrap();
+            assert!(now == before, "a refused batch moved an env");
+        }
+    });
+}
