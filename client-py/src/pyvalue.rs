@@ -17,7 +17,7 @@ const MAX_DEPTH: usize = 32;
 
 /// `v` as Python objects: objects as dicts, arrays as lists, integers as int, floats as float.
 pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
-    convert_out(py, v, &mut Keys::new())
+    build(py, v, &mut OwnedKeys::new())
 }
 
 /// `values` as a Python list of their [`to_python`] objects, each distinct object key made
@@ -26,12 +26,19 @@ pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
 /// (its allocation, and Python hashing it again on every insert; a shared string keeps its
 /// hash).
 pub fn to_python_list<'py>(py: Python<'py>, values: &[Value]) -> PyResult<Bound<'py, PyList>> {
-    let mut keys = Keys::new();
+    let mut keys = OwnedKeys::new();
     let l = PyList::empty(py);
     for v in values {
-        l.append(convert_out(py, v, &mut keys)?)?;
+        l.append(build(py, v, &mut keys)?)?;
     }
     Ok(l)
+}
+
+/// A value's Python object through the same [`Builder`] as the server's JSON (a `Value` is a
+/// serde deserializer too).
+fn build<'py>(py: Python<'py>, v: &Value, keys: &mut OwnedKeys<'py>) -> PyResult<Bound<'py, PyAny>> {
+    use serde::de::DeserializeSeed;
+    Builder { py, keys }.deserialize(v).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
 }
 
 /// A JSON array (a server's reply of per-env records) as a Python list, parsed straight into
@@ -106,37 +113,6 @@ impl<'de, 'py> serde::de::Visitor<'de> for Builder<'_, 'py> {
         }
         Ok(d.into_any())
     }
-}
-
-/// The Python strings of the object keys met so far in one conversion.
-type Keys<'v, 'py> = std::collections::HashMap<&'v str, Bound<'py, PyString>>;
-
-fn convert_out<'v, 'py>(py: Python<'py>, v: &'v Value, keys: &mut Keys<'v, 'py>) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match v {
-        Value::Null => py.None().into_bound(py),
-        Value::Bool(b) => b.into_bound_py_any(py)?,
-        Value::Number(n) => match (n.as_i64(), n.as_u64()) {
-            (Some(i), _) => i.into_bound_py_any(py)?,
-            (None, Some(u)) => u.into_bound_py_any(py)?,
-            _ => n.as_f64().unwrap_or(f64::NAN).into_bound_py_any(py)?,
-        },
-        Value::String(s) => s.into_bound_py_any(py)?,
-        Value::Array(a) => {
-            let l = PyList::empty(py);
-            for x in a {
-                l.append(convert_out(py, x, keys)?)?;
-            }
-            l.into_any()
-        }
-        Value::Object(m) => {
-            let d = PyDict::new(py);
-            for (k, x) in m {
-                let key = keys.entry(k.as_str()).or_insert_with(|| PyString::new(py, k)).clone();
-                d.set_item(key, convert_out(py, x, keys)?)?;
-            }
-            d.into_any()
-        }
-    })
 }
 
 /// `obj` in the JSON data model; `path` names it in errors (`config`, `options[2]`).

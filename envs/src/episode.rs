@@ -114,14 +114,10 @@ impl Episode {
     pub fn ensure_plan(&mut self, limits: &PlanLimits) -> Result<&Plan, PlanError> {
         if self.plan.is_none() {
             let plan = plan(&self.start, &self.goal, self.tau, self.l, self.mode, limits)?;
-            // z^d(t_k) (5), and z (2) as the planned episode holds it: computed at its start,
-            // then from the plant's sine and cosine after each step
+            // z^d(t_k) (5), and z (2) from the plant's sine and cosine, as the planned episode
+            // holds it (at t = 0 they are the start heading's own `sin_cos`)
             self.zd = plan.eval(self.t());
-            self.z = if self.k == 0 {
-                virtual_point(&self.plant.pose, plan.direction, plan.l)
-            } else {
-                virtual_point_sc(&self.plant.pose, self.plant.heading_sc(), plan.direction, plan.l)
-            };
+            self.z = virtual_point_sc(&self.plant.pose, self.plant.heading_sc(), plan.direction, plan.l);
             if self.k == 0 {
                 self.acc.track(&self.z, &self.zd.0);
                 self.tracked_from_start = true;

@@ -275,8 +275,6 @@ pub struct PoseEnv {
     phase: Phase,
     left_arena: bool,
     metrics: Option<EpisodeMetrics>,
-    /// Start pose of the current episode.
-    start: Option<Pose>,
 }
 
 impl PoseEnv {
@@ -299,7 +297,6 @@ impl PoseEnv {
             phase: Phase::Fresh,
             left_arena: false,
             metrics: None,
-            start: None,
         })
     }
 
@@ -448,7 +445,6 @@ impl PoseEnv {
         self.left_arena = false;
         self.metrics = None;
         self.goal_sc = s.goal.theta.sin_cos();
-        self.start = Some(s.start);
         self.pose_now = self.goal_frame(&s.start, &s.goal);
         self.episode = None;
         crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
@@ -500,10 +496,10 @@ impl PoseEnv {
         };
         let a = [v / v_max, w / w_max];
         let before = ep.measured;
-        let d = ep.plant.disturbance.at(ep.plant.t);
         ep.advance(v, w);
         self.applied = a;
         self.measured_velocity = if ep.exact_measurement() && ep.plant.disturbance.is_constant() {
+            let d = ep.plant.disturbance.at(ep.plant.t); // constant: any instant's
             [v + d[0], w + d[1]] // what `odometry` gives from exact poses, in exact arithmetic
         } else {
             odometry(&before, &ep.measured, ep.dt)
@@ -545,8 +541,7 @@ impl PoseEnv {
     pub fn episode_info(&mut self) -> Option<EpisodeInfo> {
         self.plan_deferred();
         let ep = self.episode.as_ref()?;
-        let p = self.start?;
-        let g = ep.goal;
+        let (p, g) = (ep.start, ep.goal);
         Some(EpisodeInfo {
             start: [p.x, p.y, p.theta],
             goal: [g.x, g.y, g.theta],
