@@ -87,7 +87,9 @@ def _raw_one(session, close):
     """Step loop over a raw one-env session through its one-env call (`step1`, what
     ``gym.make``'s env calls), reset when the episode ends."""
     session.reset(np.zeros(1, dtype=np.uint32), np.zeros(1, dtype=np.uint64), [None], False)
-    acts = actions(1)[:, 0]
+    # one (2,) array per action, made before timing: indexing a (64, 2) array in the loop would
+    # build a NumPy view per call (~0.12 us, a third of what this row adds to the bare round trip)
+    acts = list(actions(1)[:, 0])
     seed = np.ones(1, dtype=np.uint64)
     first = np.zeros(1, dtype=np.uint32)
     i = 0

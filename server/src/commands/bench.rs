@@ -1,8 +1,8 @@
 //! `wmr-server bench`: in one run, on private service names,
 //!
-//! 1. a bare iceoryx2 request/response echo (same services, payload sizes and wait strategy as
-//!    the server, no env work): round-trip p50/p99 for a one-env-sized and a 1024-env-sized
-//!    payload;
+//! 1. a bare iceoryx2 request/response echo (same services and service limits, payload sizes
+//!    and wait strategy as the server, no env work): round-trip p50/p99 for a one-env-sized and
+//!    a 1024-env-sized payload;
 //! 2. a one-env step through the real server (in-process server thread, real iceoryx2 client):
 //!    round-trip p50/p99 and its ratio to (1);
 //! 3. env-steps/s of 1024-env batched steps through the server, and of the same step done
@@ -86,8 +86,11 @@ fn echo_server(
     ready: std::sync::mpsc::Sender<()>,
 ) -> anyhow::Result<()> {
     let names = ServiceNames::new(&name)?;
-    let limits = Limits { max_clients: 4 };
-    let node = ipc::create_node::<S>("wmr-bench-echo")?;
+    // the server's own service limits: iceoryx2 scans every client slot on each poll, loan
+    // and send, so a floor with fewer slots than the server has would understate the transport
+    let max_clients = ServeOptions::new(&name).max_clients;
+    let limits = Limits { max_clients };
+    let node = ipc::create_server_node::<S>("wmr-bench-echo", max_clients)?;
     let rpc = ipc::create_rpc(&node, &names, limits).map_err(|e| anyhow!("{e:?}"))?;
     let wake = ipc::event_service(&node, &names.wake, limits)?;
     let done_ev = ipc::event_service(&node, &names.done, limits)?;
