@@ -151,7 +151,8 @@ struct Host {
     jobs: Jobs,
     /// [`ServeOptions::background_min_step`].
     background_min_step: Option<Duration>,
-    /// How long the last step of each session took, by session id.
+    /// How long the last step of each session took, by session id (timed while other sessions
+    /// are open: only then can a step hold anyone up).
     step_cost: HashMap<u64, Duration>,
 }
 
@@ -687,7 +688,9 @@ impl Host {
                     .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
                 let mut resp = None;
                 let slot = &mut resp;
-                let started = Instant::now();
+                // a step's cost only matters while other sessions could wait behind it
+                // (`step_in_background`): a lone session's step is not timed
+                let started = (self.sessions.len() > 1).then(Instant::now);
                 let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
                     let layout = StepLayout { n, obs_dim: d };
                     let r = slot.insert(
@@ -697,14 +700,16 @@ impl Host {
                     *r.user_header_mut() = ok_header(h, n as u32, d as u32);
                     layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
                 });
-                let took = started.elapsed();
+                let took = started.map(|t| t.elapsed());
                 let sent = stepped.and_then(|()| {
                     let resp = resp.expect("a step that succeeded loaned its response");
                     resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
                 });
                 // bookkeeping after the answer is on its way
-                self.step_cost.insert(h.session, took);
-                sent.map(|_| ())
+                if let Some(took) = took {
+                    self.step_cost.insert(h.session, took);
+                }
+                sent.map(drop)
             }
             RequestKind::Metrics => {
                 let m: MetricsRequest = if payload.is_empty() {
