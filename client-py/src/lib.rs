@@ -7,6 +7,7 @@
 
 mod backend;
 mod errors;
+mod gil;
 mod local;
 mod pyvalue;
 mod remote;

@@ -1,7 +1,9 @@
 //! The server backend: a session on a `wmr-server serve` process over iceoryx2, through the
 //! server crate's own client (`wmr_server::client`) and wire types (nothing re-declared here).
 //!
-//! Waiting: every call runs with the GIL released (see `session.rs`); the client spins briefly,
+//! Waiting: every call runs with the GIL released (see `session.rs`; the one-env step lets it go
+//! only once its answer is slow to come, `gil.rs`, through the client's slow hook installed
+//! here); the client spins briefly,
 //! then blocks in 20 ms slices, calling the wait hook installed here between slices (from the
 //! connect on). The hook re-takes the GIL and runs `Python::check_signals`, so Ctrl-C (or any
 //! signal handler that raises) aborts the wait: the handler's exception is kept and re-raised
@@ -57,11 +59,14 @@ pub fn open(
     crate::signals::keep_host_handlers();
     let signal = Arc::new(Mutex::new(None));
     let slot = signal.clone();
+    // all of it with the GIL (`reattached`): even formatting the exception calls Python
     let hook: WaitHook = Box::new(move || {
-        Python::attach(|py| py.check_signals()).map_err(|e| {
-            let m = e.to_string();
-            *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
-            m
+        crate::gil::reattached(|| {
+            Python::attach(|py| py.check_signals()).map_err(|e| {
+                let m = e.to_string();
+                *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                m
+            })
         })
     });
     let take = |e: Error| {
@@ -85,6 +90,7 @@ pub fn open(
             e => map(e),
         })
     })?;
+    client.set_slow_hook(Some(Box::new(crate::gil::release_if_armed)));
     let session = client.open(num_envs, config).map_err(|e| take(map(e)))?;
     let spec = client.spec_json(&session).map_err(|e| take(map(e)))?;
     let spec = parse("spec", &spec).map_err(|e| (e, None))?;

@@ -1,6 +1,6 @@
 //! `wmr_gym._core.Session`: K environments on one backend, with batched reset/step into fresh
-//! NumPy arrays. Calls release the GIL while they wait and check for Python signals
-//! (Ctrl-C) between bounded waiting slices.
+//! NumPy arrays. Calls release the GIL while they wait (the one-env step once its answer is
+//! slow to come, `gil.rs`) and check for Python signals (Ctrl-C) between bounded waiting slices.
 
 use crate::backend::{Backend, Error, Records, StepOut, STATE_COLUMNS};
 use crate::errors::{err, request, Kind};
@@ -25,6 +25,35 @@ fn to_py(e: Error) -> PyErr {
     }
 }
 
+/// What a backend call's failure leaves: an interrupted wait gives the signal handler's
+/// exception back, a server that died or timed out closes the session (the next call says
+/// so), any other failure keeps it.
+fn settle<T>(slot: &mut Option<Box<dyn Backend>>, r: Result<T, Error>) -> Result<T, (Error, Option<PyErr>)> {
+    match r {
+        Ok(v) => Ok(v),
+        Err(Error::Interrupted) => Err((Error::Interrupted, slot.as_mut().and_then(|b| b.take_signal()))),
+        Err(e @ (Error::Died(_) | Error::Timeout(_))) => {
+            if let Some(mut b) = slot.take() {
+                b.close();
+            }
+            Err((e, None))
+        }
+        Err(e) => Err((e, None)),
+    }
+}
+
+fn raise<T>(r: Result<T, (Error, Option<PyErr>)>) -> PyResult<T> {
+    match r {
+        Ok(v) => Ok(v),
+        Err((_, Some(sig))) => Err(sig),
+        Err((e, None)) => Err(to_py(e)),
+    }
+}
+
+fn closed() -> Error {
+    Error::Request("the session is closed".into())
+}
+
 /// Runs `f` on the backend with the GIL released. A waiting backend re-takes the GIL between
 /// bounded slices to run Python's signal handlers, so Ctrl-C aborts a wait with
 /// KeyboardInterrupt; a server that died closes the session.
@@ -33,29 +62,34 @@ fn without_gil<T: Send>(
     slot: &Mutex<Option<Box<dyn Backend>>>,
     f: impl FnOnce(&mut dyn Backend) -> Result<T, Error> + Send,
 ) -> PyResult<T> {
-    let r = py.detach(move || {
+    raise(py.detach(move || {
         let mut guard = slot.lock().unwrap_or_else(|p| p.into_inner());
-        let Some(b) = guard.as_mut() else {
-            return Err((Error::Request("the session is closed".into()), None));
+        let r = match guard.as_mut() {
+            Some(b) => f(b.as_mut()),
+            None => Err(closed()),
         };
-        let r = f(b.as_mut());
-        match r {
-            Ok(v) => Ok(v),
-            Err(Error::Interrupted) => Err((Error::Interrupted, b.take_signal())),
-            Err(e @ (Error::Died(_) | Error::Timeout(_))) => {
-                if let Some(mut b) = guard.take() {
-                    b.close();
-                }
-                Err((e, None))
-            }
-            Err(e) => Err((e, None)),
+        settle(&mut guard, r)
+    }))
+}
+
+/// [`without_gil`] for a call that is usually quick (a one-env step): the GIL stays held
+/// unless the answer is slow to come (`gil.rs`), which saves letting it go and taking it back
+/// (~60 ns of a ~3 us step). When another thread has the session (its lock is taken, and that
+/// thread may wait for the GIL), this is [`without_gil`].
+fn held_while_quick<T: Send>(
+    py: Python<'_>,
+    slot: &Mutex<Option<Box<dyn Backend>>>,
+    f: impl FnOnce(&mut dyn Backend) -> Result<T, Error> + Send,
+) -> PyResult<T> {
+    let Ok(mut guard) = slot.try_lock() else { return without_gil(py, slot, f) };
+    let r = {
+        let _armed = crate::gil::Armed::new(py);
+        match guard.as_mut() {
+            Some(b) => f(b.as_mut()),
+            None => Err(closed()),
         }
-    });
-    match r {
-        Ok(v) => Ok(v),
-        Err((_, Some(sig))) => Err(sig),
-        Err((e, None)) => Err(to_py(e)),
-    }
+    };
+    raise(settle(&mut guard, r))
 }
 
 /// One session of K environments served together.
@@ -335,7 +369,7 @@ impl Session {
                 success: &mut succ,
             }
         };
-        without_gil(py, &self.backend, |b| b.step(&a, &[mode], out))?;
+        held_while_quick(py, &self.backend, |b| b.step(&a, &[mode], out))?;
         Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0]))
     }
 

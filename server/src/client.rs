@@ -42,6 +42,14 @@ pub type ClientService = iceoryx2::service::ipc_threadsafe::Service;
 /// Called between wait slices; an `Err` aborts the wait with [`ClientError::Interrupted`].
 pub type WaitHook = Box<dyn FnMut() -> Result<(), String> + Send>;
 
+/// Called once in a call whose answer has not come within [`QUICK_POLLS`] polls, before the
+/// rest of its wait (see [`Client::set_slow_hook`]).
+pub type SlowHook = Box<dyn FnMut() + Send>;
+
+/// Polls of an answer (each one yield of the CPU, ~0.2 us) after which a call counts as slow
+/// for the [`SlowHook`]: a one-env step answers within ~15 polls on an idle server.
+pub const QUICK_POLLS: u32 = 32;
+
 /// Errors of the client.
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
@@ -203,6 +211,7 @@ pub struct Client {
     seq: u64,
     spin: AdaptiveSpin,
     hook: Option<WaitHook>,
+    slow: Option<SlowHook>,
     hello: HelloReply,
 }
 
@@ -298,6 +307,7 @@ impl Client {
             seq: 0,
             spin,
             hook,
+            slow: None,
             // the pid until the hello tells: the one in the server's node id
             hello: HelloReply {
                 server_version: String::new(),
@@ -335,6 +345,13 @@ impl Client {
     /// Installs (or removes) the hook called between wait slices.
     pub fn set_wait_hook(&mut self, hook: Option<WaitHook>) {
         self.hook = hook;
+    }
+
+    /// Installs (or removes) the hook called once per call that is slow to be answered (not
+    /// within [`QUICK_POLLS`] polls), before it waits on: the Python module keeps the GIL
+    /// through a quick one-env step and lets it go there (`client-py/src/gil.rs`).
+    pub fn set_slow_hook(&mut self, hook: Option<SlowHook>) {
+        self.slow = hook;
     }
 
     /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
@@ -570,7 +587,24 @@ impl Client {
         self.wake.notify().map_err(transport("wake the server"))?;
 
         let receive = || pending.receive();
-        let first = self.spin.spin(|| receive().ok().flatten());
+        let first = match self.slow.as_mut() {
+            None => self.spin.spin(|| receive().ok().flatten()),
+            Some(slow) => {
+                let mut polls = 0u32;
+                let got = self.spin.spin(|| {
+                    let r = receive().ok().flatten();
+                    polls += 1;
+                    if r.is_none() && polls == QUICK_POLLS {
+                        slow();
+                    }
+                    r
+                });
+                if got.is_none() && polls < QUICK_POLLS {
+                    slow(); // the spin ran out (or is off) before the quick polls did
+                }
+                got
+            }
+        };
         let resp = match first {
             Some(r) => r,
             None => {
