@@ -2,7 +2,8 @@
 //!
 //! 1. a bare iceoryx2 request/response echo (same services and service limits, payload sizes
 //!    and wait strategy as the server, no env work): round-trip p50/p99 for a one-env-sized and
-//!    a 1024-env-sized payload;
+//!    a 1024-env-sized payload (and, printed last, the one-env echo with 4 client slots, to show
+//!    what the server's 128 slots cost the transport);
 //! 2. a one-env step through the real server (in-process server thread, real iceoryx2 client):
 //!    round-trip p50/p99 and its ratio to (1);
 //! 3. env-steps/s of 1024-env batched steps through the server, and of the same step done
@@ -58,6 +59,7 @@ fn us(d: Duration) -> f64 {
     d.as_secs_f64() * 1e6
 }
 
+#[derive(Debug, Clone, Copy)]
 struct Lat {
     p50: Duration,
     p99: Duration,
@@ -82,13 +84,11 @@ fn default_obs_dim() -> usize {
 fn echo_server(
     name: String,
     spin: Duration,
+    max_clients: usize,
     stop: Arc<AtomicBool>,
     ready: std::sync::mpsc::Sender<()>,
 ) -> anyhow::Result<()> {
     let names = ServiceNames::new(&name)?;
-    // the server's own service limits: iceoryx2 scans every client slot on each poll, loan
-    // and send, so a floor with fewer slots than the server has would understate the transport
-    let max_clients = ServeOptions::new(&name).max_clients;
     let limits = Limits { max_clients };
     let node = ipc::create_server_node::<S>("wmr-bench-echo", max_clients)?;
     let rpc = ipc::create_rpc(&node, &names, limits).map_err(|e| anyhow!("{e:?}"))?;
@@ -303,35 +303,15 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         println!("note: debug build; run `cargo run --release -p wmr-server -- bench` for real numbers");
     }
 
-    // 1. bare echo
-    let echo_name = format!("bench-echo-{pid}");
-    let stop = Arc::new(AtomicBool::new(false));
-    let (tx, rx) = std::sync::mpsc::channel();
-    let echo = {
-        let (n, st) = (echo_name.clone(), stop.clone());
-        std::thread::spawn(move || echo_server(n, spin, st, tx))
-    };
-    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("echo server did not start"))?;
-    let mut ec = EchoClient::connect(&echo_name, spin)?;
+    // 1. bare echo, on the server's own service limits: iceoryx2 scans every client slot on
+    // each poll, loan and send, so a floor with fewer slots than the server has would
+    // understate the transport the server runs on (the 4-slot echo is printed for comparison)
     let one = StepLayout { n: 1, obs_dim: default_obs_dim() };
     let big = StepLayout { n: a.batch, obs_dim: default_obs_dim() };
-    let mut measure_echo = |l: StepLayout, iters: usize| -> anyhow::Result<Lat> {
-        for _ in 0..iters / 10 {
-            ec.round_trip(l)?;
-        }
-        let mut v = Vec::with_capacity(iters);
-        for _ in 0..iters {
-            let t = Instant::now();
-            ec.round_trip(l)?;
-            v.push(t.elapsed());
-        }
-        Ok(latency(v))
-    };
-    let e1 = measure_echo(one, a.iters)?;
-    let eb = measure_echo(big, a.batch_iters)?;
-    drop(ec);
-    stop.store(true, Ordering::Relaxed);
-    echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
+    let slots = ServeOptions::new("bench").max_clients;
+    let echoed = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, &[(one, a.iters), (big, a.batch_iters)])?;
+    let (e1, eb) = (echoed[0], echoed[1]);
+    let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
 
     // 2./3. through the server
     let name = format!("bench-server-{pid}");
@@ -410,5 +390,46 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     );
     // after the 1024-env line: benchmarks/floors.py takes the first in-process line it finds
     println!("in-process step, 1 env (no IPC): p50 {:.0} ns  p99 {:.0} ns", l1_ns(inproc1.p50), l1_ns(inproc1.p99));
+    println!(
+        "the 1-env echo with 4 client slots instead of the server's {slots}: p50 {:.2} us  p99 {:.1} us (server step = {:.2}x that)",
+        us(few.p50),
+        us(few.p99),
+        us(l1.p50) / us(few.p50)
+    );
     Ok(())
+}
+
+/// Round trips of a bare echo server with `max_clients` client slots, for each `(layout,
+/// iterations)` (a tenth more first, to warm up).
+fn echo_round_trips(
+    name: &str,
+    spin: Duration,
+    max_clients: usize,
+    runs: &[(StepLayout, usize)],
+) -> anyhow::Result<Vec<Lat>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let echo = {
+        let (n, st) = (name.to_string(), stop.clone());
+        std::thread::spawn(move || echo_server(n, spin, max_clients, st, tx))
+    };
+    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("echo server did not start"))?;
+    let mut ec = EchoClient::connect(name, spin)?;
+    let mut out = Vec::with_capacity(runs.len());
+    for &(l, iters) in runs {
+        for _ in 0..iters / 10 {
+            ec.round_trip(l)?;
+        }
+        let mut v = Vec::with_capacity(iters);
+        for _ in 0..iters {
+            let t = Instant::now();
+            ec.round_trip(l)?;
+            v.push(t.elapsed());
+        }
+        out.push(latency(v));
+    }
+    drop(ec);
+    stop.store(true, Ordering::Relaxed);
+    echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
+    Ok(out)
 }
