@@ -1,15 +1,11 @@
 """The one-env step keeps the GIL only while its answer is quick (``client-py/src/gil.rs``):
-a slow answer lets other Python threads run, threads sharing a session or a server neither
-deadlock nor mix up their results, and a step on a closed session still says so."""
+threads sharing a session neither deadlock nor mix up their results, and a step on a closed
+session still says so. That a slow answer lets other Python threads run is tested with the
+other stopped-server cases in ``test_server.py``."""
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import threading
-import time
-from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -18,62 +14,6 @@ import pytest
 import wmr_gym
 
 ZERO = np.zeros(2, dtype=np.float32)
-
-
-def _wait_stopped(pid: int) -> None:
-    deadline = time.monotonic() + 5.0
-    while time.monotonic() < deadline:
-        states = []
-        for tid in os.listdir(f"/proc/{pid}/task"):
-            try:
-                with open(f"/proc/{pid}/task/{tid}/stat") as f:
-                    states.append(f.read().rsplit(")", 1)[1].split()[0])
-            except FileNotFoundError:
-                pass
-        if states and all(st in ("T", "t") for st in states):
-            return
-        time.sleep(0.01)
-    raise AssertionError("the server did not stop")
-
-
-def test_a_slow_one_env_step_lets_other_threads_run(start_server: Callable[..., subprocess.Popen[str]]) -> None:
-    name = f"pytest-gil-slow-{os.getpid()}"
-    proc = start_server(name)
-    env = gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False)
-    try:
-        env.reset(seed=0)
-        env.step(ZERO)  # the quick path works
-        proc.send_signal(signal.SIGSTOP)
-        _wait_stopped(proc.pid)
-        ticks = []
-        stop = threading.Event()
-
-        def count() -> None:  # pure Python: runs only while the step has let the GIL go
-            while not stop.is_set():
-                ticks.append(time.monotonic())
-                time.sleep(0.001)
-
-        def wake() -> None:
-            time.sleep(0.5)
-            proc.send_signal(signal.SIGCONT)
-
-        counter = threading.Thread(target=count)
-        counter.start()
-        threading.Thread(target=wake, daemon=True).start()
-        t0 = time.monotonic()
-        obs, *_ = env.step(ZERO)  # waits ~0.5 s on the stopped server
-        waited = time.monotonic() - t0
-        stop.set()
-        counter.join()
-        during = [t for t in ticks if t0 < t < t0 + waited]
-        assert waited > 0.3, waited
-        assert len(during) > 50, f"the other thread ran {len(during)} times in a {waited:.2f} s step"
-        assert obs.shape == env.observation_space.shape and np.all(np.isfinite(obs))
-    finally:
-        proc.send_signal(signal.SIGCONT)
-        env.close()
-        proc.terminate()
-        proc.communicate(timeout=20)
 
 
 def test_threads_sharing_one_session_step_it_in_turn(backend: str) -> None:

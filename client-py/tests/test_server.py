@@ -354,6 +354,46 @@ def test_a_stopped_server_makes_make_and_step_raise_within_their_timeouts() -> N
         _finish(proc, signal.SIGTERM)
 
 
+def test_a_slow_one_env_step_lets_other_threads_run() -> None:
+    # the one-env step keeps the GIL only while its answer is quick (client-py/src/gil.rs)
+    name = _private("gil-slow")
+    proc = _serve(name)
+    env = gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False)
+    try:
+        env.reset(seed=0)
+        env.step(ZERO)  # the quick path
+        proc.send_signal(signal.SIGSTOP)
+        _wait_stopped(proc.pid)
+        ticks: list[float] = []
+        stop = threading.Event()
+
+        def count() -> None:  # pure Python: runs only while the step has let the GIL go
+            while not stop.is_set():
+                ticks.append(time.monotonic())
+                time.sleep(0.001)
+
+        def wake() -> None:
+            time.sleep(0.5)
+            proc.send_signal(signal.SIGCONT)
+
+        counter = threading.Thread(target=count)
+        counter.start()
+        threading.Thread(target=wake, daemon=True).start()
+        t0 = time.monotonic()
+        obs, *_ = env.step(ZERO)  # waits ~0.5 s on the stopped server
+        waited = time.monotonic() - t0
+        stop.set()
+        counter.join()
+        during = [t for t in ticks if t0 < t < t0 + waited]
+        assert waited > 0.3, waited
+        assert len(during) > 50, f"the other thread ran {len(during)} times in a {waited:.2f} s step"
+        assert obs.shape == env.observation_space.shape and np.all(np.isfinite(obs))
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        env.close()
+        _finish(proc, signal.SIGTERM)
+
+
 def test_killed_server_raises_within_1s_and_a_fresh_env_starts_a_new_one() -> None:
     name = _private("kill")
     env = wmr_gym.PoseRegulationEnv(server_name=name)
