@@ -203,9 +203,11 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         if done.size:
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
-            for i, m in zip(done, self._session.metrics_many(done)):
-                final_obs[i] = obs[i].copy()
-                final_info[i] = {"metrics": m, "applied_action": applied[i], "is_success": bool(success[i])}
+            # one copy of the ended rows, then plain lists: thousands of envs end together
+            ended_obs, ended_applied, ended_success = obs[done], applied[done], success[done].tolist()
+            for j, (i, m) in enumerate(zip(done.tolist(), self._session.metrics_many(done))):
+                final_obs[i] = ended_obs[j]
+                final_info[i] = {"metrics": m, "applied_action": ended_applied[j], "is_success": ended_success[j]}
             merged = {**self._default_options} or None
             # env 0's new episode is drawn from its reset on: the renderer needs its reset info
             redraw = self._renderer is not None and done[0] == 0
