@@ -23,17 +23,13 @@ pub use wmr_server::session::StepOut;
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
 pub use wmr_server::wire::STATE_COLUMNS;
 
-/// Per-env records (reset info, metrics) as a backend has them: the server's JSON reply as it
-/// came, turned into Python objects in one pass once the GIL is back (`pyvalue::json_to_python`:
-/// no value tree in between, which cost more than the rest for thousands of envs), or values
-/// from the in-process engine.
+/// Per-env records (reset info, metrics): a JSON array, one element per env, as the server
+/// encodes it (`wmr_server::finite`, non-finite numbers refused); the in-process backend
+/// encodes its engine's records the same way. Turned into Python objects in one pass once the
+/// GIL is back (`pyvalue::json_to_python`: no value tree in between, which cost more than the
+/// rest for thousands of envs).
 #[derive(Debug, Clone, PartialEq)]
-pub enum Records {
-    /// A JSON array, one element per env, from the server.
-    Json(Vec<u8>),
-    /// One value per env.
-    Values(Vec<serde_json::Value>),
-}
+pub struct Records(pub Vec<u8>);
 
 /// A batch of K environments. The config, options and spec cross this trait in the JSON data
 /// model (`serde_json::Value`), reset info and metrics as [`Records`]: `pyvalue` converts them

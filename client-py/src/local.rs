@@ -31,6 +31,11 @@ fn value<T: serde::Serialize>(what: &str, v: &T) -> Result<Value, Error> {
     serde_json::to_value(v).map_err(|e| Error::Request(format!("cannot encode the {what}: {e}")))
 }
 
+/// `v` (one element per env) encoded as the server encodes its replies.
+fn records<T: serde::Serialize>(what: &str, v: &[T]) -> Result<Records, Error> {
+    wmr_server::finite::to_vec(v).map(Records).map_err(|e| Error::Request(format!("cannot encode the {what}: {e}")))
+}
+
 /// A typed value from the JSON data model (`Null`: its default), naming `what` in errors.
 fn typed<T: serde::de::DeserializeOwned + Default>(what: &str, v: &Value) -> Result<T, String> {
     if v.is_null() {
@@ -86,14 +91,14 @@ impl Backend for Local {
         let batch = ResetBatch { envs: Some(indices), seeds, options: &opts, with_info };
         let r = self.engine.reset(OWNER, self.id, batch).map_err(request)?;
         obs.copy_from_slice(&r.obs);
-        r.info.iter().map(|i| value("reset info", i)).collect::<Result<_, _>>().map(Records::Values)
+        records("reset info", &r.info)
     }
     fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
         self.engine.step(OWNER, self.id, StepIn { actions, modes }, |_, _| Ok(out)).map_err(request)
     }
     fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let m = self.engine.metrics(OWNER, self.id, Some(indices)).map_err(request)?;
-        m.iter().map(|m| value("metrics", m)).collect::<Result<_, _>>().map(Records::Values)
+        records("metrics", &m)
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         self.engine.state(OWNER, self.id, out).map_err(request)

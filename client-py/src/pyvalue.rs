@@ -20,20 +20,6 @@ pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
     build(py, v, &mut OwnedKeys::new())
 }
 
-/// `values` as a Python list of their [`to_python`] objects, each distinct object key made
-/// once: a list of records (metrics, reset info of thousands of envs) repeats the same dozen
-/// keys, and a fresh string per key and record cost more than the rest of the conversion
-/// (its allocation, and Python hashing it again on every insert; a shared string keeps its
-/// hash).
-pub fn to_python_list<'py>(py: Python<'py>, values: &[Value]) -> PyResult<Bound<'py, PyList>> {
-    let mut keys = OwnedKeys::new();
-    let l = PyList::empty(py);
-    for v in values {
-        l.append(build(py, v, &mut keys)?)?;
-    }
-    Ok(l)
-}
-
 /// A value's Python object through the same [`Builder`] as the server's JSON (a `Value` is a
 /// serde deserializer too).
 fn build<'py>(py: Python<'py>, v: &Value, keys: &mut OwnedKeys<'py>) -> PyResult<Bound<'py, PyAny>> {
@@ -41,8 +27,11 @@ fn build<'py>(py: Python<'py>, v: &Value, keys: &mut OwnedKeys<'py>) -> PyResult
     Builder { py, keys }.deserialize(v).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
 }
 
-/// A JSON array (a server's reply of per-env records) as a Python list, parsed straight into
-/// Python objects (no value tree in between), each distinct object key made once.
+/// A JSON array (per-env records: metrics, reset info) as a Python list, parsed straight into
+/// Python objects (no value tree in between), each distinct object key made once: thousands of
+/// records repeat the same dozen keys, and a fresh string per key and record cost more than
+/// the rest of the conversion (its allocation, and Python hashing it again on every insert; a
+/// shared string keeps its hash).
 pub fn json_to_python<'py>(py: Python<'py>, json: &[u8]) -> Result<Bound<'py, PyList>, serde_json::Error> {
     use serde::de::DeserializeSeed;
     let mut de = serde_json::Deserializer::from_slice(json);

@@ -144,8 +144,8 @@ impl Backend for Remote {
         let all = indices.len() == s.n_envs && indices.iter().enumerate().all(|(j, &i)| i as usize == j);
         let envs = if all { None } else { Some(indices) };
         match self.client.reset_json(&s, envs, seeds, opts, with_info, obs) {
-            Ok(info) if with_info => Ok(Records::Json(info)),
-            Ok(_) => Ok(Records::Values(Vec::new())),
+            Ok(info) if with_info => Ok(Records(info)),
+            Ok(_) => Ok(Records(b"[]".to_vec())),
             Err(e) => Err(self.fail(e)),
         }
     }
@@ -156,7 +156,7 @@ impl Backend for Remote {
     fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let s = self.s()?;
         match self.client.metrics_json(&s, Some(indices)) {
-            Ok(m) => Ok(Records::Json(m)),
+            Ok(m) => Ok(Records(m)),
             Err(e) => Err(self.fail(e)),
         }
     }

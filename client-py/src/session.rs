@@ -122,11 +122,8 @@ impl Session {
 /// Per-env records as a Python list: a server's JSON reply parsed straight into Python
 /// objects (a reply that does not parse means the server broke the protocol: `ServerDied`).
 fn py_list<'py>(py: Python<'py>, records: &Records, what: &str) -> PyResult<Bound<'py, PyList>> {
-    match records {
-        Records::Values(v) => crate::pyvalue::to_python_list(py, v),
-        Records::Json(j) => crate::pyvalue::json_to_python(py, j)
-            .map_err(|e| err(Kind::Died, format!("bad {what} reply from the server: {e}"))),
-    }
+    crate::pyvalue::json_to_python(py, &records.0)
+        .map_err(|e| err(Kind::Died, format!("bad {what} reply from the server: {e}")))
 }
 
 /// `config` (a dict of `TaskConfig` fields, or None) in the JSON data model.
