@@ -42,6 +42,7 @@ fn settle<T>(slot: &mut Option<Box<dyn Backend>>, r: Result<T, Error>) -> Result
     }
 }
 
+/// A settled result as Python sees it: the signal handler's exception, or the error's kind.
 fn raise<T>(r: Result<T, (Error, Option<PyErr>)>) -> PyResult<T> {
     match r {
         Ok(v) => Ok(v),
@@ -50,6 +51,7 @@ fn raise<T>(r: Result<T, (Error, Option<PyErr>)>) -> PyResult<T> {
     }
 }
 
+/// The error of a call on a session that was closed (by the user, or by a dead server).
 fn closed() -> Error {
     Error::Request("the session is closed".into())
 }
