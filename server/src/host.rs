@@ -4,11 +4,12 @@
 //! service and the node are dropped and the shared memory is released).
 //!
 //! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
-//! then serve *rounds*: a round first receives every pending request (each client has at most
-//! one in flight, since it waits for each answer), then answers them in that order. A client
-//! that sends its next request while the round is being answered lands in the next round, so
-//! each client is served at most once per round: round-robin fairness whatever the request
-//! rates. A session whose last step took long ([`ServeOptions::background_min_step`], 200 us)
+//! then serve *rounds*: a round answers its first request at once, then receives every other
+//! pending request (each client has at most one in flight, since it waits for each answer) and
+//! answers them in that order. A client that sends its next request while the round is being
+//! answered lands in the next round (the first client's, if it comes while the round is being
+//! received, is answered last), so each client is served once before any is served twice:
+//! round-robin fairness whatever the request rates. A session whose last step took long ([`ServeOptions::background_min_step`], 200 us)
 //! steps on the worker pool instead while the loop answers the others, and is answered when
 //! it is done ([`Host::finish_jobs`]): one big batch no longer holds up every other client's
 //! step (issue 11, F9). After a round the loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next
@@ -470,31 +471,50 @@ impl Host {
         alive.len()
     }
 
-    /// Receives every pending request, then answers each: one request per client per round.
+    /// Serves one round: the first pending request is answered as soon as it is received (a
+    /// lone client, the common case, waits for no look at the other client slots: iceoryx2
+    /// scans all of them, ~0.1 us with 128), then every other pending request is received and
+    /// answered in that order. A next request of the first client that comes meanwhile is
+    /// answered after the others, as if in the next round: still one request per client
+    /// before any client's second.
     fn serve_round(&mut self) {
-        loop {
-            match self.server.receive() {
-                Ok(Some(r)) => self.round.push(r),
-                Ok(None) => break,
-                Err(e) => {
-                    crate::log_line!("wmr-server: receive failed: {e:?}");
-                    break;
-                }
-            }
-            if self.round.len() == self.round.capacity() {
-                break;
+        let Some(first) = self.receive() else { return };
+        let first_origin = first.origin().value();
+        self.answer_and_wake(first);
+        let mut again = None;
+        while self.round.len() < self.round.capacity() {
+            let Some(r) = self.receive() else { break };
+            if again.is_none() && r.origin().value() == first_origin {
+                again = Some(r);
+            } else {
+                self.round.push(r);
             }
         }
-        let round = std::mem::take(&mut self.round);
-        let mut round = round;
-        for req in round.drain(..) {
-            let origin = req.origin().value();
-            self.answer(origin, req);
-            if let Some(key) = self.listeners.get(&origin) {
-                let _ = self.done.notify_single_listener(key);
-            }
+        let mut round = std::mem::take(&mut self.round);
+        for req in round.drain(..).chain(again) {
+            self.answer_and_wake(req);
         }
         self.round = round;
+    }
+
+    /// The next pending request, if any (a failure to receive is logged, and reads as none).
+    fn receive(&mut self) -> Option<Request> {
+        match self.server.receive() {
+            Ok(r) => r,
+            Err(e) => {
+                crate::log_line!("wmr-server: receive failed: {e:?}");
+                None
+            }
+        }
+    }
+
+    /// Answers `req` and wakes its client (in case it stopped spinning and blocks).
+    fn answer_and_wake(&mut self, req: Request) {
+        let origin = req.origin().value();
+        self.answer(origin, req);
+        if let Some(key) = self.listeners.get(&origin) {
+            let _ = self.done.notify_single_listener(key);
+        }
     }
 
     /// Starts a big step of a session on the worker pool (see [`BACKGROUND_MIN_ENVS`]) and

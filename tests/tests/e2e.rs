@@ -204,6 +204,48 @@ fn sixty_four_concurrent_clients_are_all_served() {
     assert_eq!(c.server_info().free_envs, c.server_info().max_envs);
 }
 
+/// Clients that step as fast as they can share the server round-robin: none is starved, even
+/// the one whose request a round answers first (and whose next request may come while that
+/// round is still being received).
+#[test]
+fn clients_stepping_flat_out_are_served_in_turn() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Barrier};
+    let name = test_name("fair");
+    let _srv = ServerProcess::start(&name, &[]).unwrap();
+    let clients = 4;
+    let start = Arc::new(Barrier::new(clients + 1));
+    let stop = Arc::new(AtomicBool::new(false));
+    let threads: Vec<_> = (0..clients)
+        .map(|i| {
+            let (name, start, stop) = (name.clone(), start.clone(), stop.clone());
+            std::thread::spawn(move || {
+                let mut c = Client::connect(&name, T).unwrap();
+                let s = c.open(1, serde_json::Value::Null).unwrap();
+                let mut obs = vec![0.0; s.obs_dim];
+                let mut out = Out::new(&s);
+                start.wait();
+                let mut steps = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    c.reset(&s, None, &[i as u64 + 10 * steps], &[], &mut obs).unwrap();
+                    for _ in 0..20 {
+                        c.step(&s, &[0.1, 0.0], &[0], out.bufs()).unwrap();
+                        steps += 1;
+                    }
+                }
+                c.close(s).unwrap();
+                steps
+            })
+        })
+        .collect();
+    start.wait();
+    std::thread::sleep(Duration::from_millis(1500));
+    stop.store(true, Ordering::Relaxed);
+    let steps: Vec<u64> = threads.into_iter().map(|t| t.join().expect("client thread")).collect();
+    let (lo, hi) = (*steps.iter().min().unwrap(), *steps.iter().max().unwrap());
+    assert!(lo > 0 && 3 * lo >= hi, "steps per client in 1.5 s: {steps:?}");
+}
+
 /// Polls `f` every 50 ms until it returns true; false if it never did within `limit`. Used
 /// for eventually-consistent reclaiming (a bound, not a timing assertion).
 fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
