@@ -77,16 +77,16 @@ impl DisturbanceModel {
     /// ranges are ordered and that there are at most [`limits::MAX_SINUSOID_TERMS`] terms;
     /// names the offending field.
     pub fn validate(&self) -> Result<(), String> {
-        let pair = |what: &str, v: &[f64; 2]| -> Result<(), String> {
+        let pair = |what: &dyn std::fmt::Display, v: &[f64; 2]| -> Result<(), String> {
             for (i, x) in v.iter().enumerate() {
-                limits::check_abs(&format!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
+                limits::check_abs(format_args!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
             }
             Ok(())
         };
         match self {
-            DisturbanceModel::Constant { d } => pair("d", d),
+            DisturbanceModel::Constant { d } => pair(&"d", d),
             DisturbanceModel::Sinusoids { offset, terms } => {
-                pair("offset", offset)?;
+                pair(&"offset", offset)?;
                 if terms.len() > limits::MAX_SINUSOID_TERMS {
                     return Err(format!(
                         "disturbance has {} sinusoid terms, at most {} are allowed",
@@ -95,14 +95,14 @@ impl DisturbanceModel {
                     ));
                 }
                 for (i, t) in terms.iter().enumerate() {
-                    pair(&format!("term {i} amplitude"), &t.amplitude)?;
+                    pair(&format_args!("term {i} amplitude"), &t.amplitude)?;
                     limits::check_range(
-                        &format!("disturbance term {i} frequency_hz"),
+                        format_args!("disturbance term {i} frequency_hz"),
                         t.frequency_hz,
                         0.0,
                         limits::MAX_FREQUENCY_HZ,
                     )?;
-                    limits::check_abs(&format!("disturbance term {i} phase"), t.phase, limits::MAX_PHASE)?;
+                    limits::check_abs(format_args!("disturbance term {i} phase"), t.phase, limits::MAX_PHASE)?;
                 }
                 Ok(())
             }
@@ -114,13 +114,13 @@ impl DisturbanceModel {
                 }
                 for i in 0..2 {
                     limits::check_range(
-                        &format!("disturbance amplitude[{i}]"),
+                        format_args!("disturbance amplitude[{i}]"),
                         amplitude[i],
                         0.0,
                         limits::MAX_DISTURBANCE,
                     )?;
                     limits::check_range(
-                        &format!("disturbance frequency_hz[{i}]"),
+                        format_args!("disturbance frequency_hz[{i}]"),
                         frequency_hz[i],
                         0.0,
                         limits::MAX_FREQUENCY_HZ,
@@ -150,7 +150,7 @@ fn uniform2<R: Rng>(rng: &mut R, low: &[f64; 2], high: &[f64; 2]) -> [f64; 2] {
 fn ordered(low: &[f64; 2], high: &[f64; 2]) -> Result<(), String> {
     for (what, v) in [("low", low), ("high", high)] {
         for (i, x) in v.iter().enumerate() {
-            limits::check_abs(&format!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
+            limits::check_abs(format_args!("disturbance {what}[{i}]"), *x, limits::MAX_DISTURBANCE)?;
         }
     }
     if low[0] > high[0] || low[1] > high[1] {

@@ -72,7 +72,9 @@ pub fn num(v: f64) -> String {
 }
 
 /// `Ok` when `v` is finite and in `[lo, hi]`; else a message naming `what`, the range and `v`.
-pub fn check_range(what: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
+/// `what` is formatted only for the message (callers pass `format_args!`: every reset checks
+/// its scenario, and building each name up front was a sixth of a reset's time).
+pub fn check_range(what: impl std::fmt::Display, v: f64, lo: f64, hi: f64) -> Result<(), String> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
@@ -81,7 +83,7 @@ pub fn check_range(what: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
 }
 
 /// `Ok` when `v` is finite and in `(0, hi]`.
-pub fn check_positive(what: &str, v: f64, hi: f64) -> Result<(), String> {
+pub fn check_positive(what: impl std::fmt::Display, v: f64, hi: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 && v <= hi {
         Ok(())
     } else {
@@ -90,7 +92,7 @@ pub fn check_positive(what: &str, v: f64, hi: f64) -> Result<(), String> {
 }
 
 /// `Ok` when `|v| <= hi` (and `v` is finite).
-pub fn check_abs(what: &str, v: f64, hi: f64) -> Result<(), String> {
+pub fn check_abs(what: impl std::fmt::Display, v: f64, hi: f64) -> Result<(), String> {
     check_range(what, v, -hi, hi)
 }
 

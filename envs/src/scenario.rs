@@ -48,9 +48,9 @@ impl Scenario {
     fn check(&self) -> Result<(), String> {
         use crate::limits::{self as lim, check_abs, check_positive, check_range};
         for (what, p) in [("start", &self.start), ("goal", &self.goal)] {
-            check_abs(&format!("{what} x"), p.x, lim::MAX_POSITION)?;
-            check_abs(&format!("{what} y"), p.y, lim::MAX_POSITION)?;
-            check_abs(&format!("{what} heading (rad)"), p.theta, lim::MAX_HEADING_DEG.to_radians())?;
+            check_abs(format_args!("{what} x"), p.x, lim::MAX_POSITION)?;
+            check_abs(format_args!("{what} y"), p.y, lim::MAX_POSITION)?;
+            check_abs(format_args!("{what} heading (rad)"), p.theta, lim::MAX_HEADING_DEG.to_radians())?;
         }
         check_positive("tau", self.tau, lim::MAX_TAU)?;
         check_range("dt (control period)", self.dt, lim::MIN_CONTROL_PERIOD, lim::MAX_CONTROL_PERIOD)?;

@@ -171,7 +171,7 @@ impl TaskConfig {
             ("correction", r.correction),
             ("tracking", r.tracking),
         ] {
-            c(check_abs(&format!("'reward.{name}'"), w, lim::MAX_REWARD_WEIGHT))?;
+            c(check_abs(format_args!("'reward.{name}'"), w, lim::MAX_REWARD_WEIGHT))?;
         }
         if !(r.gamma.is_finite() && (0.0..=1.0).contains(&r.gamma)) {
             return Err(format!("config 'reward.gamma' must be in [0, 1] (got {})", lim::num(r.gamma)));

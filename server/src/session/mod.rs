@@ -376,11 +376,12 @@ impl Sessions {
                 .map_err(|e| Failure::new(Status::BadOption, format!("reset of env {i} refused: {e}")))?;
             Ok(if batch.with_info { env.episode_info() } else { None })
         };
-        // an eager reset plans a path (~0.07 ms), so even a few are worth spreading over the pool
+        // an eager reset plans a path (~0.01 ms), so even a few are worth spreading over the
+        // pool; up to 8 per task, as most resets plan nothing (~1 us: a task each cost a tenth)
         let results: Vec<Handled<Option<EpisodeInfo>>> = if envs.len() < 2 || rayon::current_num_threads() < 2 {
             envs.into_iter().zip(obs.chunks_exact_mut(d)).enumerate().map(reset_one).collect()
         } else {
-            envs.into_par_iter().zip(obs.par_chunks_exact_mut(d)).enumerate().with_max_len(1).map(reset_one).collect()
+            envs.into_par_iter().zip(obs.par_chunks_exact_mut(d)).enumerate().with_max_len(8).map(reset_one).collect()
         };
         // the first failure in request order
         let infos = results.into_iter().collect::<Handled<Vec<_>>>()?;
