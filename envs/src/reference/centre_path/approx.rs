@@ -50,8 +50,9 @@ const ETA: f64 = 1.0 / (1u64 << 36) as f64;
 const RG: f64 = 1.0 / 2048.0;
 /// Slack of the final comparisons of the limit scores against 1 (covers their f32 rounding).
 const SLACK: f32 = 1.0 / 65536.0;
-/// Samples per f32 partial sum (then added into f64).
+/// Samples per f32 partial sum (then added into f64), and blocks of the fine grid.
 const BLOCK: usize = 16;
+const BLOCKS: usize = FINE_SAMPLES / BLOCK;
 
 /// Eight f32 lanes, element-wise IEEE arithmetic.
 #[derive(Debug, Clone, Copy)]
@@ -181,6 +182,9 @@ pub(super) struct Table {
     ds_screened: f64,
     ds_all: f64,
     ds_max: f64,
+    /// The largest `dc` (as stored, f32): with the least speed it bounds every sample's e1
+    /// (see [`Limits`]).
+    dc_max: f64,
     /// Bound of the f32 error of the closed-form sum of c' over the samples after the screened
     /// ones (see [`Table::rest_sum`]), and the d part of it.
     rest_err: f64,
@@ -193,15 +197,23 @@ pub(super) struct Table {
 
 #[derive(Clone, Copy)]
 struct Tests {
-    /// (1 +- nu) / v_max with rounding, nu the speed's relative error bound.
-    v_hi: f32,
+    /// The screening's (lower bounds only): (1 - nu) / v_max with rounding, nu the speed's
+    /// relative error bound;
     v_lo: f32,
     /// v_max / w_max and 1 / curvature limit (2 l).
     lambda: f32,
     mu: f32,
-    /// 1 +- (3.1 RG + 10 u): the curvature's relative error bound.
-    k_hi: f32,
+    /// 1 - (3.1 RG + 10 u): the curvature's relative error bound.
     k_lo: f32,
+    /// The same in f64 for the full looks' scores ([`Limits::scores`]), unrounded:
+    /// (1 +- nu) (1 +- 4 u) / v_max and / w_max, 1 +- (3.1 RG + 10 u), 2 l.
+    v_hi64: f64,
+    v_lo64: f64,
+    w_hi64: f64,
+    w_lo64: f64,
+    k_hi64: f64,
+    k_lo64: f64,
+    mu64: f64,
 }
 
 /// Samples screened before the rest (goal end first) in the coarse pass.
@@ -228,6 +240,7 @@ impl Table {
             ds_screened: 0.0,
             ds_all: 0.0,
             ds_max: 0.0,
+            dc_max: 0.0,
             rest_err: 0.0,
             rest_d: [0.0; 2],
             rest_b: 0.0,
@@ -266,6 +279,7 @@ impl Table {
         t.ds_screened = ds[..SCREENED.min(n)].iter().sum::<f64>() * (1.0 + 1e-12);
         t.ds_all = sum.iter().sum::<f64>() * (1.0 + 1e-12);
         t.ds_max = max.iter().fold(0.0, |m, &x| if x > m { x } else { m });
+        t.dc_max = t.dc[..n].iter().fold(0.0f32, |m, &x| if x > m { x } else { m }) as f64;
         if !fine {
             let rest = SCREENED..n;
             let sa: f64 = rest.clone().map(|k| basis.a[k]).sum();
@@ -288,13 +302,19 @@ impl Tests {
     fn new(l: f64, limits: &PlanLimits) -> Self {
         let nu = RG + 10.0 * U;
         let q = 3.1 * RG + 10.0 * U;
+        let (hi, lo) = ((1.0 + nu) * (1.0 + 4.0 * U), (1.0 - nu) * (1.0 - 4.0 * U));
         Tests {
-            v_hi: ((1.0 + nu) * (1.0 + 4.0 * U) / limits.v_max) as f32,
-            v_lo: ((1.0 - nu) * (1.0 - 4.0 * U) / limits.v_max) as f32,
+            v_lo: (lo / limits.v_max) as f32,
             lambda: (limits.v_max / limits.w_max) as f32,
             mu: (2.0 * l) as f32,
-            k_hi: (1.0 + q) as f32,
             k_lo: (1.0 - q) as f32,
+            v_hi64: hi / limits.v_max,
+            v_lo64: lo / limits.v_max,
+            w_hi64: hi / limits.w_max,
+            w_lo64: lo / limits.w_max,
+            k_hi64: 1.0 + q,
+            k_lo64: 1.0 - q,
+            mu64: 2.0 * l,
         }
     }
 }
@@ -313,17 +333,19 @@ pub(super) struct Lanes {
 #[derive(Clone, Copy)]
 pub(super) struct Acc {
     /// Sums of the speed, of the bending terms, and of e1 (2 |k| + e1) s w (the bending's
-    /// error from the cross product), per lane.
-    len64: [f64; W],
-    bend64: [f64; W],
-    eb64: [f64; W],
+    /// error from the cross product), per lane and block of samples (f32; added in f64 by
+    /// [`approx`], block by block: f64 conversions in the samples' loop made the compiler
+    /// split its sums into half vectors).
+    len: [F8; BLOCKS],
+    bend: [F8; BLOCKS],
+    eb: [F8; BLOCKS],
+    blocks: usize,
+    /// Largest |k| and e1 over the goal samples.
     peak: F8,
-    /// Largest e1 over the goal samples.
     e1g: F8,
     smin: F8,
-    /// Largest limit score, bounded above and below (a limit is broken where it passes 1).
-    hi: F8,
-    lo: F8,
+    /// What the limit scores are taken from ([`Limits`]).
+    lim: Limits,
     done: usize,
 }
 
@@ -331,16 +353,68 @@ impl Default for Acc {
     fn default() -> Self {
         let z = F8::splat(0.0);
         Acc {
-            len64: [0.0; W],
-            bend64: [0.0; W],
-            eb64: [0.0; W],
+            len: [z; BLOCKS],
+            bend: [z; BLOCKS],
+            eb: [z; BLOCKS],
+            blocks: 0,
             peak: z,
             e1g: z,
             smin: F8::splat(f32::INFINITY),
-            hi: z,
-            lo: z,
+            lim: Limits { q: z, kq: z, k: z },
             done: 0,
         }
+    }
+}
+
+/// Per lane, the largest of three per-sample figures (f32, as computed): q = s sqrt(u (1 - u))
+/// (the speed is q times the time law's rate pi / T, du/dt of (22)/(24)), |k| q (the turn
+/// rate over the rate), and |k| over the samples after the goal ones (`Acc::peak` has those).
+///
+/// Why: the limits are judged from these three maxima after the samples instead of a pair of
+/// scores per sample (5 vector operations per sample instead of 16 in the full looks).
+///
+/// Bounds (module doc; S, K the reference's speed and curvature, e1_k the sample's error part).
+/// With r <= RG at every sample (the scores are used only then), the reference's speed is
+/// V = S rate root with S in s (1 +- r): the roundings of root, rate and q take 3 u, so
+/// V is within q rate (1 +- nu) (nu = RG + 10 u: 7 u to spare, one more of it for the rounding
+/// of |k| q). |K| is within |k| (1 +- (3.1 RG + 10 u)) +- E, where E bounds every sample's
+/// e1: e1_k = fl(dc_k fl(1 / fl(s2_k s_k))) <= dc_max (1 + 6 u) / s_min^3 (s2_k >= s_k^2 /
+/// (1 + u)^2 and s_k >= s_min), so E = dc_max / s_min^3 (1 + 1e-6) (f64; no f32 subnormal
+/// either: r <= RG needs s_min >= 1.42 ETA M / RG > 1e-7). Hence at every sample
+/// - speed V / v_max <= q_max rate (1 + nu) / v_max, and >= q rate (1 - nu) / v_max;
+/// - turn rate |K| V / w_max <= (k_hi kq_max + E q_max) rate (1 + nu) (1 + u) / w_max, and at
+///   the sample of kq_max >= (k_lo kq_max - E q_max) rate (1 - nu) / ((1 + u) w_max);
+/// - curvature 2 l |K| <= 2 l (k_hi k_max + E), and at the sample of k_max >= 2 l (k_lo k_max - E).
+///
+/// The largest over these is above (below) the largest true score. The f64 arithmetic after
+/// the samples adds at most ~1e-15 relative error where the terms are positive; the one
+/// difference (the lower bounds) is of a lowered and a raised operand (by 1e-12, far over
+/// their rounding), so its own rounding is relative to the true difference. SLACK covers the
+/// rest.
+#[derive(Clone, Copy)]
+struct Limits {
+    q: F8,
+    kq: F8,
+    k: F8,
+}
+
+impl Limits {
+    /// The largest limit score of lane `j`, bounded above and below (a limit is broken where it
+    /// passes 1); `peak` the largest |k| over the goal samples, `rate` the lane's pi / T (f32).
+    #[inline(always)]
+    fn scores(&self, j: usize, te: &Tests, dc_max: f64, smin: f64, peak: f32, rate: f32) -> (f64, f64) {
+        let (q, kq, rate) = (self.q.0[j] as f64, self.kq.0[j] as f64, rate as f64);
+        let k = (if peak > self.k.0[j] { peak } else { self.k.0[j] }) as f64;
+        let e = dc_max / (smin * smin * smin) * (1.0 + 1e-6);
+        let (up, down) = (1.0 + 1e-12, 1.0 - 1e-12);
+        let max3 = |a: f64, b: f64, c: f64| a.max(b).max(c);
+        let hi = max3(q * rate * te.v_hi64, (kq * te.k_hi64 + e * q) * rate * te.w_hi64, (k * te.k_hi64 + e) * te.mu64);
+        let lo = max3(
+            q * rate * te.v_lo64,
+            (kq * te.k_lo64 * down - e * q * up) * rate * te.w_lo64,
+            (k * te.k_lo64 * down - e * up) * te.mu64,
+        );
+        (hi, lo)
     }
 }
 
@@ -383,16 +457,12 @@ fn run_lanes<const FMA: bool>(t: &Table, p: &Lanes, from: usize, to: usize, acc:
         // the goal samples (u > 0.8, a prefix) also track the peak curvature
         let split = end.min(goal).max(k);
         let mut a = Sums::new(acc);
-        let (mut peak, mut e1g) = (acc.peak, acc.e1g);
         for k in k..split {
-            let (ak, e1) = step::<FMA, true>(t, k, &p, &mut a);
-            peak = peak.max(ak);
-            e1g = e1g.max(e1);
+            full_step::<FMA, true>(t, k, &p, &mut a);
         }
         for k in split..end {
-            step::<FMA, true>(t, k, &p, &mut a);
+            full_step::<FMA, false>(t, k, &p, &mut a);
         }
-        (acc.peak, acc.e1g) = (peak, e1g);
         a.store(acc);
         k = end;
     }
@@ -406,7 +476,10 @@ struct Sums {
     bend: F8,
     eb: F8,
     smin: F8,
-    hi: F8,
+    peak: F8,
+    e1g: F8,
+    lim: Limits,
+    /// The screening's lower limit score (the full looks take theirs from `lim`).
     lo: F8,
 }
 
@@ -414,27 +487,24 @@ impl Sums {
     #[inline(always)]
     fn new(acc: &Acc) -> Self {
         let z = F8::splat(0.0);
-        Sums { len: z, bend: z, eb: z, smin: acc.smin, hi: acc.hi, lo: acc.lo }
+        Sums { len: z, bend: z, eb: z, smin: acc.smin, peak: acc.peak, e1g: acc.e1g, lim: acc.lim, lo: z }
     }
 
-    /// Into `acc`: the block's sums added in f64.
+    /// Into `acc`: the block's sums, and the extremes.
     #[inline(always)]
     fn store(self, acc: &mut Acc) {
-        for j in 0..W {
-            acc.len64[j] += self.len.0[j] as f64;
-            acc.bend64[j] += self.bend.0[j] as f64;
-            acc.eb64[j] += self.eb.0[j] as f64;
-        }
-        (acc.smin, acc.hi, acc.lo) = (self.smin, self.hi, self.lo);
+        let b = acc.blocks;
+        (acc.len[b], acc.bend[b], acc.eb[b], acc.blocks) = (self.len, self.bend, self.eb, b + 1);
+        (acc.smin, acc.peak, acc.e1g, acc.lim) = (self.smin, self.peak, self.e1g, self.lim);
     }
 }
 
-/// One sample for every lane: the sums, the minimum speed and the limit scores into `acc` (the
-/// upper one only where `HI`); returns |curvature| and its error part e1.
+/// One sample for every lane: the sums and the minimum speed into `acc`, and where `GOAL` (a
+/// goal sample) the peak |k| and e1; returns the speed s, |curvature| k and its error part e1.
 #[inline(always)]
-fn step<const FMA: bool, const HI: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8, F8) {
+fn step<const FMA: bool, const GOAL: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) -> (F8, F8, F8) {
     let s = F8::splat;
-    let (k, te) = (&t.basis.template[i], &t.test);
+    let k = &t.basis.template[i];
     let (b, c, b2, c2) = (s(k.b), s(k.c), s(k.b2), s(k.c2));
     let x = madd::<FMA>(c, p.v1x, madd::<FMA>(b, p.v0x, s(t.px[i])));
     let y = madd::<FMA>(c, p.v1y, madd::<FMA>(b, p.v0y, s(t.py[i])));
@@ -452,20 +522,38 @@ fn step<const FMA: bool, const HI: bool>(t: &Table, i: usize, p: &Lanes, acc: &m
     acc.bend = madd::<FMA>(tb, ak, acc.bend);
     acc.eb = madd::<FMA>(e1, madd::<FMA>(e1, sw, tb), acc.eb);
     acc.smin = acc.smin.min(sp);
-    // limit scores: speed / v_max, and curvature * max(speed / w_max, 2 l) (turn rate and
-    // curvature limit), both bounded above and below
-    let v = sp * (p.rate * s(k.root));
-    let (v_hi, v_lo) = (v * s(te.v_hi), v * s(te.v_lo));
-    let (k_hi, k_lo) = (madd::<FMA>(ak, s(te.k_hi), e1), madd::<FMA>(ak, s(te.k_lo), e1.map(|v| -v)));
-    if HI {
-        let hi = v_hi.max(k_hi * (v_hi * s(te.lambda)).max(s(te.mu)));
-        acc.hi = acc.hi.max(hi);
+    if GOAL {
+        acc.peak = acc.peak.max(ak);
+        acc.e1g = acc.e1g.max(e1);
     }
-    let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
-    acc.lo = acc.lo.max(lo);
-    (ak, e1)
+    (sp, ak, e1)
 }
 
+/// [`step`] of a full look: the maxima of [`Limits`] too.
+#[inline(always)]
+fn full_step<const FMA: bool, const GOAL: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) {
+    let (sp, ak, _) = step::<FMA, GOAL>(t, i, p, acc);
+    let q = sp * F8::splat(t.basis.template[i].root);
+    acc.lim.q = acc.lim.q.max(q);
+    acc.lim.kq = acc.lim.kq.max(ak * q);
+    if !GOAL {
+        acc.lim.k = acc.lim.k.max(ak);
+    }
+}
+
+/// [`step`] of the screening: the lower limit score of the sample into `acc.lo` (speed / v_max,
+/// and curvature * max(speed / w_max, 2 l), the turn rate and the curvature limit; four samples
+/// do not repay [`Limits`]' work after them).
+#[inline(always)]
+fn screen_step<const FMA: bool, const GOAL: bool>(t: &Table, i: usize, p: &Lanes, acc: &mut Sums) {
+    let s = F8::splat;
+    let te = &t.test;
+    let (sp, ak, e1) = step::<FMA, GOAL>(t, i, p, acc);
+    let v_lo = sp * (p.rate * s(t.basis.template[i].root)) * s(te.v_lo);
+    let k_lo = madd::<FMA>(ak, s(te.k_lo), e1.map(|v| -v));
+    let lo = v_lo.max(k_lo * (v_lo * s(te.lambda)).max(s(te.mu)));
+    acc.lo = acc.lo.max(lo);
+}
 /// Per-candidate lane parameters of a whole problem, candidate by candidate.
 pub(super) struct AllLanes<'a> {
     pub v0x: &'a [f32],
@@ -516,18 +604,16 @@ fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, 
             rate: load(all.rate, i),
         };
         let mut a = Sums::new(&Acc::default());
-        let (mut peak, mut e1g) = (s(0.0), s(0.0));
-        for k in 0..SCREENED {
-            // (the upper limit score is of no use here: screening only drops)
-            let (ak, e1) = step::<FMA, false>(t, k, &p, &mut a);
-            if k < t.basis.goal {
-                peak = peak.max(ak);
-                e1g = e1g.max(e1);
-            }
+        let goal = SCREENED.min(t.basis.goal);
+        for k in 0..goal {
+            screen_step::<FMA, true>(t, k, &p, &mut a);
+        }
+        for k in goal..SCREENED {
+            screen_step::<FMA, false>(t, k, &p, &mut a);
         }
         let [cx, cy] = t.rest_sum(&p);
         let norm = madd::<FMA>(cx, cx, cy * cy).map(f32::sqrt);
-        let Sums { len, bend, eb, smin, lo, .. } = a;
+        let Sums { len, bend, eb, smin, lo, peak, e1g, .. } = a;
         let tc = load(all.turn_cost, i);
         let r_bar = ds_max / smin + s((5.0 * U) as f32);
         let chord = ((norm * s(DOWN)) - s((1.42 * t.rest_err) as f32 * UP)).max(s(0.0)) * h;
@@ -564,42 +650,52 @@ pub(super) struct Approx {
     pub hi: f64,
 }
 
-/// The figures of every lane after a full look (every sample of `t`); `turn_cost` per lane.
-pub(super) fn approx(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
+/// The figures of every lane `p` after a full look (every sample of `t`); `turn_cost` per lane.
+pub(super) fn approx(t: &Table, acc: &Acc, p: &Lanes, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && !super::lanes::portable_only() {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { approx_avx2(t, acc, scale, l, turn_cost) };
+        return unsafe { approx_avx2(t, acc, p, scale, l, turn_cost) };
     }
-    approx_lanes(t, acc, scale, l, turn_cost)
+    approx_lanes(t, acc, p, scale, l, turn_cost)
 }
 
 /// [`approx`] in AVX2 (the same f64 operations).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn approx_avx2(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
-    approx_lanes(t, acc, scale, l, turn_cost)
+fn approx_avx2(t: &Table, acc: &Acc, p: &Lanes, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
+    approx_lanes(t, acc, p, scale, l, turn_cost)
 }
 
 /// [`approx`], lane by lane without branches (so that it runs as vector code).
 #[inline(always)]
-fn approx_lanes(t: &Table, acc: &Acc, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
+fn approx_lanes(t: &Table, acc: &Acc, p: &Lanes, scale: f64, l: f64, turn_cost: &[f64; W]) -> [Approx; W] {
     assert_eq!(acc.done, t.len(), "a full look");
     let h = t.basis.h;
     // the cusp test of `assess`: min speed <= 2e-2 scale
     let cusp_at = 2e-2 * scale;
     let (mut lo, mut hi, mut class) = ([0.0f64; W], [0.0f64; W], [0u8; W]);
+    // the blocks' sums in f64, in sample order, all lanes at once
+    let (mut len64, mut bend64, mut eb64) = ([0.0f64; W], [0.0f64; W], [0.0f64; W]);
+    for b in 0..acc.blocks {
+        for j in 0..W {
+            len64[j] += acc.len[b].0[j] as f64;
+            bend64[j] += acc.bend[b].0[j] as f64;
+            eb64[j] += acc.eb[b].0[j] as f64;
+        }
+    }
     for j in 0..W {
-        let (len, bend, eb) = (acc.len64[j], acc.bend64[j], acc.eb64[j]);
+        let (len, bend, eb) = (len64[j], bend64[j], eb64[j]);
         let (peak, e1g, smin) = (acc.peak.0[j] as f64, acc.e1g.0[j] as f64, acc.smin.0[j] as f64);
-        let finite = (len + bend + eb + peak + e1g + smin).is_finite();
+        let (score_hi, score_lo) = acc.lim.scores(j, &t.test, t.dc_max, smin, acc.peak.0[j], p.rate.0[j]);
+        let finite = (len + bend + eb + peak + e1g + smin + score_hi).is_finite();
         let (s_lo, s_hi) = (smin * (1.0 - 4.0 * U) - t.ds_max, smin * (1.0 + 4.0 * U) + t.ds_max);
         let surely_cusp = finite & (s_hi <= cusp_at * (1.0 - 1e-12));
         let maybe_cusp = s_lo <= cusp_at * (1.0 + 1e-12);
         let r_bar = t.ds_max / smin + 4.0 * U;
         let known = finite & (smin > 0.0) & (r_bar <= RG);
-        let broken = known & (acc.lo.0[j] > 1.0 + SLACK);
-        let kept = known & (acc.hi.0[j] < 1.0 - SLACK) & !maybe_cusp;
+        let broken = known & (score_lo > 1.0 + SLACK as f64);
+        let kept = known & (score_hi < 1.0 - SLACK as f64) & !maybe_cusp;
         class[j] = if surely_cusp | broken {
             1
         } else if kept {

@@ -104,7 +104,7 @@ impl Book {
         let (p, tc) = self.lanes(ids);
         let mut acc = Acc::default();
         run(t, &p, 0, t.len(), &mut acc);
-        let a = approx(t, &acc, s.reach, s.l, &tc);
+        let a = approx(t, &acc, &p, s.reach, s.l, &tc);
         for (j, &i) in ids.iter().enumerate() {
             self.looks.push((i, a[j]));
             if a[j].class == Class::Feasible {
@@ -266,7 +266,7 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let (p, tc) = book.lanes(&eight);
     let mut acc = Acc::default();
     run(&fine, &p, 0, fine.len(), &mut acc);
-    let looks = approx(&fine, &acc, s.reach, s.l, &tc);
+    let looks = approx(&fine, &acc, &p, s.reach, s.l, &tc);
     let best = (0..FINE_CANDIDATES)
         .filter(|&j| looks[j].class == Class::Feasible)
         .min_by(|&a, &b| looks[a].hi.total_cmp(&looks[b].hi));
@@ -363,7 +363,7 @@ mod tests {
                     for (t, grid) in [(&coarse, Grid::coarse()), (&fine, Grid::fine())] {
                         let mut acc = Acc::default();
                         run(t, &p, 0, t.len(), &mut acc);
-                        let looks = approx(t, &acc, s.reach, s.l, &tc);
+                        let looks = approx(t, &acc, &p, s.reach, s.l, &tc);
                         for (j, &i) in ids.iter().enumerate() {
                             let c = s.candidate(i);
                             let mut f = assess(&c.path, s.reach, &limits, grid);
