@@ -65,11 +65,23 @@ impl F8 {
     }
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(f32, f32) -> f32) -> Self {
-        F8(std::array::from_fn(|j| f(self.0[j], o.0[j])))
+        // a plain loop, not `array::from_fn`: that is only `#[inline]`, and where the compiler
+        // kept it out of line (it did, depending on unrelated code) the kernels ran scalar
+        let mut r = [0.0; W];
+        #[allow(clippy::needless_range_loop)] // the plainest loop for the vectorizer
+        for j in 0..W {
+            r[j] = f(self.0[j], o.0[j]);
+        }
+        F8(r)
     }
     #[inline(always)]
     fn map(self, f: impl Fn(f32) -> f32) -> Self {
-        F8(std::array::from_fn(|j| f(self.0[j])))
+        let mut r = [0.0; W];
+        #[allow(clippy::needless_range_loop)] // the plainest loop for the vectorizer
+        for j in 0..W {
+            r[j] = f(self.0[j]);
+        }
+        F8(r)
     }
     /// The larger, as the vector max instruction (NaNs are caught through the sums instead).
     #[inline(always)]
@@ -440,7 +452,12 @@ fn run_avx2(t: &Table, p: &Lanes, from: usize, to: usize, acc: &mut Acc) {
 #[inline(always)]
 fn madd<const FMA: bool>(a: F8, b: F8, c: F8) -> F8 {
     if FMA {
-        F8(std::array::from_fn(|j| a.0[j].mul_add(b.0[j], c.0[j])))
+        let mut r = [0.0; W];
+        #[allow(clippy::needless_range_loop)] // the plainest loop for the vectorizer
+        for j in 0..W {
+            r[j] = a.0[j].mul_add(b.0[j], c.0[j]);
+        }
+        F8(r)
     } else {
         a * b + c
     }

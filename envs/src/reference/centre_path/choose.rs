@@ -39,6 +39,11 @@ struct Book {
     looks: Vec<(usize, Approx)>,
 }
 
+/// The cuts of the passes over the screening bounds before the last, as multiples of the
+/// lowest bound: on the benchmark's problems they leave ~57 full looks per plan instead of
+/// ~77 in one pass (54 have a bound below the final threshold).
+const CUTS: [f64; 3] = [1.1, 1.2, 1.3];
+
 /// Candidates per problem.
 const N: usize = GROUPS * GROUP;
 
@@ -215,19 +220,29 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     // same tests, candidate by candidate, as one pass with the threshold of the moment)
     let passing =
         |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
+    //
+    // the passes look at the lowest bounds first: each takes only the bounds up to its cut
+    // (a multiple of the lowest bound) as well as the threshold, so that the threshold is
+    // tight before most candidates are tested against it; the last, with no cut, leaves out
+    // only candidates whose bound passes the threshold (which only falls), as one pass would
     let mut len = 0;
-    let mut t = threshold(&top);
-    for (c, chunk) in bound.chunks_exact(W).enumerate() {
-        let mut mask = passing(chunk, t);
-        while mask != 0 {
-            batch[len] = c * W + mask.trailing_zeros() as usize;
-            len += 1;
-            mask &= mask - 1;
-            if len == W {
-                book.look(s, &coarse, &batch, &mut top);
-                len = 0;
-                t = threshold(&top);
-                mask &= passing(chunk, t);
+    let lowest_bound = if firsts > 0 { book.lb[first[0]] as f64 } else { f64::INFINITY };
+    for cut in CUTS.map(|c| lowest_bound * c).into_iter().chain([f64::INFINITY]) {
+        let mut t = threshold(&top).min(cut);
+        for (c, chunk) in bound.chunks_exact_mut(W).enumerate() {
+            let mut mask = passing(chunk, t);
+            while mask != 0 {
+                let j = mask.trailing_zeros() as usize;
+                batch[len] = c * W + j;
+                chunk[j] = f32::NAN;
+                len += 1;
+                mask &= mask - 1;
+                if len == W {
+                    book.look(s, &coarse, &batch, &mut top);
+                    len = 0;
+                    t = threshold(&top).min(cut);
+                    mask &= passing(chunk, t);
+                }
             }
         }
     }
