@@ -119,36 +119,6 @@ impl Book {
     }
 }
 
-/// The positions of the (up to) [`W`] lowest values of `bound` (NaNs left out), lowest first.
-///
-/// Eight values at a time: a chunk with none below the value to beat (most, once eight are
-/// held) costs one vector comparison instead of eight unpredictable branches.
-fn lowest(bound: &[f32; N]) -> ([usize; W], usize) {
-    let (mut first, mut firsts) = ([0usize; W], 0);
-    // the value to beat once `first` is full
-    let mut worst = f32::INFINITY;
-    for (c, chunk) in bound.chunks_exact(W).enumerate() {
-        if !chunk.iter().fold(false, |any, &b| any | (b < worst)) {
-            continue;
-        }
-        for (j, &b) in chunk.iter().enumerate() {
-            if b < worst {
-                let mut at = firsts.min(W - 1);
-                while at > 0 && bound[first[at - 1]] > b {
-                    first[at] = first[at - 1];
-                    at -= 1;
-                }
-                first[at] = c * W + j;
-                firsts = (firsts + 1).min(W);
-                if firsts == W {
-                    worst = bound[first[W - 1]];
-                }
-            }
-        }
-    }
-    (first, firsts)
-}
-
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
 fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lanes::Terms) -> Figures {
     let c = s.candidate(i);
@@ -201,17 +171,18 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     for ((b, &lb), &broken) in bound.iter_mut().zip(&book.lb).zip(&broken) {
         *b = if broken { f32::NAN } else { lb };
     }
-    // the eight most promising in full first (once eight are surely feasible, the eighth
-    // lowest upper bound is the threshold), then all that may still make the eight (should
-    // the first eight not all be surely feasible, all at first, until eight are)
+    // the candidates that may still make the eight in full, lowest bounds first (should
+    // fewer than eight be surely feasible, all until eight are)
     let mut top = TopCosts::default();
     let mut batch = [0usize; W];
-    let (first, firsts) = lowest(&bound);
-    for (j, &i) in first[..firsts].iter().enumerate() {
-        batch[j] = i;
-        bound[i] = f32::NAN;
+    // the lowest bound (NaNs left out: no comparison passes them), eight lanes at a time
+    let mut mins = [f32::INFINITY; W];
+    for chunk in bound.chunks_exact(W) {
+        for (m, &b) in mins.iter_mut().zip(chunk) {
+            *m = if b < *m { b } else { *m };
+        }
     }
-    book.look(s, &coarse, &batch[..firsts], &mut top);
+    let lowest_bound = mins.iter().fold(f32::INFINITY, |m, &b| if b < m { b } else { m }) as f64;
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
     // the screening bounds are compared in f64 (exact for f32 values), eight at a time into a
@@ -226,7 +197,6 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     // tight before most candidates are tested against it; the last, with no cut, leaves out
     // only candidates whose bound passes the threshold (which only falls), as one pass would
     let mut len = 0;
-    let lowest_bound = if firsts > 0 { book.lb[first[0]] as f64 } else { f64::INFINITY };
     for cut in CUTS.map(|c| lowest_bound * c).into_iter().chain([f64::INFINITY]) {
         let mut t = threshold(&top).min(cut);
         for (c, chunk) in bound.chunks_exact_mut(W).enumerate() {

@@ -148,13 +148,15 @@ impl TopCosts {
     /// min(c[k], max(c[k - 1], cost)) at every k: c[k] below the insertion point, `cost` at
     /// it, c[k - 1] above. Why: the feasible looks' costs arrive in no useful order, and an
     /// insertion loop mispredicted on most of them (a fifth of the bookkeeping's time). The
-    /// costs are never NaN (finite, or infinite at worst), so min and max are exact.
+    /// costs are never NaN (finite, or infinite at worst), so min and max are exact, and plain
+    /// selects (`f64::min` and `max` would add the NaN cases' instructions).
     #[inline(always)]
     fn insert(&mut self, cost: f64) {
         let c = self.costs;
+        let (min, max) = (|a: f64, b: f64| if a < b { a } else { b }, |a: f64, b: f64| if a > b { a } else { b });
         self.costs = std::array::from_fn(|k| {
             let below = if k == 0 { f64::NEG_INFINITY } else { c[k - 1] };
-            c[k].min(below.max(cost))
+            min(c[k], max(below, cost))
         });
         self.len = (self.len + 1).min(FINE_CANDIDATES);
     }
