@@ -119,6 +119,28 @@ impl Book {
     }
 }
 
+/// Bit j set where `chunk[j] <= t` (a NaN never passes), for the [`W`] values of `chunk`.
+///
+/// In SSE, part of every x86_64 CPU: the compiler assembled the bits of the plain loop one by
+/// one (a fifth of the bookkeeping's time).
+#[inline(always)]
+fn passing(chunk: &[f32], t: f32) -> u32 {
+    assert_eq!(chunk.len(), W);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cmple_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_set1_ps};
+        // SAFETY: SSE is part of x86_64, and the loads read the chunk's 8 values
+        unsafe {
+            let t = _mm_set1_ps(t);
+            let lo = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(chunk.as_ptr()), t));
+            let hi = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(chunk.as_ptr().add(4)), t));
+            (lo | hi << 4) as u32
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b <= t) << j))
+}
+
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
 fn exact(s: &Search, i: usize, limits: &PlanLimits, grid: &Grid, terms: &mut lanes::Terms) -> Figures {
     let c = s.candidate(i);
@@ -185,12 +207,19 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let lowest_bound = mins.iter().fold(f32::INFINITY, |m, &b| if b < m { b } else { m }) as f64;
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
-    // the screening bounds are compared in f64 (exact for f32 values), eight at a time into a
-    // mask whose set bits are the batch's next candidates, in order; when a batch is looked at
-    // the threshold changes, and the rest of the mask is tested again against the new one (the
-    // same tests, candidate by candidate, as one pass with the threshold of the moment)
-    let passing =
-        |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
+    // the screening bounds are compared eight at a time into a mask whose set bits are the
+    // batch's next candidates, in order; when a batch is looked at the threshold changes, and
+    // the rest of the mask is tested again against the new one (the same tests, candidate by
+    // candidate, as one pass with the threshold of the moment). In f32: an f32 bound is at
+    // most the f64 threshold t exactly where it is at most the largest f32 not above t
+    let below = |t: f64| {
+        let t32 = t as f32;
+        if t32 as f64 > t {
+            t32.next_down()
+        } else {
+            t32
+        }
+    };
     //
     // the passes look at the lowest bounds first: each takes only the bounds up to its cut
     // (a multiple of the lowest bound) as well as the threshold, so that the threshold is
@@ -198,7 +227,7 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     // only candidates whose bound passes the threshold (which only falls), as one pass would
     let mut len = 0;
     for cut in CUTS.map(|c| lowest_bound * c).into_iter().chain([f64::INFINITY]) {
-        let mut t = threshold(&top).min(cut);
+        let mut t = below(threshold(&top).min(cut));
         for (c, chunk) in bound.chunks_exact_mut(W).enumerate() {
             let mut mask = passing(chunk, t);
             while mask != 0 {
@@ -210,7 +239,7 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
                 if len == W {
                     book.look(s, &coarse, &batch, &mut top);
                     len = 0;
-                    t = threshold(&top).min(cut);
+                    t = below(threshold(&top).min(cut));
                     mask &= passing(chunk, t);
                 }
             }
