@@ -48,9 +48,19 @@ const CUTS: [f64; 3] = [1.1, 1.2, 1.3];
 const N: usize = GROUPS * GROUP;
 
 impl Book {
-    #[inline(always)]
+    /// The book of the candidates of `s`, nothing looked at yet.
+    #[cfg(test)]
     fn new(s: &Search) -> Self {
-        let mut book = Book {
+        let mut book = Book::empty();
+        book.fill(s);
+        book
+    }
+
+    /// A book to [`Book::fill`] (apart, so that the caller's book is filled where it is: a
+    /// book returned filled was copied, 10 KB per plan).
+    #[inline(always)]
+    fn empty() -> Self {
+        Book {
             v0x: [0.0; N],
             v0y: [0.0; N],
             v1x: [0.0; N],
@@ -61,7 +71,13 @@ impl Book {
             turn_costs: [0.0; N],
             lb: [f32::INFINITY; N],
             looks: Vec::with_capacity(128),
-        };
+        }
+    }
+
+    /// The lane parameters and turn costs of the candidates of `s`.
+    #[inline(always)]
+    fn fill(&mut self, s: &Search) {
+        let book = self;
         // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group: the
         // start tangent follows the first gain, the goal tangent the second
         let scaled = GAINS.map(|g| g * s.reach);
@@ -83,7 +99,6 @@ impl Book {
             book.rates[g * GROUP..(g + 1) * GROUP].fill(book.rate[g]);
             book.turn_costs[g * GROUP..(g + 1) * GROUP].fill(group.turn_cost as f32);
         }
-        book
     }
 
     /// The lanes of candidates `ids` (the last repeated to fill a vector), and their turn costs.
@@ -174,7 +189,8 @@ fn choose_avx2(s: &Search, limits: &PlanLimits) -> Option<usize> {
 fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let d = s.p1 - s.p0;
     let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, limits);
-    let mut book = Book::new(s);
+    let mut book = Book::empty();
+    book.fill(s);
     // screening: the goal-end samples of every candidate
     let mut broken = [false; N];
     let all = AllLanes {
