@@ -582,27 +582,27 @@ pub(super) struct AllLanes<'a> {
 }
 
 /// The screening look at every candidate of `all` (a multiple of [`W`]): samples
-/// `0..SCREENED` of the coarse table `t`; per candidate a lower bound on the cost into `lb`
+/// `0..SCREENED` of the coarse table `t`; per candidate into `bound` a lower bound on the cost
 /// (the terms so far less their error bounds, plus the chord of the samples to come, all in
 /// f32 and lowered by 2^-18 of their sum to cover its rounding; minus infinity where the look is
-/// not well-conditioned), and into `broken` whether a limit is surely broken.
-pub(super) fn screen(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
+/// not well-conditioned), or NaN where a limit is surely broken (no comparison passes NaN).
+pub(super) fn screen(t: &Table, all: &AllLanes, scale: f64, l: f64, bound: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") && !super::lanes::portable_only() {
         // SAFETY: the CPU has AVX2 and FMA, checked just above.
-        return unsafe { screen_avx2(t, all, scale, l, lb, broken) };
+        return unsafe { screen_avx2(t, all, scale, l, bound) };
     }
-    screen_lanes::<false>(t, all, scale, l, lb, broken)
+    screen_lanes::<false>(t, all, scale, l, bound)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn screen_avx2(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
-    screen_lanes::<true>(t, all, scale, l, lb, broken)
+fn screen_avx2(t: &Table, all: &AllLanes, scale: f64, l: f64, bound: &mut [f32]) {
+    screen_lanes::<true>(t, all, scale, l, bound)
 }
 
 #[inline(always)]
-fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, lb: &mut [f32], broken: &mut [bool]) {
+fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, out: &mut [f32]) {
     const DOWN: f32 = 1.0 - 1.0 / (1 << 18) as f32;
     const UP: f32 = 1.0 + 1.0 / (1 << 18) as f32;
     let vectors = all.v0x.len() / W;
@@ -645,8 +645,9 @@ fn screen_lanes<const FMA: bool>(t: &Table, all: &AllLanes, scale: f64, l: f64, 
             let finite = sums.0[j].is_finite();
             let known = finite & (smin.0[j] > 0.0) & (r_bar.0[j] <= (RG as f32) * DOWN);
             let surely_cusp = finite & ((smin.0[j] * UP + ds_max.0[j]) * UP <= cusp_at);
-            broken[i * W + j] = surely_cusp | (known & (lo.0[j] > 1.0 + SLACK));
-            lb[i * W + j] = if known { bound.0[j] } else { f32::NEG_INFINITY };
+            let broken = surely_cusp | (known & (lo.0[j] > 1.0 + SLACK));
+            let lb = if known { bound.0[j] } else { f32::NEG_INFINITY };
+            out[i * W + j] = if broken { f32::NAN } else { lb };
         }
     }
 }

@@ -33,8 +33,6 @@ struct Book {
     /// The rate and turn cost per candidate.
     rates: [f32; N],
     turn_costs: [f32; N],
-    /// Lower bound of the screening look (infinite where a limit is surely broken).
-    lb: [f32; N],
     /// The full coarse looks, in the order taken.
     looks: Vec<(usize, Approx)>,
 }
@@ -69,7 +67,6 @@ impl Book {
             turn_cost: [0.0; GROUPS],
             rates: [0.0; N],
             turn_costs: [0.0; N],
-            lb: [f32::INFINITY; N],
             looks: Vec::with_capacity(128),
         }
     }
@@ -192,7 +189,6 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let mut book = Book::empty();
     book.fill(s);
     // screening: the goal-end samples of every candidate
-    let mut broken = [false; N];
     let all = AllLanes {
         v0x: &book.v0x,
         v0y: &book.v0y,
@@ -201,14 +197,10 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
         rate: &book.rates,
         turn_cost: &book.turn_costs,
     };
-    screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
     // every candidate's bound, NaN where a limit is surely broken or once looked at in full
-    // (no test passes NaN): one branch-free pass instead of a list of the candidates left,
-    // whose test is unpredictable
+    // (no test passes NaN): no list of the candidates left, whose test is unpredictable
     let mut bound = [0.0f32; N];
-    for ((b, &lb), &broken) in bound.iter_mut().zip(&book.lb).zip(&broken) {
-        *b = if broken { f32::NAN } else { lb };
-    }
+    screen(&coarse, &all, s.reach, s.l, &mut bound);
     // the candidates that may still make the eight in full, lowest bounds first (should
     // fewer than eight be surely feasible, all until eight are)
     let mut top = TopCosts::default();
@@ -377,7 +369,7 @@ mod tests {
                 let d = s.p1 - s.p0;
                 let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, &limits);
                 let fine = Table::new(true, [d.x, d.y], s.reach, s.l, &limits);
-                let (mut lb, mut broken) = ([0.0f32; N], [false; N]);
+                let mut lb = [0.0f32; N];
                 let all = AllLanes {
                     v0x: &book.v0x,
                     v0y: &book.v0y,
@@ -386,7 +378,7 @@ mod tests {
                     rate: &book.rates,
                     turn_cost: &book.turn_costs,
                 };
-                screen(&coarse, &all, s.reach, s.l, &mut lb, &mut broken);
+                screen(&coarse, &all, s.reach, s.l, &mut lb);
                 for first in (0..N).step_by(W) {
                     let ids: Vec<usize> = (first..first + W).collect();
                     let (p, tc) = book.lanes(&ids);
@@ -412,8 +404,9 @@ mod tests {
                                 Class::Unknown => {}
                             }
                             if std::ptr::eq(t, &coarse) {
-                                assert!(!broken[i] || !f.feasible, "screening: {at}");
-                                assert!(broken[i] || lb[i] as f64 <= f.cost, "screening bound {}: {at}", lb[i]);
+                                let broken = lb[i].is_nan();
+                                assert!(!broken || !f.feasible, "screening: {at}");
+                                assert!(broken || lb[i] as f64 <= f.cost, "screening bound {}: {at}", lb[i]);
                             }
                             decided += usize::from(a.class != Class::Unknown);
                             checked += 1;
