@@ -176,6 +176,11 @@ fn margin(cost: f64, tc: f64) -> f64 {
     cost - tc + 1e-9 * (cost.abs() + tc.abs() + 1.0)
 }
 
+/// The caps on the excess of the fallback's rounds before the last (see [`pruned`]): with one
+/// round capped at 0.5, the benchmark's plans take ~1 % fewer instructions than with none
+/// (caps 1 and 3 about as many; 0.1, 1, 10 in three rounds 2 % more).
+const EXCESS_CAPS: [f64; 1] = [0.5];
+
 /// Order in which the coarse pass visits the (direction, initial tangent) groups: the initial
 /// tangents that win most often first (the mirror of the goal tangent, the chord +-30 deg),
 /// so that the bound tightens early. The order changes the work only, never the plan.
@@ -234,13 +239,25 @@ fn pruned(search: &Search, limits: &PlanLimits) -> usize {
         for f in figures.iter().filter(|f| full(f)) {
             low.insert(f.excess);
         }
-        for (i, fig) in figures.iter_mut().enumerate() {
-            if *fig == Figures::LOST {
-                let excess = if low.len >= need { low.costs[need - 1] } else { f64::INFINITY };
-                *fig = coarse(i, false, excess, &top, &mut terms);
-                if full(fig) {
-                    low.insert(fig.excess);
+        //
+        // in rounds with a rising cap on the excess, so that the bound is tight from the start
+        // (in index order it stayed loose until `need` had been assessed in full): each round
+        // reassesses every candidate still dropped, with the cap or the bound if lower. A
+        // candidate dropped in the last round surely passes the cap or the bound of its moment;
+        // the rounds end only once the final bound is at most the cap (or the cap is infinite),
+        // so every candidate left dropped surely passes the final bound
+        for cap in EXCESS_CAPS.into_iter().chain([f64::INFINITY]) {
+            for (i, fig) in figures.iter_mut().enumerate() {
+                if *fig == Figures::LOST {
+                    let bound = if low.len >= need { low.costs[need - 1] } else { f64::INFINITY };
+                    *fig = coarse(i, false, bound.min(cap), &top, &mut terms);
+                    if full(fig) {
+                        low.insert(fig.excess);
+                    }
                 }
+            }
+            if low.len >= need && low.costs[need - 1] <= cap {
+                break;
             }
         }
     }
