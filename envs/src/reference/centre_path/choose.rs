@@ -3,10 +3,10 @@
 //! candidates they leave open.
 //!
 //! Steps (coarse grid): every candidate is screened on its goal-end samples
-//! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); the eight with
-//! the lowest bounds are looked at in full, and once eight candidates are surely feasible the
-//! eighth lowest upper bound among them is `T`; then every candidate whose bound is at most
-//! `T` is looked at in full. A candidate is out if it surely breaks a limit or its cost is
+//! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); once eight
+//! candidates are surely feasible the eighth lowest upper bound among them is `T` (infinite
+//! before), and every candidate whose bound is at most `T` is looked at in full, the lowest
+//! bounds first (passes with rising cuts, [`CUTS`], so that `T` is tight early). A candidate is out if it surely breaks a limit or its cost is
 //! surely above `T` (eight feasible ones surely beat it); in if at most seven others could beat
 //! it; the rest ("undecided") are assessed exactly and the best of them fill the places left.
 //! The eight are then looked at on the fine grid: if one of them is surely feasible and surely
