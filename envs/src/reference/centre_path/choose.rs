@@ -3,10 +3,10 @@
 //! candidates they leave open.
 //!
 //! Steps (coarse grid): every candidate is screened on its goal-end samples
-//! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); the eight with
-//! the lowest bounds are looked at in full, and once eight candidates are surely feasible the
-//! eighth lowest upper bound among them is `T`; then every candidate whose bound is at most
-//! `T` is looked at in full. A candidate is out if it surely breaks a limit or its cost is
+//! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); once eight
+//! candidates are surely feasible the eighth lowest upper bound among them is `T` (infinite
+//! before), and every candidate whose bound is at most `T` is looked at in full, the lowest
+//! bounds first (passes with rising cuts, [`CUTS`], so that `T` is tight early). A candidate is out if it surely breaks a limit or its cost is
 //! surely above `T` (eight feasible ones surely beat it); in if at most seven others could beat
 //! it; the rest ("undecided") are assessed exactly and the best of them fill the places left.
 //! The eight are then looked at on the fine grid: if one of them is surely feasible and surely
@@ -33,19 +33,32 @@ struct Book {
     /// The rate and turn cost per candidate.
     rates: [f32; N],
     turn_costs: [f32; N],
-    /// Lower bound of the screening look (infinite where a limit is surely broken).
-    lb: [f32; N],
     /// The full coarse looks, in the order taken.
     looks: Vec<(usize, Approx)>,
 }
+
+/// The cuts of the passes over the screening bounds before the last, as multiples of the
+/// lowest bound: on the benchmark's problems they leave ~57 full looks per plan instead of
+/// ~77 in one pass (54 have a bound below the final threshold).
+const CUTS: [f64; 3] = [1.1, 1.2, 1.3];
 
 /// Candidates per problem.
 const N: usize = GROUPS * GROUP;
 
 impl Book {
-    #[inline(always)]
+    /// The book of the candidates of `s`, nothing looked at yet.
+    #[cfg(test)]
     fn new(s: &Search) -> Self {
-        let mut book = Book {
+        let mut book = Book::empty();
+        book.fill(s);
+        book
+    }
+
+    /// A book to [`Book::fill`] (apart, so that the caller's book is filled where it is: a
+    /// book returned filled was copied, 10 KB per plan).
+    #[inline(always)]
+    fn empty() -> Self {
+        Book {
             v0x: [0.0; N],
             v0y: [0.0; N],
             v1x: [0.0; N],
@@ -54,9 +67,14 @@ impl Book {
             turn_cost: [0.0; GROUPS],
             rates: [0.0; N],
             turn_costs: [0.0; N],
-            lb: [f32::INFINITY; N],
             looks: Vec::with_capacity(128),
-        };
+        }
+    }
+
+    /// The lane parameters and turn costs of the candidates of `s`.
+    #[inline(always)]
+    fn fill(&mut self, s: &Search) {
+        let book = self;
         // the tangents of `Search::tangents`, (gain * reach) * unit vector, group by group: the
         // start tangent follows the first gain, the goal tangent the second
         let scaled = GAINS.map(|g| g * s.reach);
@@ -78,7 +96,6 @@ impl Book {
             book.rates[g * GROUP..(g + 1) * GROUP].fill(book.rate[g]);
             book.turn_costs[g * GROUP..(g + 1) * GROUP].fill(group.turn_cost as f32);
         }
-        book
     }
 
     /// The lanes of candidates `ids` (the last repeated to fill a vector), and their turn costs.
@@ -104,7 +121,7 @@ impl Book {
         let (p, tc) = self.lanes(ids);
         let mut acc = Acc::default();
         run(t, &p, 0, t.len(), &mut acc);
-        let a = approx(t, &acc, s.reach, s.l, &tc);
+        let a = approx(t, &acc, &p, s.reach, s.l, &tc);
         for (j, &i) in ids.iter().enumerate() {
             self.looks.push((i, a[j]));
             if a[j].class == Class::Feasible {
@@ -114,34 +131,26 @@ impl Book {
     }
 }
 
-/// The positions of the (up to) [`W`] lowest values of `bound` (NaNs left out), lowest first.
+/// Bit j set where `chunk[j] <= t` (a NaN never passes), for the [`W`] values of `chunk`.
 ///
-/// Eight values at a time: a chunk with none below the value to beat (most, once eight are
-/// held) costs one vector comparison instead of eight unpredictable branches.
-fn lowest(bound: &[f32; N]) -> ([usize; W], usize) {
-    let (mut first, mut firsts) = ([0usize; W], 0);
-    // the value to beat once `first` is full
-    let mut worst = f32::INFINITY;
-    for (c, chunk) in bound.chunks_exact(W).enumerate() {
-        if !chunk.iter().fold(false, |any, &b| any | (b < worst)) {
-            continue;
-        }
-        for (j, &b) in chunk.iter().enumerate() {
-            if b < worst {
-                let mut at = firsts.min(W - 1);
-                while at > 0 && bound[first[at - 1]] > b {
-                    first[at] = first[at - 1];
-                    at -= 1;
-                }
-                first[at] = c * W + j;
-                firsts = (firsts + 1).min(W);
-                if firsts == W {
-                    worst = bound[first[W - 1]];
-                }
-            }
+/// In SSE, part of every x86_64 CPU: the compiler assembled the bits of the plain loop one by
+/// one (a fifth of the bookkeeping's time).
+#[inline(always)]
+fn passing(chunk: &[f32], t: f32) -> u32 {
+    assert_eq!(chunk.len(), W);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cmple_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_set1_ps};
+        // SAFETY: SSE is part of x86_64, and the loads read the chunk's 8 values
+        unsafe {
+            let t = _mm_set1_ps(t);
+            let lo = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(chunk.as_ptr()), t));
+            let hi = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(chunk.as_ptr().add(4)), t));
+            (lo | hi << 4) as u32
         }
     }
-    (first, firsts)
+    #[cfg(not(target_arch = "x86_64"))]
+    chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b <= t) << j))
 }
 
 /// The exact figures of candidate `i` on `grid`, as `assess` gives them (turn included).
@@ -177,9 +186,9 @@ fn choose_avx2(s: &Search, limits: &PlanLimits) -> Option<usize> {
 fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let d = s.p1 - s.p0;
     let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, limits);
-    let mut book = Book::new(s);
+    let mut book = Book::empty();
+    book.fill(s);
     // screening: the goal-end samples of every candidate
-    let mut broken = [false; N];
     let all = AllLanes {
         v0x: &book.v0x,
         v0y: &book.v0y,
@@ -188,46 +197,59 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
         rate: &book.rates,
         turn_cost: &book.turn_costs,
     };
-    screen(&coarse, &all, s.reach, s.l, &mut book.lb, &mut broken);
     // every candidate's bound, NaN where a limit is surely broken or once looked at in full
-    // (no test passes NaN): one branch-free pass instead of a list of the candidates left,
-    // whose test is unpredictable
+    // (no test passes NaN): no list of the candidates left, whose test is unpredictable
     let mut bound = [0.0f32; N];
-    for ((b, &lb), &broken) in bound.iter_mut().zip(&book.lb).zip(&broken) {
-        *b = if broken { f32::NAN } else { lb };
-    }
-    // the eight most promising in full first (once eight are surely feasible, the eighth
-    // lowest upper bound is the threshold), then all that may still make the eight (should
-    // the first eight not all be surely feasible, all at first, until eight are)
+    screen(&coarse, &all, s.reach, s.l, &mut bound);
+    // the candidates that may still make the eight in full, lowest bounds first (should
+    // fewer than eight be surely feasible, all until eight are)
     let mut top = TopCosts::default();
     let mut batch = [0usize; W];
-    let (first, firsts) = lowest(&bound);
-    for (j, &i) in first[..firsts].iter().enumerate() {
-        batch[j] = i;
-        bound[i] = f32::NAN;
+    // the lowest bound (NaNs left out: no comparison passes them), eight lanes at a time
+    let mut mins = [f32::INFINITY; W];
+    for chunk in bound.chunks_exact(W) {
+        for (m, &b) in mins.iter_mut().zip(chunk) {
+            *m = if b < *m { b } else { *m };
+        }
     }
-    book.look(s, &coarse, &batch[..firsts], &mut top);
+    let lowest_bound = mins.iter().fold(f32::INFINITY, |m, &b| if b < m { b } else { m }) as f64;
     let threshold =
         |top: &TopCosts| if top.len < FINE_CANDIDATES { f64::INFINITY } else { top.costs[FINE_CANDIDATES - 1] };
-    // the screening bounds are compared in f64 (exact for f32 values), eight at a time into a
-    // mask whose set bits are the batch's next candidates, in order; when a batch is looked at
-    // the threshold changes, and the rest of the mask is tested again against the new one (the
-    // same tests, candidate by candidate, as one pass with the threshold of the moment)
-    let passing =
-        |chunk: &[f32], t: f64| chunk.iter().enumerate().fold(0u32, |m, (j, &b)| m | (u32::from(b as f64 <= t) << j));
+    // the screening bounds are compared eight at a time into a mask whose set bits are the
+    // batch's next candidates, in order; when a batch is looked at the threshold changes, and
+    // the rest of the mask is tested again against the new one (the same tests, candidate by
+    // candidate, as one pass with the threshold of the moment). In f32: an f32 bound is at
+    // most the f64 threshold t exactly where it is at most the largest f32 not above t
+    let below = |t: f64| {
+        let t32 = t as f32;
+        if t32 as f64 > t {
+            t32.next_down()
+        } else {
+            t32
+        }
+    };
+    //
+    // the passes look at the lowest bounds first: each takes only the bounds up to its cut
+    // (a multiple of the lowest bound) as well as the threshold, so that the threshold is
+    // tight before most candidates are tested against it; the last, with no cut, leaves out
+    // only candidates whose bound passes the threshold (which only falls), as one pass would
     let mut len = 0;
-    let mut t = threshold(&top);
-    for (c, chunk) in bound.chunks_exact(W).enumerate() {
-        let mut mask = passing(chunk, t);
-        while mask != 0 {
-            batch[len] = c * W + mask.trailing_zeros() as usize;
-            len += 1;
-            mask &= mask - 1;
-            if len == W {
-                book.look(s, &coarse, &batch, &mut top);
-                len = 0;
-                t = threshold(&top);
-                mask &= passing(chunk, t);
+    for cut in CUTS.map(|c| lowest_bound * c).into_iter().chain([f64::INFINITY]) {
+        let mut t = below(threshold(&top).min(cut));
+        for (c, chunk) in bound.chunks_exact_mut(W).enumerate() {
+            let mut mask = passing(chunk, t);
+            while mask != 0 {
+                let j = mask.trailing_zeros() as usize;
+                batch[len] = c * W + j;
+                chunk[j] = f32::NAN;
+                len += 1;
+                mask &= mask - 1;
+                if len == W {
+                    book.look(s, &coarse, &batch, &mut top);
+                    len = 0;
+                    t = below(threshold(&top).min(cut));
+                    mask &= passing(chunk, t);
+                }
             }
         }
     }
@@ -266,7 +288,7 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
     let (p, tc) = book.lanes(&eight);
     let mut acc = Acc::default();
     run(&fine, &p, 0, fine.len(), &mut acc);
-    let looks = approx(&fine, &acc, s.reach, s.l, &tc);
+    let looks = approx(&fine, &acc, &p, s.reach, s.l, &tc);
     let best = (0..FINE_CANDIDATES)
         .filter(|&j| looks[j].class == Class::Feasible)
         .min_by(|&a, &b| looks[a].hi.total_cmp(&looks[b].hi));
@@ -347,7 +369,7 @@ mod tests {
                 let d = s.p1 - s.p0;
                 let coarse = Table::new(false, [d.x, d.y], s.reach, s.l, &limits);
                 let fine = Table::new(true, [d.x, d.y], s.reach, s.l, &limits);
-                let (mut lb, mut broken) = ([0.0f32; N], [false; N]);
+                let mut lb = [0.0f32; N];
                 let all = AllLanes {
                     v0x: &book.v0x,
                     v0y: &book.v0y,
@@ -356,14 +378,14 @@ mod tests {
                     rate: &book.rates,
                     turn_cost: &book.turn_costs,
                 };
-                screen(&coarse, &all, s.reach, s.l, &mut lb, &mut broken);
+                screen(&coarse, &all, s.reach, s.l, &mut lb);
                 for first in (0..N).step_by(W) {
                     let ids: Vec<usize> = (first..first + W).collect();
                     let (p, tc) = book.lanes(&ids);
                     for (t, grid) in [(&coarse, Grid::coarse()), (&fine, Grid::fine())] {
                         let mut acc = Acc::default();
                         run(t, &p, 0, t.len(), &mut acc);
-                        let looks = approx(t, &acc, s.reach, s.l, &tc);
+                        let looks = approx(t, &acc, &p, s.reach, s.l, &tc);
                         for (j, &i) in ids.iter().enumerate() {
                             let c = s.candidate(i);
                             let mut f = assess(&c.path, s.reach, &limits, grid);
@@ -382,8 +404,9 @@ mod tests {
                                 Class::Unknown => {}
                             }
                             if std::ptr::eq(t, &coarse) {
-                                assert!(!broken[i] || !f.feasible, "screening: {at}");
-                                assert!(broken[i] || lb[i] as f64 <= f.cost, "screening bound {}: {at}", lb[i]);
+                                let broken = lb[i].is_nan();
+                                assert!(!broken || !f.feasible, "screening: {at}");
+                                assert!(broken || lb[i] as f64 <= f.cost, "screening bound {}: {at}", lb[i]);
                             }
                             decided += usize::from(a.class != Class::Unknown);
                             checked += 1;
