@@ -24,6 +24,9 @@ _RATE = re.compile(r"([0-9]+(?:\.[0-9]+)?(?:e[-+]?[0-9]+)?)\s*(?:env[- ]?)?steps
 KINDS = {
     "round_trip": ("round trip", "round-trip", "roundtrip", "rtt", "bare iceoryx2 echo"),
     "in_process": ("in-process", "in process", "inprocess"),
+    # the same echo on 4 client slots instead of the server's (for comparison, not a floor of
+    # the server's transport: iceoryx2 scans every slot on each poll, loan and send)
+    "round_trip_4_slots": ("echo with 4 client slots",),
 }
 
 

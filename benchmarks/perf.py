@@ -136,7 +136,11 @@ def run_subjects(plan_rows, budget: timing.Budget) -> tuple[dict[str, dict], str
 
 
 def add_floors(rows: dict[str, dict], fl: dict) -> None:
-    labels = {"round_trip": "floor: bare iceoryx2 round trip", "in_process": "floor: in-process step"}
+    labels = {
+        "round_trip": "floor: bare iceoryx2 round trip",
+        "in_process": "floor: in-process step",
+        "round_trip_4_slots": "the same echo, 4 client slots",
+    }
     for kind, label in labels.items():
         f = (fl.get("floors") or {}).get(kind)
         row = {"label": label, "group": "floor", "n": 1}

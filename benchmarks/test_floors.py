@@ -32,3 +32,15 @@ def test_reads_the_real_bench_wording():
     assert out["round_trip"]["p50_us"] == 2.7, "the first (one-env) echo is the floor"
     assert out["in_process"]["steps_per_s"] == 1.514e6
     assert abs(out["in_process"]["p50_us"] - 1e6 / 1.514e6) < 1e-12
+
+
+def test_the_four_slot_echo_is_read_apart_from_the_floor():
+    out = parse(
+        "bare iceoryx2 echo, 1-env payload (9 B -> 67 B): p50 2.50 us  p99 3.7 us\n"
+        "server step, 1 env: p50 2.63 us  p99 3.8 us  (p50 = 1.05x bare echo; target <= 1.5x)\n"
+        "in-process step, 1 env (no IPC): p50 138 ns  p99 173 ns\n"
+        "the 1-env echo with 4 client slots instead of the server's 128: p50 2.37 us  p99 3.4 us"
+        " (server step = 1.11x that)\n"
+    )
+    assert out["round_trip"]["p50_us"] == 2.5
+    assert out["round_trip_4_slots"]["p50_us"] == 2.37
