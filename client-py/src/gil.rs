@@ -1,9 +1,9 @@
 //! Keeping the GIL through a quick call: the one-env step answers in ~3 us, and letting the GIL
 //! go and taking it back costs ~60 ns of that (two pthread mutex round trips in CPython 3.11).
 //!
-//! [`held_while_quick`] runs a backend call with the GIL held and *arms* this thread: the
-//! server client calls its slow hook ([`release_if_armed`], installed by `remote.rs`) once a
-//! call's answer has not come within `wmr_server::client::QUICK_POLLS` polls (~7 us), and the
+//! `held_while_quick` (`session.rs`) runs a backend call with the GIL held and *arms* this
+//! thread: the server client calls its slow hook ([`release_if_armed`], installed by
+//! `remote.rs`) once a call's answer has not come within `wmr_server::client::QUICK_POLLS` polls (~7 us), and the
 //! GIL is let go there, for the rest of the wait, as [`crate::session`]'s `without_gil` would
 //! have from the start. Other Python threads therefore wait at most those few microseconds
 //! for a slow answer, and a slow call waits as before (Ctrl-C included: the wait hook takes the
@@ -19,7 +19,7 @@ use pyo3::ffi;
 use std::cell::Cell;
 
 thread_local! {
-    /// True while this thread runs a call under [`held_while_quick`].
+    /// True while this thread runs a call under `held_while_quick` (`session.rs`).
     static ARMED: Cell<bool> = const { Cell::new(false) };
     /// The thread state saved by [`release_if_armed`], while the GIL is let go.
     static RELEASED: Cell<*mut ffi::PyThreadState> = const { Cell::new(std::ptr::null_mut()) };
@@ -54,7 +54,7 @@ impl Drop for Armed {
 /// nothing in a call that runs with the GIL released already (`without_gil`).
 pub fn release_if_armed() {
     if ARMED.with(Cell::get) && RELEASED.with(|r| r.get().is_null()) {
-        // SAFETY: an armed thread holds the GIL (taken by `held_while_quick`'s caller) and
+        // SAFETY: an armed thread holds the GIL (held by `held_while_quick`'s caller) and
         // touches no Python object until `Armed` drops or `reattached` takes it back
         let ts = unsafe { ffi::PyEval_SaveThread() };
         RELEASED.with(|r| r.set(ts));

@@ -587,24 +587,24 @@ impl Client {
         self.wake.notify().map_err(transport("wake the server"))?;
 
         let receive = || pending.receive();
-        let first = match self.slow.as_mut() {
-            None => self.spin.spin(|| receive().ok().flatten()),
-            Some(slow) => {
-                let mut polls = 0u32;
-                let got = self.spin.spin(|| {
-                    let r = receive().ok().flatten();
-                    polls += 1;
-                    if r.is_none() && polls == QUICK_POLLS {
-                        slow();
-                    }
-                    r
-                });
-                if got.is_none() && polls < QUICK_POLLS {
-                    slow(); // the spin ran out (or is off) before the quick polls did
+        // the slow hook runs once: at the last quick poll, or when the spin ends (or is off) first
+        let mut slow = self.slow.as_mut();
+        let mut polls = 0u32;
+        let first = self.spin.spin(|| {
+            let r = receive().ok().flatten();
+            polls += 1;
+            if r.is_none() && polls == QUICK_POLLS {
+                if let Some(h) = slow.as_mut() {
+                    h();
                 }
-                got
             }
-        };
+            r
+        });
+        if first.is_none() && polls < QUICK_POLLS {
+            if let Some(h) = slow {
+                h();
+            }
+        }
         let resp = match first {
             Some(r) => r,
             None => {

@@ -9,11 +9,12 @@
 //! answers them in that order. A client that sends its next request while the round is being
 //! answered lands in the next round (the first client's, if it comes while the round is being
 //! received, is answered last), so each client is served once before any is served twice:
-//! round-robin fairness whatever the request rates. A session whose last step took long ([`ServeOptions::background_min_step`], 200 us)
-//! steps on the worker pool instead while the loop answers the others, and is answered when
-//! it is done ([`Host::finish_jobs`]): one big batch no longer holds up every other client's
-//! step (issue 11, F9). After a round the loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next
-//! request before going back to block.
+//! round-robin fairness whatever the request rates. A session whose last step took long
+//! ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead while the
+//! loop answers the others, and is answered when it is done ([`Host::finish_jobs`]): one big
+//! batch no longer holds up every other client's step (issue 11, F9). After a round the loop
+//! spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going back to
+//! block.
 //!
 //! Vanished clients: every `liveness` interval the server runs iceoryx2's dead-node cleanup
 //! (which removes the ports of killed processes from the services) and closes every session

@@ -6,11 +6,12 @@
 //! (`approx::SCREENED`: a lower bound on its cost, or a limit it surely breaks); once eight
 //! candidates are surely feasible the eighth lowest upper bound among them is `T` (infinite
 //! before), and every candidate whose bound is at most `T` is looked at in full, the lowest
-//! bounds first (passes with rising cuts, [`CUTS`], so that `T` is tight early). A candidate is out if it surely breaks a limit or its cost is
-//! surely above `T` (eight feasible ones surely beat it); in if at most seven others could beat
-//! it; the rest ("undecided") are assessed exactly and the best of them fill the places left.
-//! The eight are then looked at on the fine grid: if one of them is surely feasible and surely
-//! cheaper than every other that may be feasible, it ranks first whatever the order, and wins.
+//! bounds first (passes with rising cuts, [`CUTS`], so that `T` is tight early). A candidate
+//! is out if it surely breaks a limit or its cost is surely above `T` (eight feasible ones
+//! surely beat it); in if at most seven others could beat it; the rest ("undecided") are
+//! assessed exactly and the best of them fill the places left. The eight are then looked at
+//! on the fine grid: if one of them is surely feasible and surely cheaper than every other
+//! that may be feasible, it ranks first whatever the order, and wins.
 //! Anything else goes to exact assessments: with fewer than eight surely feasible candidates,
 //! None (the caller runs the exact planner); where the fine look cannot name the winner, the
 //! exact fine pass over the candidates it cannot rule out.
@@ -228,7 +229,6 @@ fn choose_portable(s: &Search, limits: &PlanLimits) -> Option<usize> {
             t32
         }
     };
-    //
     // the passes look at the lowest bounds first: each takes only the bounds up to its cut
     // (a multiple of the lowest bound) as well as the threshold, so that the threshold is
     // tight before most candidates are tested against it; the last, with no cut, leaves out
