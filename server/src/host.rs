@@ -4,12 +4,12 @@
 //! service and the node are dropped and the shared memory is released).
 //!
 //! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
-//! then serve *rounds*: a round answers its first request at once, then receives every other
-//! pending request (each client has at most one in flight, since it waits for each answer) and
-//! answers them in that order. A client that sends its next request while the round is being
-//! answered lands in the next round (the first client's, if it comes while the round is being
-//! received, is answered last), so each client is served once before any is served twice:
-//! round-robin fairness whatever the request rates. A session whose last step took long
+//! then serve *rounds* ([`crate::ipc::round`]): a round answers its first request at once, then
+//! receives every other pending request (each client has at most one in flight, since it waits
+//! for each answer) and answers them in that order. A client that sends its next request while
+//! the round is being answered lands in the next round (the first client's, if it comes while
+//! the round is being received, is carried over as the next round's first), so each client is
+//! served once before any is served twice: round-robin fairness whatever the request rates. A session whose last step took long
 //! ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead while the
 //! loop answers the others, and is answered when it is done ([`Host::finish_jobs`]): one big
 //! batch no longer holds up every other client's step (issue 11, F9). After a round the loop
@@ -28,6 +28,7 @@
 //! with [`Status::SessionClosed`]; the other sessions go on. The server's log lines go to
 //! stderr and are dropped when nobody reads it any more (a starter that exited), never a panic.
 
+use crate::ipc::round::{RoundIo, Rounds};
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
 use crate::session::{Failure, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
@@ -145,7 +146,8 @@ struct Host {
     sessions: Sessions,
     /// Wake-up listener of each client, by `UniqueClientId::value()`.
     listeners: HashMap<u128, ListenerKey>,
-    round: Vec<Request>,
+    /// The rounds' request buffer and carried-over request ([`ipc::round`]).
+    rounds: Rounds<Request>,
     scratch: Vec<u8>,
     /// When [`ipc::janitor::sweep`] last ran.
     last_sweep: Instant,
@@ -174,6 +176,36 @@ struct JobDone {
     /// The step's outputs, its refusal, or the message of its panic.
     result: Result<Result<StepBuffers, Failure>, String>,
     took: Duration,
+}
+
+/// The transport side of a round: iceoryx2's receive, and the answer with its client's wake-up.
+impl RoundIo for Host {
+    type Request = Request;
+
+    /// The next pending request, if any (a failure to receive is logged, and reads as none).
+    fn receive(&mut self) -> Option<Request> {
+        match self.server.receive() {
+            Ok(r) => r,
+            Err(e) => {
+                crate::log_line!("wmr-server: receive failed: {e:?}");
+                None
+            }
+        }
+    }
+
+    /// Answers `req` ([`Host::respond`]) and wakes its client (in case it stopped spinning and
+    /// blocks).
+    fn answer(&mut self, req: Request) {
+        let origin = req.origin().value();
+        self.respond(origin, req);
+        if let Some(key) = self.listeners.get(&origin) {
+            let _ = self.done.notify_single_listener(key);
+        }
+    }
+
+    fn origin(req: &Request) -> u128 {
+        req.origin().value()
+    }
 }
 
 /// The background steps of a server: their requests, waiting for [`JobDone`].
@@ -243,7 +275,7 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         rpc,
         sessions: Sessions::new(opts.max_envs),
         listeners: HashMap::default(),
-        round: Vec::with_capacity(opts.max_clients),
+        rounds: Rounds::with_capacity(opts.max_clients),
         scratch: Vec::new(),
         last_sweep: Instant::now(),
         jobs: Jobs::new(),
@@ -314,7 +346,9 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
             }
             host.serve_round();
             host.finish_jobs();
-            let more = if host.jobs.pending.is_empty() {
+            let more = if host.rounds.has_carried() {
+                true
+            } else if host.jobs.pending.is_empty() {
                 spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some()
             } else {
                 // a background step runs: poll for it and for requests, yielding the core to it
@@ -472,50 +506,11 @@ impl Host {
         alive.len()
     }
 
-    /// Serves one round: the first pending request is answered as soon as it is received (a
-    /// lone client, the common case, waits for no look at the other client slots: iceoryx2
-    /// scans all of them, ~0.1 us with 128), then every other pending request is received and
-    /// answered in that order. A next request of the first client that comes meanwhile is
-    /// answered after the others, as if in the next round: still one request per client
-    /// before any client's second.
+    /// Serves one round ([`ipc::round`]: one request per client before any client's second).
     fn serve_round(&mut self) {
-        let Some(first) = self.receive() else { return };
-        let first_origin = first.origin().value();
-        self.answer_and_wake(first);
-        let mut again = None;
-        while self.round.len() < self.round.capacity() {
-            let Some(r) = self.receive() else { break };
-            if again.is_none() && r.origin().value() == first_origin {
-                again = Some(r);
-            } else {
-                self.round.push(r);
-            }
-        }
-        let mut round = std::mem::take(&mut self.round);
-        for req in round.drain(..).chain(again) {
-            self.answer_and_wake(req);
-        }
-        self.round = round;
-    }
-
-    /// The next pending request, if any (a failure to receive is logged, and reads as none).
-    fn receive(&mut self) -> Option<Request> {
-        match self.server.receive() {
-            Ok(r) => r,
-            Err(e) => {
-                crate::log_line!("wmr-server: receive failed: {e:?}");
-                None
-            }
-        }
-    }
-
-    /// Answers `req` and wakes its client (in case it stopped spinning and blocks).
-    fn answer_and_wake(&mut self, req: Request) {
-        let origin = req.origin().value();
-        self.answer(origin, req);
-        if let Some(key) = self.listeners.get(&origin) {
-            let _ = self.done.notify_single_listener(key);
-        }
+        let mut rounds = std::mem::take(&mut self.rounds);
+        rounds.serve(self);
+        self.rounds = rounds;
     }
 
     /// Starts a big step of a session on the worker pool (see [`BACKGROUND_MIN_ENVS`]) and
@@ -589,7 +584,7 @@ impl Host {
 
     /// Answers one request. A panic in its handling (a bug) closes the request's session, so
     /// one session's failure never takes the server and the other sessions down.
-    fn answer(&mut self, origin: u128, req: Request) {
+    fn respond(&mut self, origin: u128, req: Request) {
         let Some(req) = self.step_in_background(origin, req) else { return };
         let h = *req.user_header();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(origin, &h, &req)));

@@ -18,6 +18,7 @@
 
 pub mod diagnose;
 pub mod janitor;
+pub mod round;
 pub mod spin;
 
 use crate::wire::{RequestHeader, ResponseHeader, PAYLOAD_ALIGN};
