@@ -81,7 +81,8 @@ fn steps() {
         (1024, no_reference.clone(), ", no reference entries (no plan)"),
         (4096, no_reference, ", no reference entries (no plan)"),
     ] {
-        let mut envs: Vec<PoseEnv> = (0..n).map(|_| PoseEnv::new(cfg.clone()).unwrap()).collect();
+        // clones of one env, as a server session makes them (they share its config)
+        let mut envs = vec![PoseEnv::new(cfg).unwrap(); n];
         let d = envs[0].obs_dim();
         let mut out = vec![0.0f32; n * d];
         for (i, e) in envs.iter_mut().enumerate() {

@@ -34,6 +34,7 @@ use reward::GoalPose;
 use serde::{Deserialize, Serialize};
 use spec::index as ix;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// What drives one step: the learner's normalised action or a server-side baseline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,7 +257,9 @@ pub fn config_needs_plan(cfg: &TaskConfig) -> bool {
 /// reset whatever the config: their planning can fail, and such a reset is refused.
 #[derive(Debug, Clone)]
 pub struct PoseEnv {
-    cfg: TaskConfig,
+    /// Shared by the clones of an env (a session's envs are clones of its first): read on
+    /// every step, one copy stays in cache for all of them instead of 272 B per env.
+    cfg: Arc<TaskConfig>,
     obs_dim: usize,
     /// [`config_needs_plan`] of `cfg`.
     needs_plan: bool,
@@ -288,7 +291,7 @@ impl PoseEnv {
             pi: Controller::Pi(PiController::new(PiGains::default(), limits)),
             stc: Controller::Stc(StcController::new(StcGains::default(), limits)),
             heading_tol: reward::heading_tolerance(&cfg.success),
-            cfg,
+            cfg: Arc::new(cfg),
             episode: None,
             applied: [0.0; 2],
             measured_velocity: [0.0; 2],
