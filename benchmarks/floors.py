@@ -60,16 +60,17 @@ def parse(text: str) -> dict[str, dict]:
     return found
 
 
-def run(timeout_s: float = 240.0, quick: bool = False) -> dict:
-    """Runs ``wmr-server bench`` and returns {"available", "binary", "floors", "output"|"reason"}."""
+def run(timeout_s: float = 240.0, quick: bool = False, echo_only: bool = False) -> dict:
+    """Runs ``wmr-server bench`` (with ``echo_only``, its 1-env echo floors alone, ~0.4 s) and
+    returns {"available", "binary", "floors", "output"|"reason"}."""
     binary = find_binary()
     if binary is None:
         return {"available": False, "reason": "wmr-server binary not found (build: cargo build --release)"}
-    cmd = [binary, "bench"] + (["--quick"] if quick else [])
+    cmd = [binary, "bench"] + (["--quick"] if quick else []) + (["--echo-only"] if echo_only else [])
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
         if proc.returncode != 0 and quick:  # the binary may not know --quick
-            cmd = [binary, "bench"]
+            cmd = [binary, "bench"] + (["--echo-only"] if echo_only else [])
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
     except (OSError, subprocess.TimeoutExpired) as e:
         return {"available": False, "binary": binary, "reason": f"{type(e).__name__}: {e}"}
@@ -79,3 +80,23 @@ def run(timeout_s: float = 240.0, quick: bool = False) -> dict:
     floors = parse(out)
     return {"available": bool(floors), "binary": binary, "command": cmd, "floors": floors, "output": out,
             **({} if floors else {"reason": "output not parsed"})}
+
+
+def bracket(*runs: dict) -> dict:
+    """The floors of ``run`` results taken around a measurement (before it, between its slices,
+    after it), as one ``run``-like result: per kind, the mean of the runs' p50s (over the runs
+    that have that kind). Why: these machines move between speeds from one second to the next,
+    and a floor measured on every side of the row it bounds is the fairest reference for it."""
+    found = [r.get("floors") or {} for r in runs]
+    floors: dict[str, dict] = {}
+    for kind in dict.fromkeys(k for f in found for k in f):
+        got = [f[kind] for f in found if f.get(kind) and f[kind].get("p50_us")]
+        if not got:
+            continue
+        p50 = sum(f["p50_us"] for f in got) / len(got)
+        floors[kind] = {"p50_us": p50, "steps_per_s": 1e6 / p50, "line": " | ".join(f["line"] for f in got),
+                        "p50s_us": [f["p50_us"] for f in got]}
+    out = {"available": bool(floors), "floors": floors, "runs": list(runs)}
+    if not floors:
+        out["reason"] = next((r["reason"] for r in runs if r.get("reason")), "output not parsed")
+    return out

@@ -28,6 +28,7 @@ import argparse
 import datetime as dt
 import os
 import platform
+import statistics
 import sys
 import time
 import warnings
@@ -158,14 +159,52 @@ TARGET_ROWS = {
 }
 
 
+#: Slices of the raw one-env row in ``--targets``, each between two echo floors.
+RAW_SLICES = 4
+
+
+def run_bounded(bounded, budget: timing.Budget, quick: bool) -> tuple[dict[str, dict], dict]:
+    """The raw one-env row in `RAW_SLICES` slices with ``wmr-server bench --echo-only`` between
+    them and on both sides, and the floors: those echoes with one whole bench run before them
+    (``floors.bracket``). The row's p50 is the median of its slices' and its rate their mean.
+    Why: on a machine whose speed moves from one second to the next, a floor taken a minute
+    away from the row it bounds says more about the machine than about the client."""
+    whole = floors.run(quick=quick)
+    if not whole.get("available"):
+        rows, _ = run_subjects(bounded, budget)
+        return rows, whole
+    part = timing.Budget(budget.warmup_s, budget.window_s, max(1, -(-budget.windows // RAW_SLICES)))
+    echoes, slices = [floors.run(quick=quick, echo_only=True)], []
+    for _ in range(RAW_SLICES):
+        rows, _ = run_subjects(bounded, part)
+        slices.append(rows)
+        echoes.append(floors.run(quick=quick, echo_only=True))
+    out = {}
+    for key in slices[0]:
+        got = [s[key] for s in slices if s[key].get("p50_us") is not None]
+        row = dict(slices[0][key])
+        if len(got) == len(slices):
+            row["p50_us"] = statistics.median(r["p50_us"] for r in got)
+            row["steps_per_s"] = statistics.fmean(r["steps_per_s"] for r in got)
+            row["p99_us"] = max(r["p99_us"] for r in got)
+            row["slices_p50_us"] = [r["p50_us"] for r in got]
+        out[key] = row
+    return out, floors.bracket(whole, *echoes)
+
+
 def run_targets(runs: int, quick: bool, budget: timing.Budget) -> tuple[list[dict[str, dict]], list[list[dict]]]:
-    """The target rows and the floors, measured `runs` times; each run's rows and targets."""
+    """The target rows and the floors, measured `runs` times; each run's rows and targets (the
+    raw one-env row and its floors interleaved, see ``run_bounded``)."""
     rows_per_run, targets_per_run = [], []
     chosen = [(s, why) for s, why in plan(quick) if s.key in TARGET_ROWS]
+    bounded = [c for c in chosen if c[0].key == "wmr_raw_1"]
+    rest = [c for c in chosen if c[0].key != "wmr_raw_1"]
     for r in range(runs):
         print(f"  targets: run {r + 1} of {runs} ...", file=sys.stderr)
-        rows, _ = run_subjects(chosen, budget)
-        add_floors(rows, floors.run(quick=quick))
+        rows, _ = run_subjects(rest, budget)
+        raw, fl = run_bounded(bounded, budget, quick)
+        rows.update(raw)
+        add_floors(rows, fl)
         report.add_ratios(rows)
         rows_per_run.append(rows)
         targets_per_run.append(report.targets(rows, None))

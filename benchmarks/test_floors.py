@@ -1,7 +1,7 @@
 """Tests that ``floors.parse`` reads the figures it is meant to from ``wmr-server bench``-like
 output and ignores the rest (the real output's wording may change; the JSON keeps it raw)."""
 
-from floors import parse
+from floors import bracket, parse
 
 
 def test_reads_p50_in_any_unit_and_a_rate_when_given():
@@ -44,3 +44,19 @@ def test_the_four_slot_echo_is_read_apart_from_the_floor():
     )
     assert out["round_trip"]["p50_us"] == 2.5
     assert out["round_trip_4_slots"]["p50_us"] == 2.37
+
+
+def test_a_bracket_is_the_mean_of_the_floors_on_both_sides():
+    before = {"floors": {"round_trip": {"p50_us": 2.0, "steps_per_s": 5e5, "line": "a"},
+                         "in_process": {"p50_us": 0.3, "steps_per_s": 3e6, "line": "b"}}}
+    after = {"floors": {"round_trip": {"p50_us": 4.0, "steps_per_s": 2.5e5, "line": "c"}}}
+    fl = bracket(before, after)["floors"]
+    assert fl["round_trip"]["p50_us"] == 3.0 and fl["round_trip"]["p50s_us"] == [2.0, 4.0]
+    assert abs(fl["round_trip"]["steps_per_s"] - 1e6 / 3.0) < 1e-6
+    assert fl["in_process"]["p50_us"] == 0.3, "a kind on one side only is that side's"
+
+
+def test_a_bracket_of_two_failed_runs_says_why():
+    out = bracket({"available": False, "reason": "wmr-server binary not found"}, {"available": False})
+    assert out["floors"] == {} and not out["available"]
+    assert out["reason"] == "wmr-server binary not found"

@@ -44,6 +44,10 @@ pub struct BenchArgs {
     /// Stepping threads of the server and of the in-process reference; 0 = one per core.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Only the 1-env bare echo floors (the server's client slots, then 4), in about a second:
+    /// for a benchmark that measures them between slices of a row it compares with them.
+    #[arg(long)]
+    pub echo_only: bool,
 }
 
 fn pct(sorted: &[Duration], p: f64) -> Duration {
@@ -309,6 +313,17 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let one = StepLayout { n: 1, obs_dim: default_obs_dim() };
     let big = StepLayout { n: a.batch, obs_dim: default_obs_dim() };
     let slots = ServeOptions::new("bench").max_clients;
+    if a.echo_only {
+        let e1 = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, &[(one, a.iters)])?[0];
+        let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
+        print_echo_1(one, e1);
+        println!(
+            "the 1-env echo with 4 client slots instead of the server's {slots}: p50 {:.2} us  p99 {:.1} us",
+            us(few.p50),
+            us(few.p99)
+        );
+        return Ok(());
+    }
     let echoed = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, &[(one, a.iters), (big, a.batch_iters)])?;
     let (e1, eb) = (echoed[0], echoed[1]);
     let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
@@ -347,13 +362,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let inproc1 = in_process_latency_1(a.iters)?;
 
     println!("wait strategy: adaptive spin up to {} us, then block on iceoryx2 events", a.spin_us);
-    println!(
-        "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",
-        one.request_len(),
-        one.response_len(),
-        us(e1.p50),
-        us(e1.p99)
-    );
+    print_echo_1(one, e1);
     println!(
         "bare iceoryx2 echo, {}-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",
         a.batch,
@@ -397,6 +406,17 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         us(l1.p50) / us(few.p50)
     );
     Ok(())
+}
+
+/// The 1-env bare echo line (`benchmarks/floors.py` reads its p50 as the round-trip floor).
+fn print_echo_1(one: StepLayout, e1: Lat) {
+    println!(
+        "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",
+        one.request_len(),
+        one.response_len(),
+        us(e1.p50),
+        us(e1.p99)
+    );
 }
 
 /// Round trips of a bare echo server with `max_clients` client slots, for each `(layout,
