@@ -211,7 +211,7 @@ fn sixty_four_concurrent_clients_are_all_served() {
 /// five busy threads on the cores a test run has (a ratio bound failed on a 2-core CI machine
 /// running the other tests beside it, at [21720, 11060, 24600, 7460] steps).
 #[test]
-fn clients_stepping_flat_out_are_served_in_turn() {
+fn clients_stepping_flat_out_are_all_served() {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::{Arc, Barrier};
     let name = test_name("fair");
