@@ -66,11 +66,12 @@ def run(timeout_s: float = 240.0, quick: bool = False, echo_only: bool = False) 
     binary = find_binary()
     if binary is None:
         return {"available": False, "reason": "wmr-server binary not found (build: cargo build --release)"}
-    cmd = [binary, "bench"] + (["--quick"] if quick else []) + (["--echo-only"] if echo_only else [])
+    which = ["--echo-only"] if echo_only else []
+    cmd = [binary, "bench"] + (["--quick"] if quick else []) + which
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
         if proc.returncode != 0 and quick:  # the binary may not know --quick
-            cmd = [binary, "bench"] + (["--echo-only"] if echo_only else [])
+            cmd = [binary, "bench"] + which
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
     except (OSError, subprocess.TimeoutExpired) as e:
         return {"available": False, "binary": binary, "reason": f"{type(e).__name__}: {e}"}

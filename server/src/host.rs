@@ -4,13 +4,9 @@
 //! service and the node are dropped and the shared memory is released).
 //!
 //! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
-//! then serve *rounds* ([`crate::ipc::round`]): a round answers its first request at once, then
-//! receives every other pending request (each client has at most one in flight, since it waits
-//! for each answer) and answers them in that order. A client that sends its next request while
-//! the round is being answered lands in the next round (the first client's, if it comes while
-//! the round is being received, is carried over as the next round's first), so each client is
-//! served once before any is served twice: round-robin fairness whatever the request rates. A session whose last step took long
-//! ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead while the
+//! then serve *rounds* ([`crate::ipc::round`]): each client with a request pending is answered
+//! once before any is answered twice, whatever the request rates. A session whose last step
+//! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead while the
 //! loop answers the others, and is answered when it is done ([`Host::finish_jobs`]): one big
 //! batch no longer holds up every other client's step (issue 11, F9). After a round the loop
 //! spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going back to
@@ -196,7 +192,7 @@ impl RoundIo for Host {
     /// Answers `req` ([`Host::respond`]) and wakes its client (in case it stopped spinning and
     /// blocks).
     fn answer(&mut self, req: Request) {
-        let origin = req.origin().value();
+        let origin = Self::origin(&req);
         self.respond(origin, req);
         if let Some(key) = self.listeners.get(&origin) {
             let _ = self.done.notify_single_listener(key);

@@ -313,20 +313,16 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let one = StepLayout { n: 1, obs_dim: default_obs_dim() };
     let big = StepLayout { n: a.batch, obs_dim: default_obs_dim() };
     let slots = ServeOptions::new("bench").max_clients;
+    let runs: &[_] = if a.echo_only { &[(one, a.iters)] } else { &[(one, a.iters), (big, a.batch_iters)] };
+    let echoed = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, runs)?;
+    let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
+    let e1 = echoed[0];
     if a.echo_only {
-        let e1 = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, &[(one, a.iters)])?[0];
-        let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
         print_echo_1(one, e1);
-        println!(
-            "the 1-env echo with 4 client slots instead of the server's {slots}: p50 {:.2} us  p99 {:.1} us",
-            us(few.p50),
-            us(few.p99)
-        );
+        print_echo_4_slots(slots, few, "");
         return Ok(());
     }
-    let echoed = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, &[(one, a.iters), (big, a.batch_iters)])?;
-    let (e1, eb) = (echoed[0], echoed[1]);
-    let few = echo_round_trips(&format!("bench-echo4-{pid}"), spin, 4, &[(one, a.iters)])?[0];
+    let eb = echoed[1];
 
     // 2./3. through the server
     let name = format!("bench-server-{pid}");
@@ -399,12 +395,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     );
     // after the 1024-env line: benchmarks/floors.py takes the first in-process line it finds
     println!("in-process step, 1 env (no IPC): p50 {:.0} ns  p99 {:.0} ns", l1_ns(inproc1.p50), l1_ns(inproc1.p99));
-    println!(
-        "the 1-env echo with 4 client slots instead of the server's {slots}: p50 {:.2} us  p99 {:.1} us (server step = {:.2}x that)",
-        us(few.p50),
-        us(few.p99),
-        us(l1.p50) / us(few.p50)
-    );
+    print_echo_4_slots(slots, few, &format!(" (server step = {:.2}x that)", us(l1.p50) / us(few.p50)));
     Ok(())
 }
 
@@ -416,6 +407,15 @@ fn print_echo_1(one: StepLayout, e1: Lat) {
         one.response_len(),
         us(e1.p50),
         us(e1.p99)
+    );
+}
+
+/// The 1-env echo line with 4 client slots (for comparison with the floor), then `tail`.
+fn print_echo_4_slots(slots: usize, few: Lat, tail: &str) {
+    println!(
+        "the 1-env echo with 4 client slots instead of the server's {slots}: p50 {:.2} us  p99 {:.1} us{tail}",
+        us(few.p50),
+        us(few.p99)
     );
 }
 
