@@ -6,11 +6,11 @@
 //! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
 //! then serve *rounds* ([`crate::ipc::round`]): each client with a request pending is answered
 //! once before any is answered twice, whatever the request rates. A session whose last step
-//! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead while the
-//! loop answers the others, and is answered when it is done ([`Host::finish_jobs`]): one big
-//! batch no longer holds up every other client's step (issue 11, F9). After a round the loop
-//! spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going back to
-//! block.
+//! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead
+//! while the loop answers the others, and is answered when it is done ([`Host::finish_jobs`]):
+//! one big batch no longer holds up every other client's step (issue 11, F9). After a round the
+//! loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going
+//! back to block.
 //!
 //! Vanished clients: every `liveness` interval the server runs iceoryx2's dead-node cleanup
 //! (which removes the ports of killed processes from the services) and closes every session
