@@ -25,9 +25,53 @@ fn main() {
         planner_only();
         return;
     }
+    if std::env::var("WMR_BENCH").is_ok_and(|v| v == "estimator") {
+        estimator();
+        return;
+    }
     steps();
+    estimator();
     planning();
     suite();
+}
+
+/// Cost of the estimator: an STC-driven env step under pose noise (the `noise` suite's 1 cm /
+/// 1 deg) with and without the EKF, in alternated rounds, and their ratio.
+fn estimator() {
+    let noise = serde_json::json!({"position_std": 0.01, "heading_std": 1f64.to_radians()});
+    let cfg = |extra: serde_json::Value| {
+        let mut c = serde_json::json!({"noise": noise, "include_reference": false});
+        c.as_object_mut().unwrap().extend(extra.as_object().unwrap().clone());
+        TaskConfig::from_json(&c.to_string()).unwrap()
+    };
+    let plain = cfg(serde_json::json!({}));
+    let ekf = cfg(serde_json::json!({"estimator": "ekf", "feedforward": true}));
+    let time = |c: &TaskConfig| {
+        let mut env = PoseEnv::new(c.clone()).unwrap();
+        let mut obs = vec![0.0; env.obs_dim()];
+        let (mut n, t) = (0usize, Instant::now());
+        for seed in 0..4 {
+            env.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
+            env.ensure_plan(); // outside the step being measured: the plan is the same either way
+            loop {
+                n += 1;
+                if env.step(Action::Baseline(ControllerKind::Stc), &mut obs).unwrap().terminated {
+                    break;
+                }
+            }
+        }
+        t.elapsed().as_secs_f64() * 1e9 / n as f64
+    };
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..9 {
+        a.push(time(&plain));
+        b.push(time(&ekf));
+    }
+    let (a, b) = (median(a), median(b));
+    println!(
+        "task env step, STC under 1 cm / 1 deg pose noise: {a:.0} ns/step; with the EKF and feed-forward: {b:.0} ns/step ({:.2}x; medians of 9 alternated rounds)",
+        b / a
+    );
 }
 
 fn steps() {

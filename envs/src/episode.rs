@@ -3,6 +3,7 @@
 
 use crate::controller::{ControlInput, Controller};
 use crate::disturbance::PoseNoise;
+use crate::estimator::Ekf;
 use crate::metrics::{MetricsAccumulator, RunMetrics};
 use crate::plant::Plant;
 use crate::reference::{plan, Plan, PlanError, PlanLimits, ReferenceMode};
@@ -62,6 +63,10 @@ pub struct Episode {
     /// Virtual point (2) of the true pose at t_k; meaningful only with a plan (its side of
     /// the robot is the plan's direction).
     z: Vector2<f64>,
+    /// The estimator of pose and d, if one runs (see [`Episode::attach_estimator`]).
+    estimator: Option<Ekf>,
+    /// The baselines subtract the estimated d from their command (needs an estimator).
+    feedforward: bool,
 }
 
 impl Episode {
@@ -100,6 +105,43 @@ impl Episode {
             final_pose: None,
             zd: (Vector2::zeros(), Vector2::zeros()),
             z: Vector2::zeros(),
+            estimator: None,
+            feedforward: false,
+        }
+    }
+
+    /// Runs `ekf` (started at this instant's measurement) beside the plant from now on: the
+    /// baselines then act on its pose, and with `feedforward` cancel its d; its errors enter
+    /// the metrics.
+    pub fn attach_estimator(&mut self, ekf: Ekf, feedforward: bool) {
+        self.estimator = Some(ekf);
+        self.feedforward = feedforward;
+        self.record_estimate();
+    }
+
+    /// The estimator, if one runs.
+    #[inline]
+    pub fn estimator(&self) -> Option<&Ekf> {
+        self.estimator.as_ref()
+    }
+
+    /// The pose the baselines act on: the estimate if an estimator runs, else the measured pose.
+    #[inline]
+    pub fn feedback_pose(&self) -> Pose {
+        self.estimator.as_ref().map_or(self.measured, Ekf::pose)
+    }
+
+    /// Accumulates the estimate's errors at this instant against the true state (within [0, tau]).
+    fn record_estimate(&mut self) {
+        if let Some(e) = &self.estimator {
+            if self.k <= self.n {
+                self.acc.estimate(
+                    &e.pose(),
+                    &self.plant.pose,
+                    e.disturbance(),
+                    self.plant.disturbance.at(self.plant.t),
+                );
+            }
         }
     }
 
@@ -169,18 +211,35 @@ impl Episode {
         Some(if self.noise.is_zero() { self.z } else { virtual_point(&self.measured, plan.direction, plan.l) })
     }
 
+    /// Virtual point (2) of the pose the baselines act on ([`Episode::feedback_pose`]), None
+    /// without a plan.
+    #[inline]
+    pub fn feedback_point(&self) -> Option<Vector2<f64>> {
+        let plan = self.plan.as_ref()?;
+        Some(match &self.estimator {
+            Some(e) => virtual_point(&e.pose(), plan.direction, plan.l),
+            None => self.measured_point().expect("planned"),
+        })
+    }
+
     /// True when the measurement is exact (no sensor noise).
     #[inline]
     pub fn exact_measurement(&self) -> bool {
         self.noise.is_zero()
     }
 
-    /// The command a baseline controller gives at this instant from the measured pose; None
+    /// The command a baseline controller gives at this instant from the measured pose (the
+    /// estimated one, and minus the estimated d with feed-forward, if an estimator runs); None
     /// without a plan (plan first: [`Episode::ensure_plan`]).
     pub fn baseline_command(&self, controller: &mut Controller) -> Option<(f64, f64)> {
         let plan = self.plan.as_ref()?;
         let (zd, zd_dot) = self.zd;
-        let input = ControlInput { pose: self.measured, direction: plan.direction, l: plan.l, zd, zd_dot, dt: self.dt };
+        let feedforward = match (&self.estimator, self.feedforward) {
+            (Some(e), true) => Vector2::from(e.disturbance()),
+            _ => Vector2::zeros(),
+        };
+        let pose = self.feedback_pose();
+        let input = ControlInput { pose, direction: plan.direction, l: plan.l, zd, zd_dot, dt: self.dt, feedforward };
         Some(controller.control(&input))
     }
 
@@ -203,6 +262,10 @@ impl Episode {
             self.final_pose = Some(self.plant.pose);
         }
         self.measured = self.noise.measure(&self.plant.pose, &mut self.rng);
+        if let Some(e) = self.estimator.as_mut() {
+            e.step(v, w, &self.measured);
+            self.record_estimate();
+        }
     }
 
     /// Metrics as if the run ended now (used when an episode ends early, leaving the arena).

@@ -10,6 +10,7 @@ pub mod angle;
 pub mod controller;
 pub mod disturbance;
 pub mod episode;
+pub mod estimator;
 pub mod limits;
 pub mod metrics;
 pub mod plant;

@@ -31,6 +31,13 @@ pub struct HorizonMetrics {
     pub peak_w: f64,
     /// Integral of v^2 + w^2 over [0, tau], m^2/s + rad^2/s.
     pub control_effort: f64,
+    /// RMS over the control instants of [0, tau] of the estimator's errors against the true
+    /// state: centre position (m), heading (degrees), d1 (m/s) and d2 (rad/s); None without
+    /// an estimator.
+    pub estimate_position_rms_m: Option<f64>,
+    pub estimate_heading_rms_deg: Option<f64>,
+    pub estimate_d1_rms: Option<f64>,
+    pub estimate_d2_rms: Option<f64>,
 }
 
 /// The metrics of one offline run: those over [0, tau] (flattened: top-level fields, which
@@ -63,6 +70,9 @@ pub struct MetricsAccumulator {
     settle_sum: [f64; 2],
     settle_n: usize,
     effort: f64,
+    /// Sums of squared estimate errors (position, heading, d1, d2) and their count.
+    estimate_sq: [f64; 4],
+    estimate_n: usize,
 }
 
 impl MetricsAccumulator {
@@ -71,6 +81,20 @@ impl MetricsAccumulator {
     pub fn track(&mut self, z: &Vector2<f64>, zd: &Vector2<f64>) {
         self.sq_sum += (z - zd).norm_squared();
         self.samples += 1;
+    }
+    /// Records the estimator's errors at a control instant: `est` and `d_est` against the
+    /// true pose and d.
+    pub fn estimate(&mut self, est: &Pose, truth: &Pose, d_est: [f64; 2], d: [f64; 2]) {
+        let sq = [
+            (est.position() - truth.position()).norm_squared(),
+            wrap(est.theta - truth.theta).powi(2),
+            (d_est[0] - d[0]).powi(2),
+            (d_est[1] - d[1]).powi(2),
+        ];
+        for (acc, e) in self.estimate_sq.iter_mut().zip(sq) {
+            *acc += e;
+        }
+        self.estimate_n += 1;
     }
     /// Records the command applied over [t, t + dt]; `in_task` marks [0, tau] (peaks, effort),
     /// `settling` the settling second after it.
@@ -92,6 +116,7 @@ impl MetricsAccumulator {
     pub fn finish(&self, final_pose: &Pose, goal: &Pose, plan: Option<&Plan>, tracked: bool) -> RunMetrics {
         let n = self.settle_n.max(1) as f64;
         let point_error = |p: &Plan| (virtual_point(final_pose, p.direction, p.l) - p.goal_point).norm(); // (2)
+        let rms = |i: usize| (self.estimate_n > 0).then(|| (self.estimate_sq[i] / self.estimate_n as f64).sqrt());
         RunMetrics {
             horizon: HorizonMetrics {
                 final_point_error_m: plan.map(point_error),
@@ -101,6 +126,10 @@ impl MetricsAccumulator {
                 peak_v: self.peak_v,
                 peak_w: self.peak_w,
                 control_effort: self.effort,
+                estimate_position_rms_m: rms(0),
+                estimate_heading_rms_deg: rms(1).map(f64::to_degrees),
+                estimate_d1_rms: rms(2),
+                estimate_d2_rms: rms(3),
             },
             settled_v: self.settle_sum[0] / n,
             settled_w: self.settle_sum[1] / n,
@@ -111,7 +140,7 @@ impl MetricsAccumulator {
 impl HorizonMetrics {
     /// The field names, in declaration order: what `baseline --json`, the env's metrics and the
     /// Python package (`wmr_gym.METRIC_NAMES`) call them.
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 11] = [
         "final_point_error_m",
         "final_centre_error_m",
         "final_orientation_error_deg",
@@ -119,10 +148,14 @@ impl HorizonMetrics {
         "peak_v",
         "peak_w",
         "control_effort",
+        "estimate_position_rms_m",
+        "estimate_heading_rms_deg",
+        "estimate_d1_rms",
+        "estimate_d2_rms",
     ];
 
     /// The figures in the order of [`Self::NAMES`] (None: absent, see the type's doc).
-    pub fn values(&self) -> [Option<f64>; 7] {
+    pub fn values(&self) -> [Option<f64>; 11] {
         [
             self.final_point_error_m,
             Some(self.final_centre_error_m),
@@ -131,6 +164,10 @@ impl HorizonMetrics {
             Some(self.peak_v),
             Some(self.peak_w),
             Some(self.control_effort),
+            self.estimate_position_rms_m,
+            self.estimate_heading_rms_deg,
+            self.estimate_d1_rms,
+            self.estimate_d2_rms,
         ]
     }
 
@@ -161,7 +198,7 @@ mod names_tests {
     /// renamed fails here.
     #[test]
     fn names_and_values_are_the_serialised_fields() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0];
         let m = HorizonMetrics {
             final_point_error_m: Some(v[0]),
             final_centre_error_m: v[1],
@@ -170,6 +207,10 @@ mod names_tests {
             peak_v: v[4],
             peak_w: v[5],
             control_effort: v[6],
+            estimate_position_rms_m: Some(v[7]),
+            estimate_heading_rms_deg: Some(v[8]),
+            estimate_d1_rms: Some(v[9]),
+            estimate_d2_rms: Some(v[10]),
         };
         assert_eq!(m.values(), v.map(Some));
         let json = serde_json::to_value(m).unwrap();

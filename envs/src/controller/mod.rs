@@ -63,6 +63,9 @@ pub struct ControlInput {
     pub zd_dot: Vector2<f64>,
     /// Control period, for the forward-Euler update of the internal state (Sec. V).
     pub dt: f64,
+    /// An estimate of the disturbance d of (1), physical units, subtracted from the command
+    /// before saturation so that it cancels d ahead of the robust term (zero: none).
+    pub feedforward: Vector2<f64>,
 }
 
 impl ControlInput {
@@ -77,6 +80,14 @@ impl ControlInput {
 #[inline]
 pub fn to_physical(u: Vector2<f64>, dir: Direction) -> (f64, f64) {
     (dir.sign() * u.x, u.y) // Remark 3.5
+}
+
+/// The physical command (v, w) of output `u` with the input's feed-forward subtracted, as
+/// (1) adds d to the command (subtracting a zero feed-forward leaves every bit as it was).
+#[inline]
+pub(crate) fn command(u: Vector2<f64>, input: &ControlInput) -> (f64, f64) {
+    let (v, w) = to_physical(u, input.direction);
+    (v - input.feedforward.x, w - input.feedforward.y) // u - d^ cancels d in u + d of (1)
 }
 
 /// A baseline controller: PI (6) or STC (13), with the same interface.

@@ -1,6 +1,6 @@
 //! PI controller with integral action on the actuated coordinates, Proposition 3.2, eq. (6).
 
-use super::{a_pair, to_physical, ActuatorLimits, ControlInput};
+use super::{a_pair, command, ActuatorLimits, ControlInput};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -43,7 +43,7 @@ impl PiController {
         let (a, a_inv) = a_pair(input);
         let u = a_inv * (-self.gains.kp * e + input.zd_dot) - self.rho; // (6)
         self.rho += input.dt * self.gains.ki * (a.transpose() * e); // (6), forward Euler
-        let (v, w) = to_physical(u, input.direction);
+        let (v, w) = command(u, input);
         self.limits.clamp(v, w)
     }
     /// Energy H_z of (8) for a given error and disturbance (in the beta-frame).
@@ -72,7 +72,15 @@ mod tests {
             let mut prev: Option<(f64, Vector2<f64>)> = None;
             let h_start = c.energy(&(virtual_point(&pose, dir, 0.1) - zd), &d_beta);
             for k in 0..60000 {
-                let inp = ControlInput { pose, direction: dir, l: 0.1, zd, zd_dot: Vector2::zeros(), dt };
+                let inp = ControlInput {
+                    pose,
+                    direction: dir,
+                    l: 0.1,
+                    zd,
+                    zd_dot: Vector2::zeros(),
+                    dt,
+                    feedforward: Vector2::zeros(),
+                };
                 let e = inp.error();
                 let h = c.energy(&e, &d_beta);
                 if let Some((h0, e0)) = prev {

@@ -1,6 +1,6 @@
 //! Super-twisting controller, Proposition 3.4, eq. (13).
 
-use super::{a_pair, to_physical, ActuatorLimits, ControlInput};
+use super::{a_pair, command, ActuatorLimits, ControlInput};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -56,7 +56,7 @@ impl StcController {
         let s_sign = Vector2::new(e.x.abs().sqrt() * sgn.x, e.y.abs().sqrt() * sgn.y); // S sign(z~) of (13)
         let u = a_inv * (-self.gains.k1 * s_sign + input.zd_dot + self.sigma); // (13)
         self.sigma += input.dt * (-self.gains.k2 * sgn); // (13), forward Euler
-        let (v, w) = to_physical(u, input.direction);
+        let (v, w) = command(u, input);
         self.limits.clamp(v, w)
     }
 }
@@ -73,8 +73,15 @@ mod tests {
             let mut pose = Pose::new(0.2, -0.1, 2.0);
             let dt = 0.005;
             for _ in 0..(60.0 / dt) as usize {
-                let inp =
-                    ControlInput { pose, direction: dir, l: 0.1, zd: Vector2::zeros(), zd_dot: Vector2::zeros(), dt };
+                let inp = ControlInput {
+                    pose,
+                    direction: dir,
+                    l: 0.1,
+                    zd: Vector2::zeros(),
+                    zd_dot: Vector2::zeros(),
+                    dt,
+                    feedforward: Vector2::zeros(),
+                };
                 let (v, w) = c.control(&inp);
                 pose = integrate_arc(&pose, v + 0.1, w - 0.1, dt);
             }

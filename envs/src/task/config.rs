@@ -2,6 +2,7 @@
 
 use crate::controller::ControllerKind;
 use crate::disturbance::{DisturbanceModel, PoseNoise};
+use crate::estimator::{EstimatorKind, EstimatorParams, ObserveEstimate};
 use crate::reference::ReferenceMode;
 use serde::{Deserialize, Serialize};
 
@@ -118,6 +119,18 @@ pub struct TaskConfig {
     /// Largest residual correction, as a fraction of (v_max, w_max): the applied command is
     /// clip(baseline + residual_scale * a * (v_max, w_max)).
     pub residual_scale: f64,
+    /// Estimator of pose and d run beside the plant (`crate::estimator`): `none` (default,
+    /// the paper's loop on the measured pose) or `ekf`. With one, the baselines (and a
+    /// residual's baseline) act on the estimated pose.
+    pub estimator: EstimatorKind,
+    /// The estimator's parameters; unset ones are derived per episode from its noise and
+    /// disturbance models.
+    pub estimator_params: EstimatorParams,
+    /// The baselines subtract the estimated d from their command (needs an estimator).
+    pub feedforward: bool,
+    /// What the observation reports of the estimate: `none`, `beside` (estimated pose and d
+    /// appended) or `instead` (the pose entries read the estimate; d appended).
+    pub observe_estimate: ObserveEstimate,
 }
 
 impl Default for TaskConfig {
@@ -139,6 +152,10 @@ impl Default for TaskConfig {
             success: SuccessTolerance::default(),
             residual: None,
             residual_scale: 0.2,
+            estimator: EstimatorKind::None,
+            estimator_params: EstimatorParams::default(),
+            feedforward: false,
+            observe_estimate: ObserveEstimate::None,
         }
     }
 }
@@ -185,7 +202,21 @@ impl TaskConfig {
             return Err(format!("config 'residual_scale' must be in (0, 2] (got {})", lim::num(self.residual_scale)));
         }
         self.disturbance.validate().map_err(|e| format!("config 'disturbance': {e}"))?;
-        self.noise.validate().map_err(|e| format!("config 'noise': {e}"))
+        self.noise.validate().map_err(|e| format!("config 'noise': {e}"))?;
+        self.validate_estimator()
+    }
+
+    fn validate_estimator(&self) -> Result<(), String> {
+        if self.estimator == EstimatorKind::None {
+            let needs = |what: &str| format!("config '{what}' needs an estimator (set 'estimator': 'ekf')");
+            if self.feedforward {
+                return Err(needs("feedforward"));
+            }
+            if self.observe_estimate != ObserveEstimate::None {
+                return Err(needs("observe_estimate"));
+            }
+        }
+        self.estimator_params.validate().map_err(|e| format!("config {e}"))
     }
 
     /// Parses a JSON config; unknown keys are rejected by name.

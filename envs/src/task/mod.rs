@@ -24,6 +24,7 @@ pub use spec::{space_spec, SpaceEntry, SpaceSpec};
 
 use crate::controller::{ActuatorLimits, Controller, ControllerKind, PiController, PiGains, StcController, StcGains};
 use crate::episode::Episode;
+use crate::estimator::{Ekf, EstimatorKind, ObserveEstimate, Tuning};
 use crate::metrics::{HorizonMetrics, RunMetrics};
 use crate::reference::{PlanError, PlanLimits, ReferenceMode};
 use crate::robot::Pose;
@@ -452,17 +453,22 @@ impl PoseEnv {
         self.episode = None;
         crate::reference::check_inputs(&s.start, &s.goal, s.tau, s.l)?;
         let mut ep = Episode::unplanned(&s, mode, seed);
+        let estimating = self.cfg.estimator != EstimatorKind::None;
+        if estimating {
+            let tuning = Tuning::for_episode(&self.cfg.estimator_params, &s.noise, &s.disturbance, s.dt);
+            ep.attach_estimator(Ekf::new(&tuning, &ep.measured), self.cfg.feedforward);
+        }
         // plan now: paper mode (it can fail: refuse the reset), or a first observation that
-        // needs the reference at a noisy measured pose
-        if mode == ReferenceMode::Paper || (self.needs_plan && !s.noise.is_zero()) {
+        // needs the reference at a noisy measured (or an estimated) pose
+        let inexact = !s.noise.is_zero() || estimating;
+        if mode == ReferenceMode::Paper || (self.needs_plan && inexact) {
             ep.ensure_plan(&PlanLimits::default())?;
         }
         let planned = ep.plan().is_some();
         self.episode = Some(ep);
-        if planned || !s.noise.is_zero() {
-            let ep = self.episode.as_ref().expect("just set");
-            let measured = self.goal_frame(&ep.measured, &ep.goal);
-            self.write_obs(obs, measured);
+        if planned || inexact {
+            let seen = self.seen_pose();
+            self.write_obs(obs, seen);
         } else {
             self.write_first_obs(obs, self.pose_now);
         }
@@ -517,8 +523,7 @@ impl PoseEnv {
             self.phase = Phase::Ended;
             self.left_arena = left;
         }
-        let exact = ep.exact_measurement();
-        let measured = ep.measured;
+        let exact = ep.exact_measurement() && ep.estimator().is_none();
         let (prev, now) = (self.pose_now, self.goal_frame_sc(&pose, heading, &goal));
         self.pose_now = now;
         let success = reward::within(&now, &reward::ORIGIN, &self.cfg.success, self.heading_tol);
@@ -533,7 +538,7 @@ impl PoseEnv {
             let error = (z - zd).norm(); // (5)
             r -= reward::tracking_penalty(&self.cfg.reward, error as f32);
         }
-        let seen = if exact { now } else { self.goal_frame(&measured, &goal) };
+        let seen = if exact { now } else { self.seen_pose() };
         self.write_obs(obs, seen);
         Ok(StepOutcome { reward: r, terminated, truncated: false, applied, success })
     }
@@ -614,7 +619,35 @@ impl PoseEnv {
         }
     }
 
-    /// Writes the observation of the measured pose, `pose` (in the goal frame).
+    /// The pose the observation's pose entries report, in the goal frame: the measured one,
+    /// or the estimate when the config observes it instead.
+    fn seen_pose(&self) -> GoalPose {
+        let ep = self.episode.as_ref().expect("reset");
+        let instead = self.cfg.observe_estimate == ObserveEstimate::Instead;
+        let pose = if instead { ep.feedback_pose() } else { ep.measured };
+        self.goal_frame(&pose, &ep.goal)
+    }
+
+    /// Writes the estimate entries ([`spec::estimate_index`]) of a config that observes them.
+    fn write_estimate(&self, obs: &mut [f32]) {
+        let ep = self.episode.as_ref().expect("reset");
+        let (Some(e), mode) = (ep.estimator(), self.cfg.observe_estimate) else { return };
+        let mut i = spec::estimate_index(&self.cfg);
+        match mode {
+            ObserveEstimate::None => return,
+            ObserveEstimate::Instead => {}
+            ObserveEstimate::Beside => {
+                obs[i..i + 4].copy_from_slice(&self.goal_frame(&e.pose(), &ep.goal));
+                i += 4;
+            }
+        }
+        let db = f64::from(spec::DISTURBANCE_ESTIMATE_BOUND);
+        let d = e.disturbance();
+        obs[i] = (d[0] / self.cfg.v_max).clamp(-db, db) as f32;
+        obs[i + 1] = (d[1] / self.cfg.w_max).clamp(-db, db) as f32;
+    }
+
+    /// Writes the observation whose pose entries are `pose` (in the goal frame).
     fn write_obs(&self, obs: &mut [f32], pose: GoalPose) {
         let ep = self.episode.as_ref().expect("reset");
         let (s, c) = self.goal_sc;
@@ -630,7 +663,11 @@ impl PoseEnv {
         obs[ix::W_MEASURED] = (self.measured_velocity[1] / self.cfg.w_max).clamp(-ob, ob) as f32;
         if self.cfg.include_reference {
             let (zd, dzd) = ep.reference().expect("a config with reference entries plans");
-            let z = ep.measured_point().expect("planned");
+            let z = if self.cfg.observe_estimate == ObserveEstimate::Instead {
+                ep.feedback_point().expect("planned")
+            } else {
+                ep.measured_point().expect("planned")
+            };
             let (rx, ry) = to_goal(zd.x - z.x, zd.y - z.y);
             let (vx, vy) = to_goal(dzd.x, dzd.y);
             let vb = f64::from(spec::REF_SPEED_BOUND);
@@ -640,6 +677,7 @@ impl PoseEnv {
             obs[r + 2] = vx.clamp(-vb, vb) as f32;
             obs[r + 3] = vy.clamp(-vb, vb) as f32;
         }
+        self.write_estimate(obs);
     }
 }
 

@@ -2,6 +2,7 @@
 //! Python never restates a bound.
 
 use super::config::TaskConfig;
+use crate::estimator::ObserveEstimate;
 use index as ix;
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +42,15 @@ pub const REF_SPEED_BOUND: f32 = 10.0;
 /// w_max: room for the command and a disturbance as large again.
 pub const ODOMETRY_BOUND: f32 = 2.0;
 
+/// Clip bound of the estimated disturbance in the observation, in units of v_max and w_max.
+pub const DISTURBANCE_ESTIMATE_BOUND: f32 = 2.0;
+
+/// Index of the first estimate entry of the observation (after the reference entries), for a
+/// config that observes the estimate.
+pub fn estimate_index(cfg: &TaskConfig) -> usize {
+    index::BASE_LEN + if cfg.include_reference { 4 } else { 0 }
+}
+
 /// Indices of the observation entries (the names are those of [`space_spec`]).
 pub mod index {
     /// Robot centre in the goal frame, m.
@@ -78,20 +88,48 @@ pub fn position_bound(cfg: &TaskConfig) -> f32 {
     (2.0 * cfg.arena_radius) as f32
 }
 
+/// Appends the estimate entries of `cfg.observe_estimate` at [`estimate_index`].
+fn estimate_entries(cfg: &TaskConfig, observation: &mut Vec<SpaceEntry>) {
+    let (p, db) = (position_bound(cfg), DISTURBANCE_ESTIMATE_BOUND);
+    let e = estimate_index(cfg);
+    let mut at = |i: usize, e: SpaceEntry| place(observation, i, e);
+    let d_at = match cfg.observe_estimate {
+        ObserveEstimate::None => return,
+        ObserveEstimate::Instead => e,
+        ObserveEstimate::Beside => {
+            at(e, entry("est_x_goal", "m", -p, p, "estimated robot centre x in the goal frame"));
+            at(e + 1, entry("est_y_goal", "m", -p, p, "estimated robot centre y in the goal frame"));
+            at(e + 2, entry("est_cos_heading_error", "1", -1.0, 1.0, "cos of the estimated heading error"));
+            at(e + 3, entry("est_sin_heading_error", "1", -1.0, 1.0, "sin of the estimated heading error"));
+            e + 4
+        }
+    };
+    at(d_at, entry("d1_estimate", "v_max", -db, db, "estimated disturbance d1 on v (1) / v_max"));
+    at(d_at + 1, entry("d2_estimate", "w_max", -db, db, "estimated disturbance d2 on w (1) / w_max"));
+}
+
 /// The spaces for a configuration.
 pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
     let p = position_bound(cfg);
     // each entry is placed at its `index` constant: the names and the indices the env writes
     // are bound here, once (a mismatch panics on the first spec built, in every test)
-    let mut observation = Vec::with_capacity(ix::REFERENCE + 4);
+    let mut observation = Vec::with_capacity(ix::REFERENCE + 10);
     let mut at = |i: usize, e: SpaceEntry| place(&mut observation, i, e);
+    let which = if cfg.observe_estimate == ObserveEstimate::Instead { "estimated " } else { "" };
     at(
         ix::X_GOAL,
-        entry("x_goal", "m", -p, p, "robot centre x in the goal frame (goal at the origin, x along the goal heading)"),
+        entry(
+            "x_goal",
+            "m",
+            -p,
+            p,
+            &format!("{which}robot centre x in the goal frame (goal at the origin, x along the goal heading)"),
+        ),
     );
-    at(ix::Y_GOAL, entry("y_goal", "m", -p, p, "robot centre y in the goal frame"));
-    at(ix::COS_HEADING, entry("cos_heading_error", "1", -1.0, 1.0, "cos(theta - theta_goal)"));
-    at(ix::SIN_HEADING, entry("sin_heading_error", "1", -1.0, 1.0, "sin(theta - theta_goal)"));
+    at(ix::Y_GOAL, entry("y_goal", "m", -p, p, &format!("{which}robot centre y in the goal frame")));
+    let heading = |f: &str| format!("{f}(theta - theta_goal){}", if which.is_empty() { "" } else { ", estimated" });
+    at(ix::COS_HEADING, entry("cos_heading_error", "1", -1.0, 1.0, &heading("cos")));
+    at(ix::SIN_HEADING, entry("sin_heading_error", "1", -1.0, 1.0, &heading("sin")));
     at(ix::TIME_TO_GO, entry("time_to_go", "1", 0.0, 1.0, "(tau - t) / tau"));
     at(ix::V_APPLIED, entry("v_applied", "1", -1.0, 1.0, "translational velocity applied over the last step / v_max"));
     at(ix::W_APPLIED, entry("w_applied", "1", -1.0, 1.0, "rotational velocity applied over the last step / w_max"));
@@ -110,6 +148,7 @@ pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
         at(r + 2, entry("ref_vx_goal", "m/s", -vb, vb, "dz^d/dt, goal frame x"));
         at(r + 3, entry("ref_vy_goal", "m/s", -vb, vb, "dz^d/dt, goal frame y"));
     }
+    estimate_entries(cfg, &mut observation);
     let action = vec![
         entry("v", "v_max", -1.0, 1.0, "translational velocity command, scaled by v_max (m/s)"),
         entry("w", "w_max", -1.0, 1.0, "rotational velocity command, scaled by w_max (rad/s)"),

@@ -355,7 +355,11 @@ fn golden_digest() -> u64 {
                     break;
                 }
             }
-            eat(serde_json::to_string(&e.episode_metrics()).unwrap().as_bytes());
+            // without an estimator its metrics are null; the digest is of the fields before them
+            let metrics = serde_json::to_string(&e.episode_metrics()).unwrap();
+            let no_estimate = ",\"estimate_position_rms_m\":null,\"estimate_heading_rms_deg\":null,\"estimate_d1_rms\":null,\"estimate_d2_rms\":null";
+            assert!(metrics.contains(no_estimate), "{metrics}");
+            eat(metrics.replace(no_estimate, "").as_bytes());
         }
     }
     h
@@ -542,4 +546,78 @@ fn noise_and_paper_mode_in_a_config_that_reads_no_plan() {
     while !e.step(agent(0), &mut obs).unwrap().terminated {}
     let m = e.episode_metrics().unwrap();
     assert!(m.run.final_point_error_m.is_some() && m.run.tracking_mse_m2.is_some() && m.direction.is_some());
+}
+
+fn noisy(extra: &str) -> TaskConfig {
+    let c = format!(
+        r#"{{"noise": {{"position_std": 0.01, "heading_std": 0.017}}, "disturbance": {{"kind": "constant", "d": [0.1, -0.1]}}{extra}}}"#
+    );
+    TaskConfig::from_json(&c).unwrap()
+}
+
+#[test]
+fn estimator_options_are_refused_by_name_without_an_estimator_or_out_of_range() {
+    for (json, name) in [
+        (r#"{"feedforward": true}"#, "'feedforward' needs an estimator"),
+        (r#"{"observe_estimate": "beside"}"#, "'observe_estimate' needs an estimator"),
+        (r#"{"estimator": "kalman"}"#, "unknown variant `kalman`"),
+        (r#"{"estimator": "ekf", "estimator_params": {"position_std": -1}}"#, "estimator_params.position_std"),
+        (r#"{"estimator": "ekf", "estimator_params": {"gain": 1}}"#, "unknown field `gain`"),
+    ] {
+        let e = TaskConfig::from_json(json).unwrap_err();
+        assert!(e.contains(name), "{json}: {e}");
+    }
+}
+
+#[test]
+fn the_observed_estimate_is_the_filters_and_its_entries_are_in_the_spec() {
+    for mode in ["beside", "instead"] {
+        let cfg = noisy(&format!(r#", "estimator": "ekf", "observe_estimate": "{mode}""#));
+        let spec = space_spec(&cfg);
+        let names: Vec<&str> = spec.observation.iter().map(|e| e.name.as_str()).collect();
+        let at = spec::estimate_index(&cfg);
+        let extra = if mode == "beside" { 6 } else { 2 };
+        assert_eq!(names.len(), at + extra, "{names:?}");
+        assert_eq!(&names[names.len() - 2..], ["d1_estimate", "d2_estimate"]);
+        let (mut e, mut obs) = env(cfg.clone());
+        e.reset(5, &ResetOptions::default(), &mut obs).unwrap();
+        for k in 0..200 {
+            e.step(if k % 2 == 0 { Action::Baseline(ControllerKind::Stc) } else { agent(k) }, &mut obs).unwrap();
+        }
+        let ep = e.episode().unwrap().clone();
+        let est = ep.estimator().unwrap();
+        let d = est.disturbance();
+        let n = obs.len();
+        assert_eq!(obs[n - 2], (d[0] / cfg.v_max) as f32);
+        assert_eq!(obs[n - 1], (d[1] / cfg.w_max) as f32);
+        let pose = e.goal_frame(&est.pose(), &ep.goal);
+        let seen = if mode == "beside" { &obs[at..at + 4] } else { &obs[..4] };
+        assert_eq!(seen, pose, "{mode}");
+        if mode == "beside" {
+            let measured = e.goal_frame(&ep.measured, &ep.goal);
+            assert_eq!(&obs[..4], measured);
+        }
+    }
+}
+
+#[test]
+fn baselines_on_the_estimate_end_closer_under_noise_and_none_is_unchanged() {
+    let run = |cfg: &TaskConfig, seed: u64| {
+        let (mut e, mut obs) = env(cfg.clone());
+        e.reset(seed, &ResetOptions::default(), &mut obs).unwrap();
+        while !e.step(Action::Baseline(ControllerKind::Stc), &mut obs).unwrap().terminated {}
+        e.episode_metrics().unwrap().clone()
+    };
+    let (plain, ekf) = (noisy(""), noisy(r#", "estimator": "ekf", "feedforward": true"#));
+    let (mut worse, mut better) = (0.0, 0.0);
+    for seed in 0..8 {
+        let (a, b) = (run(&plain, seed), run(&ekf, seed));
+        assert!(a.run.estimate_position_rms_m.is_none() && b.run.estimate_position_rms_m.unwrap() < 0.01);
+        assert!(b.run.control_effort < a.run.control_effort, "seed {seed}: STC chatters less on the estimate");
+        worse += a.run.final_orientation_error_deg.abs();
+        better += b.run.final_orientation_error_deg.abs();
+    }
+    assert!(better < 0.5 * worse, "mean |heading error| {better} vs {worse} over 8 episodes");
+    // an estimator with nothing set is "none"'s default: the default config has none
+    assert_eq!(TaskConfig::default().estimator, crate::estimator::EstimatorKind::None);
 }
