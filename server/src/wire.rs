@@ -32,11 +32,14 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
 ///
+/// 6: the task config has the estimator entries (`estimator`, `estimator_params`,
+/// `feedforward`, `observe_estimate`) and the metrics the estimate's errors (`estimate_*`,
+/// `null` without an estimator); a version-5 server would refuse such a config as unknown keys.
 /// 5: metrics and reset info may hold `null` for what is defined against the reference plan
 /// (`final_point_error_m`, `tracking_mse_m2`, `direction`, `trajectory`) when an episode never
 /// planned (lazy planning, `wmr_envs::task::PoseEnv`); a version-4 client would read them as
 /// numbers and strings.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
 pub use crate::task::STATE_COLUMNS;

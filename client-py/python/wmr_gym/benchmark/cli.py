@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import WmrError
-from .policies import BUILTIN, assign_control_periods, resolve_all
+from .policies import BUILTIN, ESTIMATORS, assign_control_periods, resolve_all, with_estimator
 from .run import run_benchmark, write_outputs
 from .suites import SUITE_NAMES, build_suite, expand
 
@@ -40,9 +40,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--policy", action="append", metavar="NAME|PATH",
         help=(
-            f"policy, repeatable: {', '.join(BUILTIN)}, pretrained:NAME (a model shipped in wmr_gym.pretrained), "
+            f"policy, repeatable: {', '.join(BUILTIN)}, a baseline on an estimate (pi+ekf, stc+ekf+ff: "
+            "+ff cancels the estimated d), pretrained:NAME (a model shipped in wmr_gym.pretrained), "
             "a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)"
         ),
+    )
+    p.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None,
+        help="also run each of pi and stc on this estimator's pose, without and with feed-forward of its d",
     )
     p.add_argument("--episodes", type=int, default=100, help="episodes of each random-start suite (paper: always 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of starts, goals, disturbance draws and random actions")
@@ -85,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             for n in expand(args.suite or ["paper"])
         ]
-        policies = resolve_all(args.policy or ["pi", "stc"], seed=args.seed)
+        specs = args.policy or ["pi", "stc"]
+        policies = resolve_all(with_estimator(specs, args.estimator) if args.estimator else specs, seed=args.seed)
         assign_control_periods(policies, args.control_period)
     except ValueError as e:
         print(f"wmr-benchmark: {e}", file=sys.stderr)

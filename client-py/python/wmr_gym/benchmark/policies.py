@@ -1,6 +1,9 @@
 """The policies a benchmark can run, behind one small interface, resolved from ``--policy``.
 
-``pi`` and ``stc`` are the paper's controllers, run server-side (:mod:`wmr_gym.baselines`);
+``pi`` and ``stc`` are the paper's controllers, run server-side (:mod:`wmr_gym.baselines`),
+on the measured pose; ``pi+ekf`` and ``stc+ekf`` run them on the pose of the server's
+extended Kalman filter (task config ``estimator="ekf"``), and ``pi+ekf+ff``, ``stc+ekf+ff``
+also cancel its estimated disturbance (``feedforward=True``);
 ``random`` draws uniform actions from a generator seeded per episode (so an episode's actions
 do not depend on the batch it runs in); ``zero`` commands nothing (the disturbance alone moves
 the robot); ``pretrained:NAME`` is a model shipped in :mod:`wmr_gym.pretrained`;
@@ -36,6 +39,8 @@ from .suites import Episode
 #: Algorithms a model file may be loaded with, by the name used in ``ALGO:PATH``.
 ALGORITHMS = ("sac", "td3", "ddpg", "ppo", "a2c")
 BUILTIN = ("pi", "stc", "random", "zero")
+#: Estimators a baseline can run on, as a name's ``+`` modifier (``stc+ekf``, ``stc+ekf+ff``).
+ESTIMATORS = ("ekf",)
 #: Prefix of the models shipped in the package (``pretrained:sac``).
 PRETRAINED = "pretrained:"
 #: Prefix of RLlib policies saved by :func:`wmr_gym.rllib.save_policy` (``rllib:DIR``).
@@ -68,6 +73,8 @@ class Policy:
     control_period: float | None = None
     #: The model file, for learned models.
     path: Path | None = None
+    #: Task-config entries a baseline runs with beside the suite's (its estimator).
+    config: dict[str, Any] = field(default_factory=dict)
     _rngs: list[np.random.Generator] = field(default_factory=list, repr=False)
     _adapt: Adapter | None = field(default=None, repr=False)
 
@@ -85,7 +92,7 @@ class Policy:
         """The session config this policy runs a suite in: the suite's for the baselines; for a
         model its training config, at its control period, with the suite's tau."""
         if not self.learned:
-            return dict(suite_config)
+            return {**suite_config, **self.config}
         if self.control_period is None:
             raise ValueError(
                 f"policy {self.name}: no control period for this model (it has no training record "
@@ -184,10 +191,8 @@ def meta_path(model_path: Path) -> Path:
 def resolve(spec: str, *, seed: int = 0) -> Policy:
     """The policy `spec` names: a built-in, ``pretrained:NAME``, ``ALGO:PATH`` or a model ``PATH``."""
     low = spec.lower()
-    if low == "pi":
-        return Policy("pi", "baseline", PI(), source="server-side PI (6)")
-    if low == "stc":
-        return Policy("stc", "baseline", STC(), source="server-side STC (13)")
+    if low.split("+")[0] in ("pi", "stc"):
+        return _baseline(low)
     if low in ("random", "zero"):
         return Policy(low, low, seed=seed, source=f"{low} actions")
     if low.startswith(PRETRAINED):
@@ -204,6 +209,40 @@ def resolve(spec: str, *, seed: int = 0) -> Policy:
         path = _model_path(spec)
         algo = detect_algorithm(path)
     return _model_policy(path.stem, algo, path, seed)
+
+
+def _baseline(name: str) -> Policy:
+    """``pi`` or ``stc``, with the modifiers ``+ESTIMATOR`` then ``+ff`` (see the module doc)."""
+    base, *mods = name.split("+")
+    config: dict[str, Any] = {}
+    for m in mods:
+        if m in ESTIMATORS and not config:
+            config["estimator"] = m
+        elif m == "ff" and "estimator" in config and "feedforward" not in config:
+            config["feedforward"] = True
+        else:
+            raise ValueError(
+                f"policy {name!r}: unknown or misplaced modifier {m!r} (a baseline takes an estimator, "
+                f"then ff: {base}+ekf, {base}+ekf+ff)"
+            )
+    source = "server-side PI (6)" if base == "pi" else "server-side STC (13)"
+    if config:
+        source += f" on the {config['estimator'].upper()} estimate"
+        source += ", estimated d fed forward" if config.get("feedforward") else ""
+    return Policy(name, "baseline", PI() if base == "pi" else STC(), source=source, config=config)
+
+
+def with_estimator(specs: list[str], estimator: str) -> list[str]:
+    """`specs` with each plain baseline (``pi``, ``stc``) followed by its twins on `estimator`,
+    without and with feed-forward (``--estimator``): side by side on the same episodes."""
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"unknown estimator {estimator!r} (known: {', '.join(ESTIMATORS)})")
+    out: list[str] = []
+    for s in specs:
+        out.append(s)
+        if s.lower() in ("pi", "stc"):
+            out.extend(f"{s}+{estimator}{ff}" for ff in ("", "+ff") if f"{s}+{estimator}{ff}" not in specs)
+    return out
 
 
 def _model_policy(name: str, algo: str, path: Path, seed: int) -> Policy:

@@ -190,6 +190,8 @@ SUMMARY_FIELDS = (
     ("peak_v", "peak_v", 1.0, False),
     ("peak_w", "peak_w", 1.0, False),
     ("return", "return", 1.0, False),
+    ("estimate_mm", "estimate_position_rms_m", 1000.0, False),
+    ("estimate_deg", "estimate_heading_rms_deg", 1.0, False),
 )
 
 

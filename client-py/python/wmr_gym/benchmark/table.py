@@ -15,6 +15,8 @@ _SUMMARY_COLS = (
     ("peak_v", "peak v m/s"),
     ("peak_w", "peak w rad/s"),
     ("return", "return"),
+    ("estimate_mm", "est. rms mm"),
+    ("estimate_deg", "est. rms deg"),
 )
 
 
