@@ -61,6 +61,12 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     | 8 | w measured over the last step (odometry: w + d2) / w_max, in [-2, 2] | 1 |
     | 9, 10 | baseline reference z^d(t) - z, goal frame (with ``include_reference``) | m |
     | 11, 12 | dz^d/dt, goal frame (with ``include_reference``) | m/s |
+    | next 4 | estimated pose as entries 0-3 (with ``observe_estimate="beside"``) | m, 1 |
+    | last 2 | estimated d1 / v_max, d2 / w_max, in [-2, 2] (with ``observe_estimate``) | 1 |
+
+    The entries are numbered without gaps: without the reference the estimate entries follow
+    entry 8. With ``observe_estimate="instead"`` entries 0-3 (and the reference entries' z) read
+    the estimated pose instead of the measured one.
 
     The measured velocity is the arc that joins the last two measured poses, so the difference
     of entries 7/8 and 5/6 is the disturbance acting now: a memoryless policy can reject an
@@ -102,6 +108,16 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     the episode's success (SB3's Monitor and HER log it). On the final step ``info["metrics"]``
     holds the run's metrics exactly as ``wmr-server baseline`` computes them.
 
+    ## Estimator
+    ``estimator="ekf"`` runs an extended Kalman filter over (x, y, theta, d1, d2) beside the
+    plant (``envs/src/estimator/``), its noise levels derived from the episode's ``noise`` and
+    ``disturbance`` models unless ``estimator_params`` sets them. The server-side baselines
+    (and a residual's baseline) then act on the estimated pose; ``feedforward=True`` makes them
+    subtract the estimated d from their command. ``info["metrics"]`` then has the RMS errors of
+    the estimate (``estimate_position_rms_m``, ``estimate_heading_rms_deg``,
+    ``estimate_d1_rms``, ``estimate_d2_rms``; ``None`` without an estimator). The default,
+    ``"none"``, is the paper's loop on the measured pose.
+
     ## Planning
     The baseline reference is planned only when something needs it: in every episode when the
     config reads it (``include_reference``, the default; ``residual``; a ``tracking`` reward
@@ -120,7 +136,8 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
     ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
     ``reference``, ``include_reference``, ``reward``, ``success``, ``residual``,
-    ``residual_scale``) and `reset_options` are merged under the
+    ``residual_scale``, ``estimator``, ``estimator_params``, ``feedforward``,
+    ``observe_estimate``) and `reset_options` are merged under the
     options of every reset. The env runs on a wmr-gym server (`server_name`, default the
     per-user name): one that answers there is attached to, else (with `spawn_server`) a shared
     one is started, which serves every process that attaches and exits by itself once no
