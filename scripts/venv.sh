@@ -12,7 +12,8 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
 
-deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" pyyaml tensorboard matplotlib pytest "maturin>=1.9.4,<2")
+deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" pyyaml tensorboard matplotlib pytest "maturin>=1.9.4,<2"
+  "rl_zoo3>=2.9.2" tyro)
 stamp="$venv/.wmr-deps"
 want="$(printf '%s\n' "${deps[@]}")"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then

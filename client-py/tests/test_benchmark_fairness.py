@@ -1,7 +1,8 @@
 """The benchmark is fair to learned models: a model runs at the control period (and in the task
 config) of its record, an outside model needs ``--control-period``, a differing flag warns;
-the return column is the sum of the served rewards; HER (Dict) models run; ``pretrained:``
-names are checked."""
+the baselines run at the models' period by default, so a table compares like with like; the
+return column is the sum of the served rewards, marked by group where runs differ; HER (Dict)
+models run; ``pretrained:`` names are checked."""
 
 from __future__ import annotations
 
@@ -57,11 +58,40 @@ def test_a_model_runs_at_the_control_period_of_its_record(model: Path, tmp_path:
     assert _bench(["--policy", str(model), "--policy", "pi"], tmp_path, backend) == 0
     rows = read_csv(tmp_path / "episodes.csv")
     assert {r["control_period_s"] for r in rows if r["policy"] == "ppo"} == {0.1}
-    assert {r["control_period_s"] for r in rows if r["policy"] == "pi"} == {0.005}  # the suite's
-    assert {r["steps"] for r in rows if r["policy"] == "ppo"} == {20}
+    assert {r["control_period_s"] for r in rows if r["policy"] == "pi"} == {0.1}  # the model's, by default
+    assert {r["steps"] for r in rows} == {20}
     a = [(r["start_x_m"], r["goal_theta_deg"], r["d1_at_start"]) for r in rows if r["policy"] == "ppo"]
     assert a == [(r["start_x_m"], r["goal_theta_deg"], r["d1_at_start"]) for r in rows if r["policy"] == "pi"]
     assert all(json.loads(r["options"])["control_period"] == r["control_period_s"] for r in rows)
+
+
+def test_the_table_says_every_period_and_all_returns_compare(model: Path, tmp_path: Path, backend: str) -> None:
+    assert _bench(["--policy", str(model), "--policy", "pi", "--policy", "stc"], tmp_path, backend) == 0
+    table = (tmp_path / "table.txt").read_text()
+    assert "control period 100 ms (every policy)" in table and "5 ms" not in table
+    summary_rows = [line for line in table.splitlines() if line.startswith(("ppo ", "pi ", "stc "))]
+    assert len(summary_rows) == 3 and all(line.split()[1:3] == ["100", "ms"] for line in summary_rows)
+    assert "so all compare" in table
+    meta = json.loads((tmp_path / "episodes.json").read_text())["meta"]
+    assert [s["control_period_s"] for s in meta["suites"]] == [0.1]
+
+
+def test_models_of_two_periods_get_the_baselines_at_each(model: Path, tmp_path: Path, backend: str) -> None:
+    slow = tmp_path / "slow.zip"
+    shutil.copy(model, slow)
+    rec = json.loads(model.with_suffix(".json").read_text())
+    rec["config"]["control_period"] = 0.05
+    slow.with_suffix(".json").write_text(json.dumps(rec))
+    assert _bench(["--policy", str(model), "--policy", str(slow), "--policy", "pi"], tmp_path / "o", backend) == 0
+    rows = read_csv(tmp_path / "o" / "episodes.csv")
+    periods = {(r["policy"], r["control_period_s"]) for r in rows}
+    assert periods == {("ppo", 0.1), ("slow", 0.05), ("pi@100ms", 0.1), ("pi@50ms", 0.05)}
+    table = (tmp_path / "o" / "table.txt").read_text()
+    assert "control period ppo 100 ms, slow 50 ms, pi@50ms 50 ms, pi@100ms 100 ms" in table
+    # two groups of (period, reward config): every return carries its letter, the legend the rule
+    ret = {line.split()[0]: line.split()[-1] for line in table.splitlines() if line.split()[:1] in (["ppo"], ["slow"], ["pi@100ms"], ["pi@50ms"]) and "mean" in line}
+    assert ret == {"ppo": "A", "slow": "B", "pi@50ms": "B", "pi@100ms": "A"}
+    assert "compare only within one letter" in table
 
 
 def test_a_flag_that_differs_from_the_record_warns_and_wins(model: Path, tmp_path: Path, backend: str) -> None:

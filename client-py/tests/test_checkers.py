@@ -1,4 +1,4 @@
-"""Gymnasium's and SB3's env checkers pass on the plain and the Dict env, with no warning."""
+"""Gymnasium's and SB3's env checkers pass on every registered id, with no warning."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from gymnasium.utils.env_checker import check_env as gym_check
 from stable_baselines3.common.env_checker import check_env as sb3_check
 
 import wmr_gym  # noqa: F401  (registers the ids)
+from wmr_gym.registration import all_ids
 
 
-@pytest.mark.parametrize("env_id", ["WMR/PoseRegulation-v0", "WMR/PoseRegulationGoal-v0"])
+@pytest.mark.parametrize("env_id", all_ids())
 def test_checkers(env_id: str, backend: str) -> None:
     env = gym.make(env_id, backend=backend)
     try:

@@ -16,11 +16,18 @@ Quick start::
 
 A shared server is started on first use unless one already answers on the name; it exits by
 itself once no client has been connected for its idle grace period; see :mod:`wmr_gym._launcher`.
+
+Registered ids (see :mod:`wmr_gym.registration`):
+
+- ``WMR/PoseRegulation-v0``: the training task (random starts, goals and constant d);
+- ``WMR/PoseRegulationGoal-v0``: the same with Dict observations, for HER;
+- ``WMR/Paper-<case>-v0``: the paper's eight cases (6000 steps at 5 ms);
 """
 
 from __future__ import annotations
 
 from . import _core
+from . import variants as _variants
 from .env import PoseRegulationEnv
 from .errors import (
     RequestError,
@@ -33,6 +40,8 @@ from .errors import (
 from .modes import BaselineAction, Mode
 from .registration import ENV_ID, GOAL_ENV_ID, PAPER_CASES, paper_id, register_all
 from .vector import PoseRegulationVectorEnv
+
+__doc__ = (__doc__ or "") + _variants.listing() + "\n"
 
 __version__: str = _core.__version__
 PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION

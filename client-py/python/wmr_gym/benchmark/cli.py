@@ -41,7 +41,8 @@ def parser() -> argparse.ArgumentParser:
         "--policy", action="append", metavar="NAME|PATH",
         help=(
             f"policy, repeatable: {', '.join(BUILTIN)}, pretrained:NAME (a model shipped in wmr_gym.pretrained), "
-            "a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)"
+            "a saved SB3 model PATH(.zip) or ALGO:PATH, an RL Zoo run folder (logs/ALGO/ENV_N) "
+            "(default: pi, stc)"
         ),
     )
     p.add_argument("--episodes", type=int, default=100, help="episodes of each random-start suite (paper: always 8)")
@@ -56,8 +57,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--control-period", type=float, default=None,
         help=(
-            "control period of every policy, s (default: the paper's 0.005 for the baselines, and for "
-            "each model the period of its training record; required for a model without a record)"
+            "control period of every policy, s (default: each model the period of its training record, "
+            "required for a model without one, and the other policies the models' period, once per "
+            "period when they differ; with no model, the paper's 0.005)"
         ),
     )
     p.add_argument("--tau", type=float, default=None, help="horizon tau, s (default: the paper's 30)")
@@ -78,15 +80,18 @@ def main(argv: list[str] | None = None) -> int:
         print("--num-envs must be at least 1", file=sys.stderr)
         return 2
     try:
+        policies = resolve_all(args.policy or ["pi", "stc"], seed=args.seed)
+        policies = assign_control_periods(policies, args.control_period)
+        periods = {p.control_period for p in policies if p.control_period is not None}
+        # the suite's own period is the one every policy runs at, when there is one
+        period = args.control_period if args.control_period is not None or len(periods) != 1 else periods.pop()
         suites = [
             build_suite(
                 n, episodes=args.episodes, seed=args.seed, reference=args.reference,
-                control_period=args.control_period, tau=args.tau, start_half_width=args.start_half_width,
+                control_period=period, tau=args.tau, start_half_width=args.start_half_width,
             )
             for n in expand(args.suite or ["paper"])
         ]
-        policies = resolve_all(args.policy or ["pi", "stc"], seed=args.seed)
-        assign_control_periods(policies, args.control_period)
     except ValueError as e:
         print(f"wmr-benchmark: {e}", file=sys.stderr)
         return 2

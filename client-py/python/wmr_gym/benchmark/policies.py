@@ -6,13 +6,17 @@ do not depend on the batch it runs in); ``zero`` commands nothing (the disturban
 the robot); ``pretrained:NAME`` is a model shipped in :mod:`wmr_gym.pretrained`;
 ``rllib:DIR`` an RLlib policy saved by :func:`wmr_gym.rllib.save_policy` (needs the ``rllib``
 extra); anything else is a saved Stable-Baselines3 model: ``ALGO:PATH`` or a bare ``PATH``,
-whose algorithm is read from the zip (see :func:`detect_algorithm`).
+whose algorithm is read from the zip (see :func:`detect_algorithm`), or an RL Zoo run folder
+(``logs/sac/ENV_1``, or a model zip in one; see :mod:`.zoo`).
 
 Fairness to learned models: a model runs in the session config it was trained in (its record
 ``NAME.json`` beside the zip: reward, observation entries, residual mode ...) and at the control
 period it was trained at; the suite fixes only the episodes (starts, goals, disturbances, noise,
 tau). A model without a record needs the period given (``--control-period``), see
-:func:`assign_control_periods`.
+:func:`assign_control_periods`. A model trained behind VecNormalize acts on observations
+normalised with its saved statistics (:mod:`.normalization`); one that needs them and has none
+is refused. And fairness between policies: by default the baselines run at the learned models'
+control period, so every row of a table is at one period (or each period gets its own rows).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import json
 import math
 import warnings
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -30,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..baselines import PI, STC, ServerBaseline
+from . import normalization, zoo
 from .observations import Adapter, adapter
 from .suites import Episode
 
@@ -68,6 +73,8 @@ class Policy:
     control_period: float | None = None
     #: The model file, for learned models.
     path: Path | None = None
+    #: The frozen VecNormalize whose statistics normalise what a learned model observes.
+    normalizer: Any = None
     _rngs: list[np.random.Generator] = field(default_factory=list, repr=False)
     _adapt: Adapter | None = field(default=None, repr=False)
 
@@ -82,10 +89,14 @@ class Policy:
         return dict(self.meta.get("config") or {})
 
     def session_config(self, suite_config: dict[str, Any]) -> dict[str, Any]:
-        """The session config this policy runs a suite in: the suite's for the baselines; for a
-        model its training config, at its control period, with the suite's tau."""
+        """The session config this policy runs a suite in: the suite's for the baselines (at
+        this policy's control period when it has one); for a model its training config, at its
+        control period, with the suite's tau."""
         if not self.learned:
-            return dict(suite_config)
+            cfg = dict(suite_config)
+            if self.control_period is not None:
+                cfg["control_period"] = self.control_period
+            return cfg
         if self.control_period is None:
             raise ValueError(
                 f"policy {self.name}: no control period for this model (it has no training record "
@@ -96,12 +107,12 @@ class Policy:
         return cfg
 
     def options(self) -> dict[str, Any]:
-        """Reset options this policy changes in every episode: a model's control period and
-        the reference it observed in training."""
+        """Reset options this policy changes in every episode: its control period (when it
+        has its own) and the reference a model observed in training."""
         out: dict[str, Any] = {}
-        if self.learned and self.control_period is not None:
+        if self.control_period is not None:
             out["control_period"] = self.control_period
-            if "reference" in self.trained_config:
+            if self.learned and "reference" in self.trained_config:
                 out["reference"] = self.trained_config["reference"]
         return out
 
@@ -125,7 +136,10 @@ class Policy:
             return np.stack([r.uniform(-1.0, 1.0, 2) for r in self._rngs]).astype(np.float32)
         if self.predictor is None:
             raise ValueError(f"policy {self.name} ({self.kind}) has nothing to act with")
-        action, _ = self.predictor.predict(self._adapt(obs) if self._adapt else obs, deterministic=True)
+        seen = self._adapt(obs) if self._adapt else obs
+        if self.normalizer is not None:
+            seen = self.normalizer.normalize_obs(seen)
+        action, _ = self.predictor.predict(seen, deterministic=True)
         if isinstance(self.predictor, ServerBaseline):
             return action
         return np.asarray(action, dtype=np.float32)
@@ -202,18 +216,43 @@ def resolve(spec: str, *, seed: int = 0) -> Policy:
         algo, path = algo.lower(), _model_path(rest)
     else:
         path = _model_path(spec)
-        algo = detect_algorithm(path)
-    return _model_policy(path.stem, algo, path, seed)
+        algo = ""
+    run = zoo.find(path)
+    if run is not None:
+        return _zoo_policy(run, algo or detect_algorithm(run.model), seed)
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, but not an RL Zoo run (no ENV/ sub-folder with args.yml and config.yml)")
+    return _model_policy(path.stem, algo or detect_algorithm(path), path, seed)
 
 
 def _model_policy(name: str, algo: str, path: Path, seed: int) -> Policy:
     meta: dict[str, Any] = {}
     if meta_path(path).exists():
         meta = json.loads(meta_path(path).read_text())
+    model = load_model(algo, path)
+    stats = normalization.for_model(
+        name, normalization.stats_path(path), meta.get("normalize"), f"its record {meta_path(path)}",
+        getattr(model, "observation_space", None),
+    )
     period = (meta.get("config") or {}).get("control_period")
     return Policy(
-        name, algo, load_model(algo, path), seed=seed, source=f"{algo.upper()} model {path}", meta=meta,
-        control_period=None if period is None else float(period), path=path,
+        name, algo, model, seed=seed, source=f"{algo.upper()} model {path}", meta=meta,
+        control_period=None if period is None else float(period), path=path, normalizer=stats,
+    )
+
+
+def _zoo_policy(run: zoo.ZooRun, algo: str, seed: int) -> Policy:
+    """A model of an RL Zoo run, with the run's statistics and task config."""
+    number = run.folder.name.rpartition("_")[2]
+    name = f"zoo-{algo}-{number}" + {run.params.name: "", "best_model": "-best"}.get(run.model.stem, f"-{run.model.stem}")
+    model = load_model(algo, run.model)
+    meta = run.record()
+    stats = normalization.for_model(
+        name, run.stats, meta["normalize"], f"its config {run.params / 'config.yml'}", getattr(model, "observation_space", None)
+    )
+    return Policy(
+        name, algo, model, seed=seed, source=f"{algo.upper()} model {run.model} (RL Zoo run, env {run.env_id})",
+        meta=meta, control_period=float(meta["config"]["control_period"]), path=run.model, normalizer=stats,
     )
 
 
@@ -229,12 +268,19 @@ def _rllib_policy(path: Path, seed: int) -> Policy:
     )
 
 
-def assign_control_periods(policies: list[Policy], flag: float | None) -> None:
-    """Sets the control period each learned model runs at: `flag` (``--control-period``) when
-    given, else the period of its record. Warns (:class:`ControlPeriodWarning`) when the flag
-    differs from a record; ``ValueError`` naming the flag for a model with neither."""
+def assign_control_periods(policies: list[Policy], flag: float | None) -> list[Policy]:
+    """Sets the control period of every policy and returns the policies to run.
+
+    With `flag` (``--control-period``) every policy runs at it; a model whose record says
+    otherwise warns (:class:`ControlPeriodWarning`). Without it each learned model runs at the
+    period of its record (``ValueError`` naming the flag for a model without one), and the
+    baselines, random and zero at the models' period, so a row of the table compares with every
+    other; when the models have several periods, each of those policies runs once per period,
+    named ``pi@50ms`` and so on. With no model and no flag, all run at the suite's period.
+    """
     for p in policies:
         if not p.learned:
+            p.control_period = None if flag is None else float(flag)
             continue
         trained = p.trained_config.get("control_period")
         if flag is None:
@@ -254,6 +300,21 @@ def assign_control_periods(policies: list[Policy], flag: float | None) -> None:
                 stacklevel=2,
             )
         p.control_period = float(flag)
+    if flag is not None:
+        return policies
+    periods = sorted({p.control_period for p in policies if p.learned and p.control_period is not None})
+    if len(periods) <= 1:
+        for p in policies:
+            if not p.learned and periods:
+                p.control_period = periods[0]
+        return policies
+    out: list[Policy] = []
+    for p in policies:
+        if p.learned:
+            out.append(p)
+            continue
+        out.extend(replace(p, name=f"{p.name}@{1e3 * cp:g}ms", control_period=cp) for cp in periods)
+    return out
 
 
 def resolve_all(specs: list[str], *, seed: int = 0) -> list[Policy]:

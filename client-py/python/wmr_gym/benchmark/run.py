@@ -2,7 +2,8 @@
 
 Each policy runs a suite in its own session config (:meth:`Policy.session_config`: the suite's
 for the baselines, a model's training config at its control period), on the suite's episodes;
-policies with the same config share one vector env.
+policies with the same config share one vector env. The report says each policy's control
+period and marks which returns compare (:mod:`.table`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from .policies import Policy
 from .records import EpisodeResult
 from .runner import EpisodeVectorEnv, run_policy
 from .suites import Suite
-from .table import episode_table, suite_header, summary_table
+from .table import episode_table, legend, return_groups, suite_header, summary_table
 
 #: Velocity limits of the benchmark sessions, read from the default task's spec (the baselines
 #: stay far below them on the paper's cases, so those runs match the unsaturated offline
@@ -40,6 +41,9 @@ class Benchmark:
     seed: int
     results: dict[tuple[str, str], list[EpisodeResult]] = field(default_factory=dict)
     records: list[dict[str, Any]] = field(default_factory=list)
+    #: (suite, policy) -> the control period and the served reward and success config it ran
+    #: in: returns compare only between equal keys.
+    run_keys: dict[tuple[str, str], tuple[float, str]] = field(default_factory=dict)
 
     def records_of(self, suite: str, policy: str | None = None) -> list[dict[str, Any]]:
         """The records of one suite (and policy)."""
@@ -78,19 +82,26 @@ class Benchmark:
                 {"name": p.name, "kind": p.kind, "source": p.source, "control_period_s": p.control_period}
                 for p in self.policies
             ],
+            "returns_compare": "only between runs of one control period and reward config (the success bonus is paid per step)",
         }
 
     def report(self) -> str:
         """The terminal table: per suite a header, the summary and (small suites) every episode."""
         parts = []
         for s in self.suites:
-            parts.append(suite_header(s, self.tolerance_cm, self.tolerance_deg))
+            keys = {p.name: self.run_keys.get((s.name, p.name), (s.control_period, "")) for p in self.policies}
+            periods = {name: k[0] for name, k in keys.items()}
+            groups = return_groups(keys)
+            parts.append(suite_header(s, self.tolerance_cm, self.tolerance_deg, periods))
             parts.append(
-                summary_table([(p.name, rec.summarise(self.records_of(s.name, p.name))) for p in self.policies])
+                summary_table(
+                    [(p.name, rec.summarise(self.records_of(s.name, p.name))) for p in self.policies], periods, groups
+                )
             )
             if len(s.episodes) <= EPISODE_TABLE_MAX:
                 rows = [r for e in s.episodes for r in self.records_of(s.name) if r["episode"] == e.index]
-                parts.append(episode_table(rows))
+                parts.append(episode_table(rows, groups))
+            parts.append(legend(groups))
             parts.append("")
         return "\n".join(parts)
 
@@ -137,6 +148,9 @@ def run_benchmark(
                     on_steps=bar.update,
                 )
                 bench.results[(s.name, p.name)] = res
+                served = venvs[key].task_spec["config"]
+                reward = json.dumps({"reward": served.get("reward"), "success": served.get("success")}, sort_keys=True)
+                bench.run_keys[(s.name, p.name)] = (float(config["control_period"]), reward)
                 bench.records.extend(rec.make_record(s.name, p.name, r, tolerance_cm, tolerance_deg) for r in res)
     return bench
 

@@ -20,6 +20,11 @@ Suites:
   paper's), ``sinusoids`` (the paper's d plus two sinusoids, time-varying), ``random-constant``
   (d uniform in [-0.2, 0.2]^2, drawn per episode) and ``noise`` (the paper's d, Gaussian noise of
   1 cm and 1 deg on the measured pose).
+
+The disturbance models of ``random`` and the variants are the rows of
+:data:`wmr_gym.variants.VARIANTS`, the table that also registers each as an env id
+(``WMR/PoseRegulation-<suite>-v0``), so training on an id and benchmarking on its suite meet
+the same disturbances.
 """
 
 from __future__ import annotations
@@ -31,37 +36,18 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from .. import variants as _variants
 from ..registration import PAPER_CASES
 
 #: The paper's settings (Sec. V).
 PAPER_TAU = 30.0
 PAPER_CONTROL_PERIOD = 0.005
-PAPER_DISTURBANCE = (0.1, -0.1)
 #: Half width of the square random starts are drawn from, m (as ``wmr-server baseline``).
 START_HALF_WIDTH = 5.0
 
-#: Disturbance and noise of each random-start suite (reset options merged into each episode).
-VARIANTS: dict[str, dict[str, Any]] = {
-    "random": {"disturbance": list(PAPER_DISTURBANCE)},
-    "constant": {"disturbance": [0.2, -0.2]},
-    "sinusoids": {
-        "disturbance": {
-            "kind": "sinusoids",
-            "offset": list(PAPER_DISTURBANCE),
-            "terms": [
-                {"amplitude": [0.1, 0.1], "frequency_hz": 0.2, "phase": 0.0},
-                {"amplitude": [0.05, -0.05], "frequency_hz": 1.0, "phase": 1.0},
-            ],
-        }
-    },
-    "random-constant": {
-        "disturbance": {"kind": "random_constant", "low": [-0.2, -0.2], "high": [0.2, 0.2]}
-    },
-    "noise": {
-        "disturbance": list(PAPER_DISTURBANCE),
-        "noise": {"position_std": 0.01, "heading_std": math.radians(1.0)},
-    },
-}
+#: Disturbance and noise of each random-start suite (reset options merged into each episode):
+#: the rows of :data:`wmr_gym.variants.VARIANTS` that are suites, each also an env id.
+VARIANTS: dict[str, dict[str, Any]] = {v.name: v.options for v in _variants.VARIANTS if v.suite}
 
 #: Every suite name, in the order ``--suite all`` runs them.
 SUITE_NAMES: tuple[str, ...] = ("paper", *VARIANTS)

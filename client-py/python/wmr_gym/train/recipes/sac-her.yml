@@ -14,7 +14,9 @@ hyper:
   policy: MultiInputPolicy
   gamma: 0.99
   learning_rate: 0.0003
-  buffer_size: 1000000
+  # what the 20 min budget fills (pretrained:sac: 500k steps), not 1M transitions
+  # pre-allocated (~124 MB in every checkpoint's replay buffer, however early)
+  buffer_size: 500000
   # HER samples whole episodes: every env must have ended one (600 steps at 50 ms) first
   learning_starts: 5000
   batch_size: 256

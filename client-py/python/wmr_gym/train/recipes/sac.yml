@@ -17,7 +17,9 @@ hyper:
   policy: MlpPolicy
   gamma: 0.99
   learning_rate: 0.0003
-  buffer_size: 1000000
+  # what the 20 min budget fills (pretrained:sac: 500k steps), not 1M transitions
+  # pre-allocated (~124 MB in every checkpoint's replay buffer, however early)
+  buffer_size: 500000
   learning_starts: 2000
   batch_size: 256
   train_freq: 1
