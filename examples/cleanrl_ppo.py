@@ -22,6 +22,8 @@ the marked places:
    the env's space, as the wrapper's output space was in 0.29).
 5. ``--save-model`` saves the state dict only: CleanRL's evaluation and upload after it come
    from ``cleanrl_utils`` and the Hub, and are left out.
+6. Fields that default to None are annotated ``X | None``, which tyro 1.x wants (it warns on
+   ``str = None``).
 """
 import json
 import os
@@ -55,7 +57,7 @@ class Args:
     """if toggled, this experiment will be tracked with Weights and Biases"""
     wandb_project_name: str = "cleanRL"
     """the wandb's project name"""
-    wandb_entity: str = None
+    wandb_entity: str | None = None  # wmr-gym: difference 6
     """the entity (team) of wandb's project"""
     capture_video: bool = False
     """whether to capture videos of the agent performances (check out `videos` folder)"""
@@ -97,7 +99,7 @@ class Args:
     """coefficient of the value function"""
     max_grad_norm: float = 0.5
     """the maximum norm for the gradient clipping"""
-    target_kl: float = None
+    target_kl: float | None = None  # wmr-gym: difference 6
     """the target KL divergence threshold"""
 
     # to be filled in runtime

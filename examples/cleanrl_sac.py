@@ -24,6 +24,8 @@ the marked places:
    no infos (it reads them only with ``handle_timeout_termination``).
 6. ``--buffer-size`` defaults to ``total_timesteps`` (at most 1e6), so a short run allocates
    no more than it fills.
+7. Fields that default to None are annotated ``X | None``, which tyro 1.x wants (it warns on
+   ``str = None``).
 """
 import json
 import os
@@ -59,7 +61,7 @@ class Args:
     """if toggled, this experiment will be tracked with Weights and Biases"""
     wandb_project_name: str = "cleanRL"
     """the wandb's project name"""
-    wandb_entity: str = None
+    wandb_entity: str | None = None  # wmr-gym: difference 7
     """the entity (team) of wandb's project"""
     capture_video: bool = False
     """whether to capture videos of the agent performances (check out `videos` folder)"""

@@ -101,20 +101,20 @@ def _scaled(v: float | None, scale: float, width: int) -> str:
 
 
 def episode_table(records: list[dict[str, Any]], groups: dict[str, str]) -> str:
-    """One row per episode, laid out like ``wmr-server baseline``'s table; `groups` gives the
-    letter of each policy's return group."""
+    """One row per episode, laid out like ``wmr-server baseline``'s table (then the return, the
+    successes and the control period); `groups` gives the letter of each policy's return group."""
     head = (
-        f"{'episode':<16} {'policy':<10} {'period':>7} {'ref':<7} {'direction':<9} {'traj':<8} {'point cm':>9} "
-        f"{'centre cm':>9} {'orient°':>9} {'MSE cm²':>8} {'peak v':>6} {'peak w':>6} {'effort':>8} {'return':>9} {'ok centre':>9} {'ok point':>8}"
+        f"{'episode':<16} {'policy':<10} {'ref':<7} {'direction':<9} {'traj':<8} {'point cm':>9} "
+        f"{'centre cm':>9} {'orient°':>9} {'MSE cm²':>8} {'peak v':>6} {'peak w':>6} {'effort':>8} {'return':>9} {'ok centre':>9} {'ok point':>8} {'period':>7}"
     )
     lines = [head]
     for r in records:
         lines.append(
-            f"{r['name']:<16} {r['policy']:<10} {_ms(r['control_period_s']):>7} {r['reference']:<7} "
-            f"{r['direction']:<9} {r['trajectory']:<8} "
+            f"{r['name']:<16} {r['policy']:<10} {r['reference']:<7} {r['direction']:<9} {r['trajectory']:<8} "
             f"{_scaled(r['final_point_error_m'], 100, 9)} {r['final_centre_error_m'] * 100:>9.3f} "
             f"{r['final_orientation_error_deg']:>9.3f} {_scaled(r['tracking_mse_m2'], 1e4, 8)} "
             f"{r['peak_v']:>6.3f} {r['peak_w']:>6.3f} {r['control_effort']:>8.3f} {_grouped(r['return'], groups[r['policy']], 9)} "
-            f"{'yes' if r['success'] else 'no':>9} {'yes' if r['success_point'] else 'no':>8}"
+            f"{'yes' if r['success'] else 'no':>9} {'yes' if r['success_point'] else 'no':>8} "
+            f"{_ms(r['control_period_s']):>7}"
         )
     return "\n".join(lines)
