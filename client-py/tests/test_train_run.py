@@ -38,9 +38,10 @@ def _train(args: list[str]) -> tuple[int, str]:
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """400 steps of the sac recipe with checkpoints every 200 steps and a TensorBoard log."""
     out = tmp_path_factory.mktemp("run")
-    code, _ = _train(["--recipe", "sac", "--timesteps", "400", "--save-freq", "200",
-                      "--tensorboard-log", str(out / "tb"), "--out", str(out)])
+    code, printed = _train(["--recipe", "sac", "--timesteps", "400", "--save-freq", "200",
+                            "--tensorboard-log", str(out / "tb"), "--out", str(out)])
     assert code == 0
+    (out / "printed.txt").write_text(printed)
     return out
 
 
@@ -62,6 +63,24 @@ def test_checkpoints_carry_their_record_and_replay_buffer(run: Path) -> None:
         assert (ck / f"rl_model_{steps}_steps.zip").exists()
         assert (ck / f"rl_model_replay_buffer_{steps}_steps.pkl").exists()
         assert json.loads((ck / f"rl_model_{steps}_steps.json").read_text())["timesteps"] == steps
+
+
+def test_each_checkpoint_says_its_size(run: Path) -> None:
+    import re
+
+    ck = run / "checkpoints"
+    lines = [line for line in (run / "printed.txt").read_text().splitlines() if line.startswith("checkpoint ")]
+    assert len(lines) == 2, lines
+    for steps, line in zip((200, 400), lines):
+        m = re.fullmatch(
+            rf"checkpoint rl_model_{steps}_steps\.zip: model ([\d.]+) MB, replay buffer ([\d.]+) MB "
+            rf"\((\d+) of (\d+) transitions filled\)", line,
+        )
+        assert m, line
+        assert float(m[1]) == pytest.approx((ck / f"rl_model_{steps}_steps.zip").stat().st_size / 1e6, abs=0.05)
+        assert float(m[2]) == pytest.approx((ck / f"rl_model_replay_buffer_{steps}_steps.pkl").stat().st_size / 1e6, abs=0.05)
+        # SB3 calls back before it stores the step's transitions, one per env (4)
+        assert int(m[3]) == steps - 4 and int(m[4]) == 500_000  # the recipe's buffer, sized to its budget
 
 
 def test_record_holds_the_full_task_config_and_evaluations_have_returns(run: Path) -> None:

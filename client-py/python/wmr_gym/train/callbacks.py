@@ -163,4 +163,19 @@ class RecordedCheckpoint(CheckpointCallback):
         super()._on_step()
         if self.n_calls % self.save_freq == 0:
             records.write(Path(self._checkpoint_path(extension="zip")), self.make_record())
+            print(self.size_line(), flush=True)
         return True
+
+    def size_line(self) -> str:
+        """What the last checkpoint weighs: the model zip, and the replay buffer with how much
+        of it is filled (SB3 saves the whole pre-allocated buffer, filled or not)."""
+        zip_path = Path(self._checkpoint_path(extension="zip"))
+        line = f"checkpoint {zip_path.name}: model {zip_path.stat().st_size / 1e6:.1f} MB"
+        buffer = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
+        rb = getattr(self.model, "replay_buffer", None)
+        if self.save_replay_buffer and buffer.is_file() and rb is not None:
+            line += (
+                f", replay buffer {buffer.stat().st_size / 1e6:.1f} MB "
+                f"({rb.size() * rb.n_envs} of {rb.buffer_size * rb.n_envs} transitions filled)"
+            )
+        return line
