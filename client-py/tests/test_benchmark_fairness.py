@@ -94,6 +94,14 @@ def test_models_of_two_periods_get_the_baselines_at_each(model: Path, tmp_path: 
     assert "compare only within one letter" in table
 
 
+def test_a_baseline_period_adds_rows_of_its_own(model: Path, tmp_path: Path, backend: str) -> None:
+    assert _bench(["--policy", str(model), "--policy", "stc", "--baseline-period", "0.05"], tmp_path, backend) == 0
+    rows = read_csv(tmp_path / "episodes.csv")
+    assert {(r["policy"], r["control_period_s"], r["steps"]) for r in rows} == {
+        ("ppo", 0.1, 20), ("stc@50ms", 0.05, 40), ("stc@100ms", 0.1, 20)
+    }
+
+
 def test_a_flag_that_differs_from_the_record_warns_and_wins(model: Path, tmp_path: Path, backend: str) -> None:
     with pytest.warns(ControlPeriodWarning, match=r"trained at control period 0\.1 s.*--control-period 0\.05"):
         assert _bench(["--policy", str(model), "--control-period", "0.05"], tmp_path, backend) == 0

@@ -62,6 +62,13 @@ def parser() -> argparse.ArgumentParser:
             "period when they differ; with no model, the paper's 0.005)"
         ),
     )
+    p.add_argument(
+        "--baseline-period", type=float, action="append", default=None, metavar="SECONDS",
+        help=(
+            "also run pi, stc, random and zero at this control period, repeatable (e.g. the paper's 0.005 "
+            "beside a 50 ms model); each period gets its own rows, named pi@5ms ..."
+        ),
+    )
     p.add_argument("--tau", type=float, default=None, help="horizon tau, s (default: the paper's 30)")
     p.add_argument("--start-half-width", type=float, default=5.0, help="random starts in [-h, h]^2, m")
     p.add_argument("--num-envs", type=int, default=64, help="episodes stepped together per server round trip")
@@ -81,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         policies = resolve_all(args.policy or ["pi", "stc"], seed=args.seed)
-        policies = assign_control_periods(policies, args.control_period)
+        policies = assign_control_periods(policies, args.control_period, tuple(args.baseline_period or ()))
         periods = {p.control_period for p in policies if p.control_period is not None}
         # the suite's own period is the one every policy runs at, when there is one
         period = args.control_period if args.control_period is not None or len(periods) != 1 else periods.pop()

@@ -268,15 +268,16 @@ def _rllib_policy(path: Path, seed: int) -> Policy:
     )
 
 
-def assign_control_periods(policies: list[Policy], flag: float | None) -> list[Policy]:
+def assign_control_periods(policies: list[Policy], flag: float | None, extra: tuple[float, ...] = ()) -> list[Policy]:
     """Sets the control period of every policy and returns the policies to run.
 
     With `flag` (``--control-period``) every policy runs at it; a model whose record says
     otherwise warns (:class:`ControlPeriodWarning`). Without it each learned model runs at the
     period of its record (``ValueError`` naming the flag for a model without one), and the
     baselines, random and zero at the models' period, so a row of the table compares with every
-    other; when the models have several periods, each of those policies runs once per period,
-    named ``pi@50ms`` and so on. With no model and no flag, all run at the suite's period.
+    other. `extra` (``--baseline-period``) adds periods for those policies. When they have more
+    than one period, each of them runs once per period, named ``pi@50ms`` and so on. With no
+    model, no flag and no extra, all run at the suite's period.
     """
     for p in policies:
         if not p.learned:
@@ -300,9 +301,8 @@ def assign_control_periods(policies: list[Policy], flag: float | None) -> list[P
                 stacklevel=2,
             )
         p.control_period = float(flag)
-    if flag is not None:
-        return policies
-    periods = sorted({p.control_period for p in policies if p.learned and p.control_period is not None})
+    base = {float(flag)} if flag is not None else {p.control_period for p in policies if p.learned and p.control_period is not None}
+    periods = sorted(base | {float(e) for e in extra})
     if len(periods) <= 1:
         for p in policies:
             if not p.learned and periods:
