@@ -11,7 +11,8 @@ cases with both of its controllers and prints the table; ``--suite random --epis
     write_outputs(bench, Path("out/benchmark"))
 
 Modules: :mod:`.suites` (episodes), :mod:`.policies` (``--policy`` names, and the config and
-control period each model runs at), :mod:`.observations` (Dict observations for HER models),
+control period each model runs at), :mod:`.normalization` (a model's VecNormalize statistics),
+:mod:`.zoo` (RL Zoo run folders), :mod:`.observations` (Dict observations for HER models),
 :mod:`.runner`
 (batches on the vector env), :mod:`.records` (rows, stats, CSV/JSON), :mod:`.table`,
 :mod:`.figures` (which plots), :mod:`.run` (the whole run), :mod:`.cli`.

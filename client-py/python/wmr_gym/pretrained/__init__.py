@@ -2,8 +2,10 @@
 
 Each model is ``NAME.zip`` (saved by SB3) with its training record ``NAME.json`` beside it (the
 record ``wmr-train`` writes: recipe, steps, wall time, seed, the task config it was trained in),
-so the benchmark runs it at its own control period and config. ``README.md`` in this directory
-lists what is shipped and how each was produced.
+so the benchmark runs it at its own control period and config, and, for a model trained behind
+VecNormalize, its statistics ``NAME.vecnormalize.pkl`` (see
+:mod:`wmr_gym.benchmark.normalization`). ``README.md`` in this directory lists what is shipped
+and how each was produced.
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ def record(name: str) -> dict[str, Any]:
 
 
 def load(name: str) -> Any:
-    """The SB3 model `name` on the CPU (its algorithm read from the zip)."""
+    """The SB3 model `name` on the CPU (its algorithm read from the zip), without its
+    VecNormalize statistics: ``wmr_gym.benchmark.resolve("pretrained:NAME")`` applies them."""
     from ..benchmark.policies import detect_algorithm, load_model
 
     p = path(name)
