@@ -49,13 +49,13 @@ def test_an_unknown_algorithm_lists_the_shipped_files() -> None:
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A zoo run: SAC with the shipped file, 600 steps on 50-step episodes (tau 5 s at 100 ms)."""
+    """A zoo run: SAC with the shipped file, 2000 steps on 50-step episodes (tau 5 s at 100 ms)."""
     logs = tmp_path_factory.mktemp("logs")
     cmd = [
         sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", wmr_gym.ENV_ID, "--gym-packages", "wmr_gym",
-        "--conf-file", str(zoo.conf_file("sac")), "-n", "600", "-f", str(logs), "--seed", "0", "--eval-freq", "-1",
+        "--conf-file", str(zoo.conf_file("sac")), "-n", "2000", "-f", str(logs), "--seed", "0", "--eval-freq", "-1",
         "--env-kwargs", "tau:5.0", "control_period:0.1", f"backend:'{os.environ['WMR_TEST_BACKEND']}'",
-        "--hyperparams", "learning_starts:200", "buffer_size:600", "n_envs:2", "policy_kwargs:dict(net_arch=[32, 32])",
+        "--hyperparams", "learning_starts:200", "buffer_size:2000", "n_envs:2", "policy_kwargs:dict(net_arch=[32, 32])",
     ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=logs, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
@@ -105,3 +105,16 @@ def test_a_run_that_normalised_without_its_statistics_is_refused(run: Path, tmp_
     with contextlib.redirect_stdout(io.StringIO()):
         assert bench_cli.main(["--policy", str(copy), "--no-progress", "--no-plots", "--out", str(tmp_path / "o")]) == 2
     assert "vecnormalize.pkl are missing" in capsys.readouterr().err
+
+
+def test_a_run_with_only_its_best_model_gives_that(run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    copy = tmp_path / run.name
+    shutil.copytree(run, copy)
+    (copy / f"{RUN_ENV}.zip").rename(copy / "best_model.zip")
+    p = resolve(str(copy))
+    assert p.name == "zoo-sac-1-best" and p.path == copy / "best_model.zip" and p.normalizer is not None
+    (copy / "best_model.zip").unlink()
+    with pytest.raises(ValueError, match=r"no model in it \(looked for WMR-PoseRegulation-v0\.zip, best_model\.zip\)"):
+        resolve(str(copy))
