@@ -114,3 +114,17 @@ def test_normalize_entries_are_read_as_the_zoo_writes_them() -> None:
     assert normalize_kwargs({"norm_obs": False}) == {"norm_obs": False}
     with pytest.raises(ValueError, match=r"normalize = .__import__.*: want true, false, a mapping"):
         normalize_kwargs("__import__('os').system('true')")
+
+
+def test_statistics_of_another_observation_shape_are_refused(model: Path, tmp_path: Path) -> None:
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    other = tmp_path / "other.zip"
+    shutil.copy(model, other)
+    shutil.copy(model.with_suffix(".json"), other.with_suffix(".json"))
+    pendulum = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))  # observations of shape (3,)
+    pendulum.save(str(stats_path(other)))
+    pendulum.close()
+    with pytest.raises(ValueError, match=r"other\.vecnormalize\.pkl are of observations of shape \(3,\), the model takes \(\d+,\)"):
+        resolve(str(other))
