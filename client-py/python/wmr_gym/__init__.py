@@ -19,7 +19,7 @@ itself once no client has been connected for its idle grace period; see :mod:`wm
 
 Registered ids (see :mod:`wmr_gym.registration`):
 
-- ``WMR/PoseRegulation-v0``: the training task (random starts, goals and constant d);
+- ``WMR/PoseRegulation-v0``: the training task (random starts and goals, a constant d drawn per episode);
 - ``WMR/PoseRegulationGoal-v0``: the same with Dict observations, for HER;
 - ``WMR/Paper-<case>-v0``: the paper's eight cases (6000 steps at 5 ms);
 """
