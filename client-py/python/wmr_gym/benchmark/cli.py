@@ -42,7 +42,8 @@ def parser() -> argparse.ArgumentParser:
         help=(
             f"policy, repeatable: {', '.join(BUILTIN)}, a baseline on an estimate (pi+ekf, stc+ekf+ff: "
             "+ff cancels the estimated d), pretrained:NAME (a model shipped in wmr_gym.pretrained), "
-            "a saved SB3 model PATH(.zip) or ALGO:PATH (default: pi, stc)"
+            "a saved SB3 model PATH(.zip) or ALGO:PATH, an RL Zoo run folder (logs/ALGO/ENV_N) "
+            "(default: pi, stc)"
         ),
     )
     p.add_argument(
@@ -61,8 +62,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--control-period", type=float, default=None,
         help=(
-            "control period of every policy, s (default: the paper's 0.005 for the baselines, and for "
-            "each model the period of its training record; required for a model without a record)"
+            "control period of every policy, s (default: each model the period of its training record, "
+            "required for a model without one, and the other policies the models' period, once per "
+            "period when they differ; with no model, the paper's 0.005)"
+        ),
+    )
+    p.add_argument(
+        "--baseline-period", type=float, action="append", default=None, metavar="SECONDS",
+        help=(
+            "also run pi, stc, random and zero at this control period, repeatable (e.g. the paper's 0.005 "
+            "beside a 50 ms model); each period gets its own rows, named pi@5ms ..."
         ),
     )
     p.add_argument("--tau", type=float, default=None, help="horizon tau, s (default: the paper's 30)")
@@ -83,16 +92,19 @@ def main(argv: list[str] | None = None) -> int:
         print("--num-envs must be at least 1", file=sys.stderr)
         return 2
     try:
+        specs = args.policy or ["pi", "stc"]
+        policies = resolve_all(with_estimator(specs, args.estimator) if args.estimator else specs, seed=args.seed)
+        policies = assign_control_periods(policies, args.control_period, tuple(args.baseline_period or ()))
+        periods = {p.control_period for p in policies if p.control_period is not None}
+        # the suite's own period is the one every policy runs at, when there is one
+        period = args.control_period if args.control_period is not None or len(periods) != 1 else periods.pop()
         suites = [
             build_suite(
                 n, episodes=args.episodes, seed=args.seed, reference=args.reference,
-                control_period=args.control_period, tau=args.tau, start_half_width=args.start_half_width,
+                control_period=period, tau=args.tau, start_half_width=args.start_half_width,
             )
             for n in expand(args.suite or ["paper"])
         ]
-        specs = args.policy or ["pi", "stc"]
-        policies = resolve_all(with_estimator(specs, args.estimator) if args.estimator else specs, seed=args.seed)
-        assign_control_periods(policies, args.control_period)
     except ValueError as e:
         print(f"wmr-benchmark: {e}", file=sys.stderr)
         return 2
