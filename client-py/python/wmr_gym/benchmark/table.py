@@ -21,9 +21,9 @@ _SUMMARY_COLS = (
     ("effort", "effort"),
     ("peak_v", "peak v m/s"),
     ("peak_w", "peak w rad/s"),
-    ("return", "return"),
     ("estimate_mm", "est. rms mm"),
     ("estimate_deg", "est. rms deg"),
+    ("return", "return"),
 )
 
 
