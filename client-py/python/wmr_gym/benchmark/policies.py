@@ -34,7 +34,8 @@ from .observations import Adapter, adapter
 from .suites import Episode
 
 #: Algorithms a model file may be loaded with, by the name used in ``ALGO:PATH``.
-ALGORITHMS = ("sac", "td3", "ddpg", "ppo", "a2c")
+#: The ``sbx-`` ones are SBX's JAX versions (the ``sbx`` extra), saved in SB3's zip format.
+ALGORITHMS = ("sac", "td3", "ddpg", "ppo", "a2c", "sbx-sac", "sbx-tqc", "sbx-crossq")
 BUILTIN = ("pi", "stc", "random", "zero")
 #: Prefix of the models shipped in the package (``pretrained:sac``).
 PRETRAINED = "pretrained:"
@@ -132,9 +133,9 @@ class Policy:
 
 
 def detect_algorithm(path: Path) -> str:
-    """The SB3 algorithm that saved the model zip at `path`, from its ``data`` entry.
+    """The SB3 or SBX algorithm that saved the model zip at `path`, from its ``data`` entry.
 
-    SAC and TD3 have their own policy modules; DDPG is saved as a TD3 policy with
+    SBX's policies live in ``sbx.<algo>.policies`` (``sbx-sac``, ``sbx-tqc``, ``sbx-crossq``); SAC and TD3 have their own policy modules; DDPG is saved as a TD3 policy with
     ``policy_delay == 1`` and no target noise; PPO and A2C share ``ActorCriticPolicy`` and are
     told apart by PPO's ``clip_range``. Raises ``ValueError`` when the file is not such a model.
     """
@@ -144,6 +145,11 @@ def detect_algorithm(path: Path) -> str:
     except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as e:
         raise ValueError(f"{path}: not a Stable-Baselines3 model zip ({e}); use ALGO:PATH") from e
     module = str(data.get("policy_class", {}).get("__module__", ""))
+    if module.startswith("sbx."):
+        algo = f"sbx-{module.split('.')[1]}"
+        if algo not in ALGORITHMS:
+            raise ValueError(f"{path}: an SBX model of {module!r}, which the benchmark does not run (it runs {', '.join(ALGORITHMS)})")
+        return algo
     if ".sac." in module:
         return "sac"
     if ".td3." in module:
@@ -168,7 +174,13 @@ _PREDICT_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffe
 
 
 def load_model(algo: str, path: Path) -> Any:
-    """Loads a saved model with the SB3 class of `algo` on the CPU, to predict with."""
+    """Loads a saved model with the SB3 (or SBX) class of `algo` on the CPU, to predict with."""
+    if algo.startswith("sbx-"):
+        from .._sbx import import_sbx
+
+        sbx = import_sbx(f"{path}, an {algo} model,")
+        sbx_cls = {"sbx-sac": sbx.SAC, "sbx-tqc": sbx.TQC, "sbx-crossq": sbx.CrossQ}[algo]
+        return sbx_cls.load(str(path), device="cpu", custom_objects=dict(_PREDICT_ONLY))
     import stable_baselines3 as sb3
 
     cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO, "a2c": sb3.A2C}[algo]

@@ -1,7 +1,10 @@
-"""Constructing the SB3 algorithm to train from a recipe's ``hyper`` keyword arguments.
+"""Constructing the algorithm to train from a recipe's ``hyper`` keyword arguments.
 
-The values themselves live in the recipes (``recipes/*.yml``); this module only turns them into
-an SB3 model, as RL Zoo does: ``policy`` is the first argument (default ``MlpPolicy``),
+Two families share SB3's API and zip format: Stable-Baselines3 itself (``sac``, ``td3``,
+``ppo``, on torch) and SBX (``sbx-sac``, ``sbx-tqc``, ``sbx-crossq``: the JAX versions, whose
+jitted updates cost less per gradient step on a CPU; the ``sbx`` extra installs them). The values
+themselves live in the recipes (``recipes/*.yml``); this module only turns them into a model, as
+RL Zoo does: ``policy`` is the first argument (default ``MlpPolicy``),
 ``replay_buffer_class`` is given by name (``HerReplayBuffer``), ``noise_type``/``noise_std``
 build the action noise of TD3. Our own defaults (``seed``, ``device="cpu"``, ``verbose=0``)
 sit under the recipe and ``--hyper``, so any of them can be overridden.
@@ -12,11 +15,18 @@ from __future__ import annotations
 import ast
 import copy
 import json
+import os
 from typing import Any
 
 import numpy as np
 
-ALGOS = ("sac", "td3", "ppo")
+from .._sbx import import_sbx
+
+#: SB3's algorithms, by the name a recipe's ``algo`` gives them.
+SB3_ALGOS = ("sac", "td3", "ppo")
+#: SBX's, prefixed ``sbx-``; the class names of the ``sbx`` package.
+SBX_ALGOS = {"sbx-sac": "SAC", "sbx-tqc": "TQC", "sbx-crossq": "CrossQ"}
+ALGOS = (*SB3_ALGOS, *SBX_ALGOS)
 
 
 def parse_hyper(items: list[str]) -> dict[str, Any]:
@@ -48,13 +58,23 @@ def parse_config(items: list[str]) -> dict[str, Any]:
 
 
 def algo_class(algo: str) -> Any:
-    """The SB3 class of `algo`."""
+    """The SB3 or SBX class of `algo`; ``ValueError`` for an unknown name or a missing ``sbx``."""
+    if algo in SBX_ALGOS:
+        return getattr(import_sbx(f"algorithm {algo}"), SBX_ALGOS[algo])
     import stable_baselines3 as sb3
 
     classes = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}
     if algo not in classes:
         raise ValueError(f"unknown algorithm {algo!r} (known: {', '.join(ALGOS)})")
     return classes[algo]
+
+
+def single_threaded_xla() -> None:
+    """Makes XLA (SBX's JAX backend) run on one CPU thread, as torch does with ``--threads 1``;
+    effective only before JAX is first imported."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "intra_op_parallelism_threads" not in flags:
+        os.environ["XLA_FLAGS"] = f"{flags} --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1".strip()
 
 
 def _replay_buffer_class(name: Any) -> Any:
