@@ -4,6 +4,8 @@ benchmark suite, and SB3's checkpoints with the training record beside each.
 SB3's own ``progress_bar=True`` needs ``rich``; this bar needs only tqdm. The evaluation runs
 the benchmark runner (the same code and metrics as ``wmr-benchmark``) on a fixed seeded suite,
 so evaluations are comparable over the run and with the final table, and keeps the best model.
+A model trained under ``VecNormalize`` is evaluated on observations normalised by the training
+statistics, and every model saved here has its statistics saved beside it (:mod:`.normalize`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from ..benchmark.policies import Policy
 from ..benchmark.records import make_record, summarise
 from ..benchmark.runner import EpisodeVectorEnv, run_policy
 from ..benchmark.suites import Suite
+from . import normalize
 from . import record as records
 
 
@@ -121,7 +124,7 @@ class SuiteEval(BaseCallback):
 
     def evaluate(self) -> dict[str, Any]:
         """Runs the evaluation now; returns and logs its row."""
-        policy = Policy("model", "sb3", self.model)
+        policy = Policy("model", "sb3", normalize.predictor(self.model))
         res = run_policy(policy, self.suite, self.venv, v_max=self.v_max, w_max=self.w_max)
         s = summarise([make_record(self.suite.name, "model", r, *self.tol) for r in res])
         row = {
@@ -141,6 +144,7 @@ class SuiteEval(BaseCallback):
         if self.best is None or score > self.best:
             self.best = score
             self.model.save(str(self.best_path))
+            normalize.save(self.model, self.best_path.with_suffix(".zip"))
             if self.on_best is not None:
                 self.on_best(self.best_path.with_suffix(".zip"))
         if self.progress is not None:
@@ -153,7 +157,7 @@ class SuiteEval(BaseCallback):
 class RecordedCheckpoint(CheckpointCallback):
     """SB3's ``CheckpointCallback`` (replay buffer included when asked) that also writes the
     training record beside each checkpoint zip, so a checkpoint benchmarks and resumes like a
-    final model. `save_freq` is in env steps (divided by the number of envs, as RL Zoo does)."""
+    final model, and the ``VecNormalize`` statistics when training has them. `save_freq` is in env steps (divided by the number of envs, as RL Zoo does)."""
 
     def __init__(self, save_freq: int, num_envs: int, save_path: Path, make_record: Callable[[], dict[str, Any]], *, save_replay_buffer: bool) -> None:
         super().__init__(max(save_freq // num_envs, 1), str(save_path), name_prefix="rl_model", save_replay_buffer=save_replay_buffer)
@@ -162,5 +166,7 @@ class RecordedCheckpoint(CheckpointCallback):
     def _on_step(self) -> bool:
         super()._on_step()
         if self.n_calls % self.save_freq == 0:
-            records.write(Path(self._checkpoint_path(extension="zip")), self.make_record())
+            path = Path(self._checkpoint_path(extension="zip"))
+            records.write(path, self.make_record())
+            normalize.save(self.model, path)
         return True

@@ -7,10 +7,11 @@ overrides single keys (:mod:`.settings`). The training env is the recipe's env i
 :mod:`wmr_gym.benchmark` at the training control period, so the table compares the model and
 the controllers on the same episodes and the same discretisation. Writes into ``--out``:
 ``model.zip`` with its record ``model.json`` (and ``model_replay_buffer.pkl`` for off-policy
-algorithms, for ``--resume``), ``best_model.zip``/``.json`` (best evaluation),
-``evaluations.csv``, ``monitor.csv`` (SB3 Monitor: return, length, ``is_success`` per
+algorithms, for ``--resume``; ``model.vecnormalize.pkl`` for a recipe with ``normalize``),
+``best_model.zip``/``.json`` (best evaluation), ``evaluations.csv``, ``monitor.csv`` (SB3 Monitor: return, length, ``is_success`` per
 episode), ``checkpoints/`` with ``--save-freq``, and the benchmark's files under ``benchmark/``.
 Ctrl-C or SIGTERM saves the model and its record and exits 130 or 143 (:mod:`.interrupt`).
+``--optimize N`` runs a hyperparameter search instead (:mod:`.optimize`).
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ from ..benchmark.run import run_benchmark, write_outputs
 from ..benchmark.runner import EpisodeVectorEnv
 from ..benchmark.suites import build_suite
 from ..errors import WmrError
-from . import recipes
+from . import normalize, recipes
 from . import record as records
-from .algos import ALGOS, load_model, make_model
+from .algos import SB3_ALGOS, SBX_ALGOS, load_model, make_model, single_threaded_xla
 from .callbacks import ProgressBar, RecordedCheckpoint, SuiteEval, TimeBudget
 from .envs import make_vec_env, monitored, served_config
 from .interrupt import StopOnSignal
@@ -45,7 +46,7 @@ def parser() -> argparse.ArgumentParser:
     )
     which = p.add_mutually_exclusive_group()
     which.add_argument("--recipe", default=None, help="hyperparameter recipe shipped in the package (see --list-recipes; default: sac)")
-    which.add_argument("--algo", choices=ALGOS, default=None, help="SB3 algorithm: trains the recipe of that name")
+    which.add_argument("--algo", choices=SB3_ALGOS, default=None, help="SB3 algorithm: trains the recipe of that name")
     p.add_argument("--list-recipes", action="store_true", help="list the shipped recipes and exit")
     p.add_argument("--timesteps", type=int, default=None, help="environment steps to train for (default: the recipe's n_timesteps)")
     p.add_argument("--num-envs", type=int, default=None, help="envs of the training vector env (default: the recipe's)")
@@ -75,9 +76,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--server-name", default=None, help="server name to attach to, started if none answers")
     p.add_argument(
         "--threads", type=int, default=1,
-        help="torch threads; 1 is fastest for these small networks on a 2-core machine (0: torch's choice)",
+        help="torch threads (and XLA's, for SBX: 1 or its own); 1 is fastest for these small networks on a 2-core machine (0: the libraries' choice)",
     )
     p.add_argument("--time-budget-min", type=float, default=None, help="stop training after this many minutes (default: the recipe's)")
+    p.add_argument(
+        "--optimize", type=int, default=0, metavar="N",
+        help="instead of one run, a hyperparameter search of N trials (optuna, median pruning; each trial is --timesteps or --time-budget-min long)",
+    )
+    p.add_argument("--study-name", default=None, help="optuna study name of --optimize (default: wmr-RECIPE)")
+    p.add_argument("--storage", default=None, help="optuna storage URL of --optimize, e.g. sqlite:///study.db, to continue a study")
     p.add_argument("--no-benchmark", action="store_true", help="no closing benchmark")
     p.add_argument("--no-plots", action="store_true", help="no PNGs from the closing benchmark")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -95,10 +102,20 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"wmr-train: {e}", file=sys.stderr)
         return 2
+    if args.optimize and (args.resume is not None or (args.timesteps is None and args.time_budget_min is None)):
+        why = "does not resume a model" if args.resume is not None else "needs each trial's length: --timesteps or --time-budget-min"
+        print(f"wmr-train: --optimize {why}", file=sys.stderr)
+        return 2
     if args.threads:
         import torch
 
         torch.set_num_threads(args.threads)
+        if args.threads == 1 and st.algo in SBX_ALGOS:
+            single_threaded_xla()
+    if args.optimize:
+        from .optimize import run as optimize
+
+        return optimize(args, st, args.optimize)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     try:
@@ -111,6 +128,11 @@ def main(argv: list[str] | None = None) -> int:
     resumed_at = (st.previous or {}).get("timesteps", st.resume.stem if st.resume else "")
     monitor = out / ("monitor.csv" if st.resume is None else f"resumed-{resumed_at}.monitor.csv")
     env = monitored(env, monitor)
+    if st.normalize is not None:  # outside the Monitor, which keeps the env's own returns
+        if st.resume is not None:
+            env = normalize.resume(env, st.resume, st.normalize)
+        else:
+            env = normalize.wrap(env, st.normalize, gamma=float(st.hyper.get("gamma", 0.99)))
     eval_env = EpisodeVectorEnv(min(st.eval_episodes, 64), backend=args.backend, server_name=args.server_name, **config)
     try:
         code = _train(args, st, env, eval_env, config, out)
@@ -153,6 +175,7 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
             wall_time_s=time.perf_counter() - t0, seed=args.seed, num_envs=st.num_envs, config=config,
             hyper=st.hyper, evaluations=ev.rows, previous=st.previous,
             resumed_from=None if st.resume is None else str(st.resume), interrupted=interrupted,
+            normalize=st.normalize,
         )
 
     bar = ProgressBar(st.timesteps, enabled=not args.no_progress)
@@ -179,6 +202,7 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
         if not stop.stopped and (not ev.rows or ev.rows[-1]["timesteps"] != model.num_timesteps):
             ev.evaluate()  # the final model is evaluated too (and may be the best)
         model.save(str(out / "model"))
+        normalize.save(model, out / "model.zip")
         if off_policy:
             model.save_replay_buffer(str(records.replay_buffer_path(out / "model.zip")))
         record = make_record(stop.name or None)
@@ -196,6 +220,12 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
     return None
 
 
+def _is_model(predictor: Any) -> bool:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    return isinstance(predictor, BaseAlgorithm)
+
+
 def _closing_benchmark(args: argparse.Namespace, st: Settings, out: Path, config: dict[str, Any]) -> int:
     """The benchmark table of the trained (and best) model beside PI and STC on ``random``."""
     policies = []
@@ -203,6 +233,8 @@ def _closing_benchmark(args: argparse.Namespace, st: Settings, out: Path, config
         if (out / f"{name}.zip").exists():
             p = resolve(str(out / f"{name}.zip"), seed=args.seed)
             p.name = f"{st.algo}-{tag}"
+            if st.normalize is not None and _is_model(p.predictor):  # unless the benchmark normalised it
+                p.predictor = normalize.for_saved(p.predictor, out / f"{name}.zip")
             policies.append(p)
     policies += [resolve("pi"), resolve("stc")]
     bench_kw = {k: config[k] for k in ("control_period", "tau", "reference", "start_half_width")}

@@ -3,7 +3,8 @@
 A recipe is ``recipes/NAME.yml`` beside this module: the algorithm, the env id, the number of
 envs and steps, the task config of the training env, the SB3 keyword arguments (``hyper``,
 with ``policy`` and, for HER, ``replay_buffer_class`` given by name) and the evaluation
-settings. Tuning a recipe is editing its YAML; the command line overrides single keys
+settings, and optionally ``normalize`` (SB3's ``VecNormalize`` keyword arguments, see
+:mod:`.normalize`). Tuning a recipe is editing its YAML; the command line overrides single keys
 (``--hyper``, ``--config``, ``--timesteps`` ...). Errors name the problem: an unknown recipe
 lists the known ones, a malformed file gives its path and the parser's message.
 """
@@ -21,7 +22,7 @@ RECIPE_DIR = Path(__file__).with_name("recipes")
 #: Env ids a recipe may train on.
 ENV_IDS = (ENV_ID, GOAL_ENV_ID)
 #: Keys of a recipe file; ``description``, ``algo`` and ``env`` are required.
-KEYS = ("description", "algo", "env", "num_envs", "n_timesteps", "time_budget_min", "config", "hyper", "eval")
+KEYS = ("description", "algo", "env", "num_envs", "n_timesteps", "time_budget_min", "config", "hyper", "eval", "normalize")
 #: Keys of a recipe's ``eval`` section.
 EVAL_KEYS = ("suite", "every", "episodes", "benchmark_episodes", "tolerance_cm", "tolerance_deg")
 
@@ -44,6 +45,8 @@ class Recipe:
     config: dict[str, Any] = field(default_factory=dict)
     hyper: dict[str, Any] = field(default_factory=dict)
     eval: dict[str, Any] = field(default_factory=dict)
+    #: ``VecNormalize`` keyword arguments; None trains on the env's own observations and rewards.
+    normalize: dict[str, Any] | None = None
     path: Path | None = None
 
 
@@ -70,6 +73,7 @@ def parse(file: Path, name: str | None = None) -> Recipe:
     import yaml
 
     from .algos import ALGOS
+    from .normalize import check as check_normalize
 
     try:
         with file.open(encoding="utf-8") as f:  # a stream, so the parser's marks name the file
@@ -96,6 +100,11 @@ def parse(file: Path, name: str | None = None) -> Recipe:
     bad_eval = sorted(set(doc.get("eval", {})) - set(EVAL_KEYS))
     if bad_eval:
         raise RecipeError(f"recipe {file}: unknown eval keys {', '.join(bad_eval)} (known: {', '.join(EVAL_KEYS)})")
+    if doc.get("normalize") is not None:
+        try:
+            doc["normalize"] = check_normalize(doc["normalize"], f"recipe {file}")
+        except ValueError as e:
+            raise RecipeError(str(e)) from e
     return Recipe(name=name or file.stem, path=file, **doc)
 
 

@@ -4,7 +4,8 @@ is saved beside a model.
 The record says what the model is: the recipe, algorithm, env id, the task config the server
 resolved (every key, ``control_period`` included, so the benchmark runs the model at its own
 period and reward), the SB3 keyword arguments, the seed, steps and wall time, and every
-evaluation. A resumed run's record continues the one it resumed from: steps and wall time add
+evaluation, and ``normalize`` (the ``VecNormalize`` keyword arguments, or None: see
+:mod:`.normalize`; the statistics are ``NAME.vecnormalize.pkl`` beside). A resumed run's record continues the one it resumed from: steps and wall time add
 up, evaluations are appended.
 """
 
@@ -60,6 +61,7 @@ def make(
     previous: dict[str, Any] | None = None,
     resumed_from: str | None = None,
     interrupted: str | None = None,
+    normalize: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The record of a run; with `previous` (the record resumed from) the wall time and the
     evaluations continue it."""
@@ -74,6 +76,7 @@ def make(
         "num_envs": num_envs,
         "config": config,
         "hyper": hyper,
+        "normalize": normalize,
         "evaluations": [*(previous or {}).get("evaluations", []), *evaluations],
         "wmr_gym": __version__,
     }

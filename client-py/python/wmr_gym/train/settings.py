@@ -18,6 +18,7 @@ from ..benchmark.policies import detect_algorithm
 from ..benchmark.run import LIMITS
 from . import recipes
 from . import record as records
+from .normalize import stats_path
 from .algos import parse_config, parse_hyper
 
 
@@ -45,6 +46,8 @@ class Settings:
     #: Success tolerance of the evaluations and the closing benchmark (model selection).
     tolerance_cm: float
     tolerance_deg: float
+    #: ``VecNormalize`` keyword arguments (the recipe's, or the resumed model's record's); None: none.
+    normalize: dict[str, Any] | None = None
     resume: Path | None = None
     #: The record of the model resumed from, if it has one.
     previous: dict[str, Any] | None = None
@@ -81,6 +84,11 @@ def resolve(args: argparse.Namespace) -> Settings:
         saved = detect_algorithm(resume)
         if saved != recipe.algo:
             raise ValueError(f"--resume {resume}: a {saved.upper()} model, but recipe {name} trains {recipe.algo.upper()}")
+    if previous and previous.get("normalize") is not None and not stats_path(resume).is_file():
+        raise ValueError(
+            f"--resume {resume}: its record says it was trained with normalize {previous['normalize']}, "
+            f"but its statistics {stats_path(resume).name} are not beside it"
+        )
     num_envs = args.num_envs or (previous or {}).get("num_envs") or recipe.num_envs
     timesteps = args.timesteps or recipe.n_timesteps
     ev = recipe.eval
@@ -100,6 +108,7 @@ def resolve(args: argparse.Namespace) -> Settings:
         eval_suite=str(ev.get("suite", "random")),
         tolerance_cm=float(args.tolerance_cm if args.tolerance_cm is not None else ev.get("tolerance_cm", 5.0)),
         tolerance_deg=float(args.tolerance_deg if args.tolerance_deg is not None else ev.get("tolerance_deg", 5.0)),
+        normalize=(previous or {}).get("normalize") if previous else recipe.normalize,
         resume=resume,
         previous=previous,
     )

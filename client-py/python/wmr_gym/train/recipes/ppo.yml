@@ -1,18 +1,25 @@
-# PPO on the flat task, RL Zoo-like values (8 envs x 256 steps per rollout).
-description: PPO, 256x256 MLP, 8 envs x 256-step rollouts at 50 ms, 20 min
+# PPO on the flat task, from RL Zoo's tuned continuous-control PPO (its PyBullet/MuJoCo
+# settings): normalised observations and rewards, many envs and long rollouts (16 x 512 steps,
+# nearly a 600-step episode per env per rollout), 10 epochs of minibatches of 256, GAE 0.95,
+# separate 256x256 actor and critic without orthogonal init, and a small initial action
+# std (log_std_init -1: std 0.37 of the limits), so early episodes are not pure noise.
+description: PPO + VecNormalize, 256x256, 16 envs x 512-step rollouts at 50 ms, log_std_init -1, 20 min
 algo: ppo
 env: WMR/PoseRegulation-v0
-num_envs: 8
-n_timesteps: 10000000
+num_envs: 16
+n_timesteps: 20000000
 time_budget_min: 20
 config:
   control_period: 0.05
   tau: 30.0
   reference: centre
   start_half_width: 5.0
+normalize:
+  norm_obs: true
+  norm_reward: true
 hyper:
   policy: MlpPolicy
-  n_steps: 256
+  n_steps: 512
   batch_size: 256
   n_epochs: 10
   gamma: 0.99
@@ -20,9 +27,13 @@ hyper:
   learning_rate: 0.0003
   clip_range: 0.2
   ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
   policy_kwargs:
-    net_arch: [256, 256]
+    log_std_init: -1.0
+    ortho_init: false
+    net_arch: {pi: [256, 256], vf: [256, 256]}
 eval:
-  every: 50000
+  every: 100000
   episodes: 32
   benchmark_episodes: 100
