@@ -12,7 +12,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
 
-deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" pyyaml tensorboard matplotlib pytest "maturin>=1.9.4,<2")
+deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" pyyaml tensorboard "optuna>=4" "sbx-rl>=0.27" matplotlib pytest "maturin>=1.9.4,<2")
 stamp="$venv/.wmr-deps"
 want="$(printf '%s\n' "${deps[@]}")"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
