@@ -10,13 +10,13 @@ import torch
 
 from wmr_gym import train
 from wmr_gym.train import recipes
-from wmr_gym.train.algos import make_model, model_kwargs
+from wmr_gym.train.algos import algo_class, make_model, model_kwargs
 
 torch.set_num_threads(1)
 
 
 def test_the_issue_recipes_ship_and_list_with_a_description(capsys: pytest.CaptureFixture[str]) -> None:
-    assert {"sac", "ppo", "sac-her", "residual-stc"} <= set(recipes.names())
+    assert {"sac", "sac-jax", "crossq", "ppo", "sac-her", "residual-stc"} <= set(recipes.names())
     assert train.main(["--list-recipes"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in lines] == recipes.names()
@@ -28,8 +28,10 @@ def test_recipes_load_with_their_settings() -> None:
     assert sac.algo == "sac" and sac.num_envs == 4 and sac.hyper["gamma"] == 0.99
     assert sac.hyper["batch_size"] == 256 and sac.hyper["learning_starts"] == 2000 and sac.hyper["ent_coef"] == "auto"
     assert sac.hyper["policy_kwargs"] == {"net_arch": [128, 128]} and sac.config["control_period"] == 0.05
-    assert ppo.num_envs == 8 and ppo.hyper["n_steps"] == 256 and ppo.hyper["gae_lambda"] == 0.95
+    assert ppo.num_envs == 16 and ppo.hyper["n_steps"] == 512 and ppo.hyper["gae_lambda"] == 0.95
     assert her.env == "WMR/PoseRegulationGoal-v0" and her.hyper["policy"] == "MultiInputPolicy"
+    assert her.hyper["gamma"] == 0.95 and her.hyper["learning_rate"] == 1e-3 and her.hyper["policy_kwargs"] == {"net_arch": [256, 256, 256]}
+    assert her.hyper["replay_buffer_kwargs"] == {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
     assert res.config["residual"] == "stc" and res.config["residual_scale"] == 0.3 and res.eval["suite"] == "sinusoids"
     from stable_baselines3 import HerReplayBuffer
 
@@ -89,4 +91,4 @@ def test_every_recipe_builds_its_model(name: str, backend: str) -> None:
         model = make_model(r.algo, env, seed=0, hyper={**r.hyper, **({"buffer_size": 100} if "buffer_size" in r.hyper else {})})
     finally:
         env.close()
-    assert type(model).__name__.lower() == r.algo and model.gamma == r.hyper["gamma"]
+    assert type(model) is algo_class(r.algo) and model.gamma == r.hyper["gamma"]
