@@ -24,11 +24,11 @@ TASK = ["--tau", "2", "--control-period", "0.1", "--start-half-width", "1.5", "-
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
-    """Two trials of the ppo recipe, 512 steps each."""
+    """Two trials of the ppo recipe, 512 steps each, the epochs fixed by ``--hyper``."""
     out = tmp_path_factory.mktemp("optimize")
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
-        code = train.main(["--recipe", "ppo", "--optimize", "2", "--timesteps", "512", *TASK, "--out", str(out)])
+        code = train.main(["--recipe", "ppo", "--optimize", "2", "--timesteps", "512", "--hyper", "n_epochs=3", *TASK, "--out", str(out)])
     assert code == 0, printed.getvalue()
     return out, printed.getvalue()
 
@@ -45,6 +45,7 @@ def test_two_trials_run_with_their_own_hyperparameters(study: tuple[Path, str]) 
         assert len(evals) >= 3  # header and an evaluation every 256 steps
         rec = json.loads((out / f"trial-{n}" / "model.json").read_text())
         assert rec["hyper"]["learning_rate"] == pytest.approx(float(rows[n]["learning_rate"]))
+        assert rec["hyper"]["n_epochs"] == 3  # drawn too, but a --hyper key stays as given
         assert (out / f"trial-{n}" / "model.vecnormalize.pkl").exists()  # the recipe's normalize holds
     assert printed.count("wmr-train: trial ") == 2
 

@@ -1,7 +1,7 @@
 """``wmr-train --optimize N``: a hyperparameter search over a recipe with optuna, RL Zoo style.
 
-Each of the N trials draws the algorithm's hyperparameters (:mod:`.samplers`) over the recipe's,
-trains them for ``--timesteps`` steps or ``--time-budget-min`` minutes (one of them is required:
+Each of the N trials draws the algorithm's hyperparameters (:mod:`.samplers`) over the recipe's
+(keys given with ``--hyper`` stay as given), trains them for ``--timesteps`` steps or ``--time-budget-min`` minutes (one of them is required:
 the recipe's own length is a full run, not a trial), and evaluates every ``eval_every`` steps on
 the run's fixed evaluation suite (seed + 1, the same episodes for every trial). Each evaluation
 reports its score to optuna, whose median pruner stops a trial scoring below the median of the
@@ -71,7 +71,7 @@ def _run_trial(trial: Any, args: argparse.Namespace, st: Settings, out: Path) ->
     """Trains one trial; its last evaluation's score and row (``optuna.TrialPruned`` if pruned)."""
     import optuna
 
-    hyper = merged(st.hyper, sample(trial, st.algo, st.num_envs))
+    hyper = {**merged(st.hyper, sample(trial, st.algo, st.num_envs)), **st.overrides}  # --hyper keys stay fixed
     tdir = out / f"trial-{trial.number}"
     tdir.mkdir(parents=True, exist_ok=True)
     env = make_vec_env(st.env_id, st.num_envs, st.config, seed=args.seed, backend=args.backend, server_name=args.server_name)
