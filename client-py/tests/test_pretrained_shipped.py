@@ -10,6 +10,7 @@ from wmr_gym import pretrained
 from wmr_gym.benchmark.policies import assign_control_periods, resolve
 from wmr_gym.benchmark.run import run_benchmark
 from wmr_gym.benchmark.suites import build_suite
+from wmr_gym.train import recipes
 
 SHIPPED = pretrained.list()
 
@@ -18,18 +19,19 @@ def test_the_issue_models_are_shipped_with_their_records() -> None:
     assert {"sac", "residual-stc"} <= set(SHIPPED)
     for name in SHIPPED:
         r = pretrained.record(name)
-        assert r["recipe"] == name and r["seed"] == 0 and r["timesteps"] > 0 and r["wall_time_s"] > 0
-        assert r["config"]["control_period"] == 0.05 and r["evaluations"]
+        assert r["recipe"] == name and r["seed"] in (0, 5) and r["timesteps"] > 0 and r["wall_time_s"] > 0
+        # trained at its recipe's control period (sac-her's is 100 ms, the others' 50 ms)
+        assert r["config"]["control_period"] == recipes.load(name).config["control_period"] and r["evaluations"]
 
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_a_shipped_model_runs_in_the_benchmark(name: str, backend: str) -> None:
     p = resolve(f"pretrained:{name}", seed=3)
     assign_control_periods([p], None)
-    assert p.control_period == 0.05
+    assert p.control_period == pretrained.record(name)["config"]["control_period"]
     suite = build_suite("random", episodes=8, seed=3, control_period=0.05)
     bench = run_benchmark([suite], [p], seed=3, backend=backend, progress=False)
     rows = bench.records_of("random", p.name)
-    assert len(rows) == 8 and all(r["steps"] == 600 for r in rows)
-    if name in ("sac", "residual-stc"):
+    assert len(rows) == 8 and all(r["steps"] == round(30.0 / p.control_period) for r in rows)  # tau 30 s at its period
+    if name in ("sac", "residual-stc", "sac-her"):
         assert sum(r["success"] for r in rows) >= 6, [round(r["final_centre_error_m"] * 100, 1) for r in rows]
