@@ -70,6 +70,7 @@ impl Ekf {
 
     /// Propagates the estimate through (1) with u + d held over the period, and its
     /// covariance through the Jacobian F of that step: P <- F P F^T + Q.
+    #[allow(clippy::needless_range_loop)] // column j of three rows at once
     fn predict(&mut self, v: f64, w: f64) {
         let dt = self.dt;
         let (ve, we) = (v + self.s[3], w + self.s[4]); // u + d of (1)
@@ -107,14 +108,15 @@ impl Ekf {
     /// measurement noise is independent per component (R diagonal), so the update is made
     /// one component at a time, each a scalar update: the same result as the joint one, with
     /// no matrix to invert.
+    #[allow(clippy::needless_range_loop)] // entries (a, b) and (b, a) of P written together
     fn correct(&mut self, y: &Pose) {
         for (i, yi) in [y.x, y.y, y.theta].into_iter().enumerate() {
             let nu = if i == 2 { wrap(yi - self.s[2]) } else { yi - self.s[i] };
             let ph: [f64; 5] = std::array::from_fn(|a| self.p[a][i]); // P H_i^T
             let g = nu / (ph[i] + self.r[i]); // K nu with K = P H^T / (H P H^T + r)
             let inv = 1.0 / (ph[i] + self.r[i]);
-            for a in 0..5 {
-                self.s[a] += ph[a] * g;
+            for (sa, pa) in self.s.iter_mut().zip(ph) {
+                *sa += pa * g;
             }
             // P <- P - K H P = P - K ph^T: the upper triangle, mirrored (rounding would
             // otherwise make P drift from symmetric, and with an exact measurement diverge)
