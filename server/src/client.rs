@@ -89,9 +89,7 @@ pub enum ClientError {
     #[error("the wmr-server serving '{0}' is gone (it died or shut down)")]
     ServerGone(String),
     /// No answer within the request timeout (or, in the hello exchange, the connect timeout).
-    #[error(
-        "no answer from the wmr-server serving '{name}' (pid {pid}) within {after:?}: it is alive but does not answer (stopped with SIGSTOP or Ctrl-Z, or overloaded)"
-    )]
+    #[error("no answer from the wmr-server serving '{name}' (pid {pid}) within {after:?}: {why}")]
     Timeout {
         /// The server name.
         name: String,
@@ -99,6 +97,8 @@ pub enum ClientError {
         pid: u32,
         /// The timeout.
         after: Duration,
+        /// What the server's process state says ([`silence_cause`]).
+        why: &'static str,
     },
     /// The wait hook asked to stop (e.g. Ctrl-C in Python).
     #[error("interrupted: {0}")]
@@ -277,7 +277,7 @@ impl Client {
             }
             std::thread::sleep(Duration::from_millis(10));
         };
-        check_same_user(name, node_pid(server_node))?;
+        check_same_user(name, ipc::node_pid(server_node))?;
         let port = rpc
             .client_builder()
             .initial_max_slice_len(4096)
@@ -314,13 +314,14 @@ impl Client {
                 protocol: 0,
                 max_envs: 0,
                 free_envs: 0,
-                pid: node_pid(server_node),
+                pid: ipc::node_pid(server_node),
             },
         };
         let req = serde_json::to_vec(&HelloRequest { listener_id: client.done.id().value().to_string() })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        // the hello gets what is left of the connect timeout
-        let left = client.opts.connect_timeout.saturating_sub(start.elapsed()).max(Duration::from_millis(1));
+        // the hello gets what is left of the connect timeout, and at least one fair try: a
+        // client stopped (SIGSTOP, a debugger) past its deadline must not blame a live server
+        let left = client.opts.connect_timeout.saturating_sub(start.elapsed()).max(MIN_HELLO_WAIT);
         client.opts.request_timeout = Some(request_timeout.map_or(left, |t| t.min(left)));
         client.hello = client.json_call(RequestKind::Hello, 0, 0, &req)?;
         client.opts.request_timeout = request_timeout;
@@ -663,6 +664,7 @@ impl Client {
                                 name: self.name.clone(),
                                 pid: self.hello.pid,
                                 after: t,
+                                why: silence_cause(self.hello.pid),
                             });
                         }
                     }
@@ -677,6 +679,18 @@ impl Client {
     }
 }
 
+/// Shortest wait for the hello's answer, whatever is left of the connect timeout.
+pub const MIN_HELLO_WAIT: Duration = Duration::from_secs(1);
+
+/// Why a live server may not have answered, from its process state (`/proc/<pid>/stat`).
+fn silence_cause(pid: u32) -> &'static str {
+    match ipc::process_state(pid) {
+        Some('T') | Some('t') => "its process is stopped (SIGSTOP, Ctrl-Z or a debugger); SIGCONT resumes it",
+        Some(_) => "it is alive and running but did not answer in time (overloaded?)",
+        None => "it is alive but does not answer (stopped, or overloaded)",
+    }
+}
+
 /// Refuses a server whose process runs as another real uid than this process's effective
 /// one. Where `/proc` does not tell (another pid namespace, `hidepid`), the check is
 /// skipped: the per-user namespace (a 0700 root folder) already keeps other users out.
@@ -688,13 +702,6 @@ fn check_same_user(name: &str, pid: u32) -> ClientResult<()> {
         return Ok(());
     }
     Err(ClientError::ForeignServer { name: name.to_string(), pid, server_uid, uid })
-}
-
-/// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds
-/// the pid of the process that made it); 0 if it does not fit.
-fn node_pid(node_id: u128) -> u32 {
-    let pid = iceoryx2_bb_posix::unique_system_id::UniqueSystemId::from(node_id).pid().value();
-    u32::try_from(pid).unwrap_or(0)
 }
 
 #[cfg(test)]

@@ -100,14 +100,26 @@ def resolve_request_timeout(value: float | None = None) -> float:
     return _seconds_from_env(REQUEST_TIMEOUT_ENV, DEFAULT_REQUEST_TIMEOUT_S) or DEFAULT_REQUEST_TIMEOUT_S
 
 
+def _safe_dir(path: str) -> bool:
+    """True for a folder of this user (no symbolic link) that neither group nor others may write."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    return stat.S_ISDIR(st.st_mode) and st.st_uid == os.geteuid() and not st.st_mode & 0o022
+
+
 def runtime_dir() -> str | None:
-    """This user's private folder for server logs (mode 0700, created if missing):
-    ``$XDG_RUNTIME_DIR/wmr-gym`` when that is set, else ``<tmp>/wmr-gym-u<uid>``. None when it
-    exists but is not a directory of this user closed to others (then logs are dropped)."""
+    """This user's private folder for server logs (mode 0700, created if missing), the one the
+    server's default iceoryx2 namespace lives in: ``$XDG_RUNTIME_DIR/wmr-gym`` when
+    ``$XDG_RUNTIME_DIR`` is a safe folder (absolute, this user's, not writable by group or
+    others), else ``<tmp>/wmr-gym-u<uid>``. None when it exists but is not a folder of this user
+    closed to writes by others (then logs go to an anonymous file; the server refuses such a
+    folder by name)."""
     base = os.environ.get("XDG_RUNTIME_DIR")
     path = (
         os.path.join(base, "wmr-gym")
-        if base and os.path.isdir(base)
+        if base and os.path.isabs(base) and _safe_dir(base)
         else os.path.join(tempfile.gettempdir(), f"wmr-gym-u{os.getuid()}")
     )
     try:
@@ -116,16 +128,13 @@ def runtime_dir() -> str | None:
         pass
     except OSError:
         return None
-    st = os.lstat(path)
-    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
-        return None
-    return path
+    return path if _safe_dir(path) else None
 
 
 def _open_log(name: str) -> tuple[int, str | None, int]:
     """Opens (appends to) the server log of `name`; returns (fd, path, offset of this start).
-    Without a usable runtime folder: an anonymous temporary file (path None), still readable
-    here when the start fails."""
+    Without a usable runtime folder, or where the log file cannot be opened: an anonymous
+    temporary file (path None), still readable here when the start fails."""
     d = runtime_dir()
     if d is not None:
         path = os.path.join(d, f"{name}.log")
@@ -140,7 +149,9 @@ def _open_log(name: str) -> tuple[int, str | None, int]:
                 os.ftruncate(fd, 0)
                 size = 0
             return fd, path, size
-    return os.dup(tempfile.TemporaryFile().fileno()), None, 0
+    # the descriptor is duplicated while the file object is still open (closing it closes its fd)
+    with tempfile.TemporaryFile() as anonymous:
+        return os.dup(anonymous.fileno()), None, 0
 
 
 def _log_since(fd: int, offset: int) -> str:

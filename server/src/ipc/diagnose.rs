@@ -81,13 +81,15 @@ fn problem_in(root: &str, prefix: &str) -> String {
         }
     }
     let files = shm_files(prefix);
-    if let Some(u) = uid.filter(|u| *u != 0) {
+    // root too: a file another user planted under root's prefix fails root's nodes the same way
+    if let Some(u) = uid {
         if let Some((f, owner)) =
-            files.iter().find_map(|f| std::fs::metadata(f).ok().filter(|m| m.uid() != u).map(|m| (f, m.uid())))
+            files.iter().find_map(|f| std::fs::symlink_metadata(f).ok().filter(|m| m.uid() != u).map(|m| (f, m.uid())))
         {
             return format!(
-                "{} belongs to uid {owner}, not to this user (uid {u}): another user shares the prefix '{prefix}'; \
-                 set ${} to a prefix of your own",
+                "{} belongs to uid {owner}, not to this user (uid {u}): another user made a file of the prefix \
+                 '{prefix}' (to share it, or to block it); remove it (rm {0}) when no process of uid {owner} \
+                 uses it, or set ${} to a prefix of your own",
                 f.display(),
                 super::PREFIX_ENV,
             );

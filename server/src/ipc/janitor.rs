@@ -11,16 +11,19 @@
 //! node itself could not be removed"; ~140 of 1,500 nodes in a storm), and one killed while it
 //! made its monitor leaves a monitor iceoryx2 calls corrupted or still starting, for ever.
 //!
-//! So every node that iceoryx2 does not list as alive (or as another user's), whose folder and
-//! monitor files have not changed for [`MIN_AGE`], is removed: folder and monitor files. By
-//! then iceoryx2's own cleanup, retried every liveness tick, has had some 40 tries.
+//! So every node that iceoryx2 does not list as alive (or as another user's), whose process is
+//! gone (the pid in its id, [`super::node_process_alive`]) and whose folder and monitor files
+//! have not changed for [`MIN_AGE`], is removed: folder and monitor files. By then iceoryx2's
+//! own cleanup, retried every liveness tick, has had some 40 tries. A node whose process runs
+//! is never touched, however old its files: it may be in creation still, in a process that was
+//! stopped (SIGSTOP, a debugger) between its folder and its monitor.
 
 use iceoryx2::prelude::*;
 use std::path::Path;
 use std::time::{Duration, SystemTime};
 
-/// A node file younger than this may belong to a node being created or cleaned up right now;
-/// iceoryx2 retries its own cleanup every liveness tick (250 ms) meanwhile.
+/// A dead node's file younger than this may be in iceoryx2's own cleanup right now, which it
+/// retries every liveness tick (250 ms) meanwhile.
 pub const MIN_AGE: Duration = Duration::from_secs(10);
 
 const MONITOR_SUFFIXES: [&str; 3] = ["node_monitor", "node_monitor_context", "node_monitor_owner_lock"];
@@ -44,13 +47,20 @@ pub fn sweep<S: Service>(config: &Config) -> usize {
     if listed.is_err() {
         return 0; // without the list nothing is known to be dead
     }
-    sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep)
+    sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep, &super::node_process_alive)
 }
 
 /// Removes, in the nodes folder `nodes`, the folder `<id>/` and the monitor files
-/// `<prefix><id>.node_monitor*` of every node id not in `keep`, when none of them changed for
-/// `min_age` and the folder holds only files of `prefix`. Anything else is left alone.
-pub fn sweep_in(nodes: &Path, prefix: &str, min_age: Duration, keep: &std::collections::HashSet<u128>) -> usize {
+/// `<prefix><id>.node_monitor*` of every node id not in `keep` whose process is not `alive`,
+/// when none of them changed for `min_age` and the folder holds only files of `prefix`.
+/// Anything else is left alone.
+pub fn sweep_in(
+    nodes: &Path,
+    prefix: &str,
+    min_age: Duration,
+    keep: &std::collections::HashSet<u128>,
+    alive: &dyn Fn(u128) -> bool,
+) -> usize {
     let Ok(entries) = std::fs::read_dir(nodes) else { return 0 };
     let mut ids = std::collections::BTreeSet::new();
     for e in entries.filter_map(Result::ok) {
@@ -69,7 +79,7 @@ pub fn sweep_in(nodes: &Path, prefix: &str, min_age: Duration, keep: &std::colle
         Err(_) => true, // absent: nothing young there
     };
     let mut removed = 0;
-    for id in ids.into_iter().filter(|id| !keep.contains(id)) {
+    for id in ids.into_iter().filter(|id| !keep.contains(id) && !alive(*id)) {
         let dir = nodes.join(id.to_string());
         let monitors: Vec<_> = MONITOR_SUFFIXES.iter().map(|s| nodes.join(format!("{prefix}{id}.{s}"))).collect();
         if !old(&dir) || !monitors.iter().all(|m| old(m)) {
@@ -120,15 +130,47 @@ mod tests {
         touch("p_555.node_monitor");
         mk("not-an-id", &[]);
         touch("q_666.node_monitor"); // another prefix
+                                     // a node of a live process with a folder and no monitor yet: in creation, or stopped
+        let live = node_id(std::process::id());
+        mk(&live.to_string(), &["p_node.details"]);
         let keep: HashSet<u128> = [222].into();
-        assert_eq!(sweep_in(&nodes, "p_", Duration::from_secs(3600), &keep), 0, "young leftovers stay");
-        assert_eq!(sweep_in(&nodes, "p_", Duration::ZERO, &keep), 3);
+        let dead = |_: u128| false;
+        assert_eq!(sweep_in(&nodes, "p_", Duration::from_secs(3600), &keep, &dead), 0, "young leftovers stay");
+        let by_pid = crate::ipc::node_process_alive;
+        assert_eq!(sweep_in(&nodes, "p_", Duration::ZERO, &keep, &by_pid), 3);
         assert!(!nodes.join("111").exists() && !nodes.join("444").exists());
         assert!(!nodes.join("p_555.node_monitor").exists() && !nodes.join("p_555.node_monitor_context").exists());
         assert!(nodes.join("222").exists() && nodes.join("p_222.node_monitor").exists());
+        assert!(nodes.join(live.to_string()).exists(), "a live process's node stays");
         assert!(
             nodes.join("333").exists() && nodes.join("not-an-id").exists() && nodes.join("q_666.node_monitor").exists()
         );
         std::fs::remove_dir_all(&nodes).unwrap();
+    }
+
+    /// A node id as iceoryx2 lays it out: creation seconds and nanoseconds (monotonic), pid,
+    /// counter, in 32 bits each from the low end.
+    fn node_id(pid: u32) -> u128 {
+        let now = iceoryx2_bb_posix::clock::Time::now_with_clock(iceoryx2_bb_posix::clock::ClockType::default())
+            .unwrap()
+            .as_duration();
+        now.as_secs() as u32 as u128 | (now.subsec_nanos() as u128) << 32 | (pid as u128) << 64
+    }
+
+    #[test]
+    fn a_node_is_alive_while_its_process_runs_and_no_later_process_took_its_pid() {
+        let me = node_id(std::process::id());
+        assert_eq!(crate::ipc::node_pid(me), std::process::id());
+        assert!(crate::ipc::node_process_alive(me));
+        assert!(!crate::ipc::node_process_alive(node_id(u32::MAX - 1)), "no such process");
+        // a process started after a node was made holds a reused pid: that node is dead
+        let mut child = std::process::Command::new("sleep").arg("30").spawn().unwrap();
+        let reused = (child.id() as u128) << 64; // made 0 s after boot
+        let started = crate::ipc::process_start_s(child.id()).unwrap();
+        let alive = crate::ipc::node_process_alive(reused);
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(started > 1.0, "this machine booted {started} s before the child started");
+        assert!(!alive, "a node made before its pid's process started");
     }
 }

@@ -27,6 +27,7 @@ use iceoryx2::port::client::Client;
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, request_response};
+use std::path::PathBuf;
 
 /// The request/response service of a server name.
 pub type RpcService<S> = request_response::PortFactory<S, [u8], RequestHeader, [u8], ResponseHeader>;
@@ -225,18 +226,39 @@ fn namespace_as_global_config() {
         cfg.global.prefix = p;
         let Ok(text) = toml::to_string(&cfg) else { return };
         let file = format!("{}.toml", root.trim_end_matches('/'));
-        let tmp = format!("{file}.{}", std::process::id());
         if let Some(dir) = std::path::Path::new(&file).parent() {
             let _ = std::fs::create_dir_all(dir);
         }
-        if std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, &file)).is_err() {
-            let _ = std::fs::remove_file(&tmp);
+        if write_new_then_rename(std::path::Path::new(&file), text.as_bytes()).is_err() {
             return;
         }
         if let Ok(path) = FilePath::new(file.as_bytes()) {
             let _ = Config::setup_global_config_from_file(&path);
         }
     });
+}
+
+/// Writes `file` by renaming a new temporary file next to it onto it. The temporary file has an
+/// unpredictable name and is created exclusively, never through a symbolic link
+/// (`O_CREAT | O_EXCL | O_NOFOLLOW`), and the rename replaces a link at `file` rather than
+/// writing through it: nobody who may write the folder can redirect the write to their target.
+fn write_new_then_rename(file: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default().as_nanos();
+    let tmp = PathBuf::from(format!("{}.{}.{nanos:x}", file.display(), std::process::id()));
+    let written = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(bytes))
+        .and_then(|()| std::fs::rename(&tmp, file));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Environment variable naming the iceoryx2 root folder of all wmr-gym nodes (an absolute path).
@@ -246,8 +268,8 @@ pub const PREFIX_ENV: &str = "WMR_GYM_IPC_PREFIX";
 
 /// The iceoryx2 namespace (root folder, file prefix) of this process's nodes: `$WMR_GYM_IPC_ROOT`
 /// and `$WMR_GYM_IPC_PREFIX` when set (a test run sets its own, so it can neither wedge nor be
-/// wedged by another run or a user's server), else a per-user one: the root
-/// `<tmp>/wmr-gym-u<uid>/iceoryx2/` under a 0700 folder and the prefix `wmr_u<uid>_`.
+/// wedged by another run or a user's server), else a per-user one: the root `iceoryx2/` in the
+/// per-user folder ([`user_dir`]) and the prefix `wmr_u<uid>_`.
 ///
 /// Why per user: iceoryx2's default root (`/tmp/iceoryx2/`, shared by every user and program on
 /// the machine) is created by the first user with mode 0750, which then locks every other user
@@ -256,11 +278,7 @@ pub fn namespace() -> (String, String) {
     let uid = real_uid().unwrap_or_else(|| "x".into());
     let root = match std::env::var(ROOT_ENV) {
         Ok(r) if !r.is_empty() => r,
-        _ => {
-            let user_dir = std::env::temp_dir().join(format!("wmr-gym-u{uid}"));
-            private_dir(&user_dir);
-            user_dir.join("iceoryx2").to_string_lossy().into_owned()
-        }
+        _ => user_dir().join("iceoryx2").to_string_lossy().into_owned(),
     };
     let root = if root.ends_with('/') { root } else { format!("{root}/") };
     let prefix = match std::env::var(PREFIX_ENV) {
@@ -270,12 +288,78 @@ pub fn namespace() -> (String, String) {
     (root, prefix)
 }
 
-/// Creates `dir` with mode 0700 if it is missing (best effort: iceoryx2 reports what fails).
-fn private_dir(dir: &std::path::Path) {
-    use std::os::unix::fs::DirBuilderExt;
-    if !dir.is_dir() {
-        let _ = std::fs::DirBuilder::new().mode(0o700).create(dir);
+/// This user's wmr-gym folder (the default namespace's root and the server logs):
+/// `$XDG_RUNTIME_DIR/wmr-gym` where `$XDG_RUNTIME_DIR` is set to a safe folder (absolute, this
+/// user's, a directory and no symbolic link, no write for group or others), else
+/// `<tmp>/wmr-gym-u<uid>`. The Python launcher picks the same (`_launcher.runtime_dir`).
+pub fn user_dir() -> PathBuf {
+    if let Some(xdg) = std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from) {
+        if xdg.is_absolute() && unsafe_dir_problem(&xdg).is_none() {
+            return xdg.join("wmr-gym");
+        }
     }
+    let uid = real_uid().unwrap_or_else(|| "x".into());
+    std::env::temp_dir().join(format!("wmr-gym-u{uid}"))
+}
+
+/// Makes this process's namespace safe to use before any file is written in it: the default
+/// root's per-user folder ([`user_dir`]) is created with mode 0700, or, when it exists, must be
+/// this user's directory (no symbolic link) that neither group nor others may write; otherwise
+/// an error names the folder, its owner and mode, and the fix. A root given by
+/// `$WMR_GYM_IPC_ROOT` is the user's choice and is not checked.
+pub fn ensure_namespace() -> anyhow::Result<()> {
+    if std::env::var(ROOT_ENV).is_ok_and(|r| !r.is_empty()) {
+        return Ok(());
+    }
+    private_dir(&user_dir())
+}
+
+/// Creates `dir` with mode 0700 if it is missing, then checks it ([`unsafe_dir_problem`]).
+fn private_dir(dir: &std::path::Path) -> anyhow::Result<()> {
+    use std::os::unix::fs::DirBuilderExt;
+    match std::fs::DirBuilder::new().mode(0o700).create(dir) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => return Err(anyhow!("cannot create the wmr-gym folder {}: {e}", dir.display())),
+    }
+    match unsafe_dir_problem(dir) {
+        None => Ok(()),
+        Some(why) => Err(anyhow!(
+            "refusing the wmr-gym folder {}: {why}; another user may have made it to plant files or \
+             hide servers: remove it (rm -r {0}, as its owner or root) so that wmr-gym makes it anew \
+             with mode 0700, or set ${ROOT_ENV} to a folder of your own",
+            dir.display()
+        )),
+    }
+}
+
+/// What makes the folder `dir` unsafe as this user's private folder, or None: it is a symbolic
+/// link, not a directory, another user's, or writable by group or others.
+pub fn unsafe_dir_problem(dir: &std::path::Path) -> Option<String> {
+    use std::os::unix::fs::MetadataExt;
+    let me = diagnose::effective_uid();
+    let meta = match std::fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        Err(e) => return Some(format!("cannot read it: {e}")),
+    };
+    let (owner, mode) = (meta.uid(), meta.mode() & 0o7777);
+    let me_text = me.map_or_else(|| "?".into(), |u| u.to_string());
+    if meta.file_type().is_symlink() {
+        let target = std::fs::read_link(dir).map(|t| t.display().to_string()).unwrap_or_default();
+        return Some(format!("it is a symbolic link (to '{target}', link owned by uid {owner}), not a folder"));
+    }
+    if !meta.is_dir() {
+        return Some(format!("it is not a folder (owner uid {owner}, mode {mode:o})"));
+    }
+    if me.is_some_and(|u| u != owner) {
+        return Some(format!("it belongs to uid {owner} (mode {mode:o}), not to this user (uid {me_text})"));
+    }
+    if mode & 0o022 != 0 {
+        return Some(format!(
+            "group or others may write it (mode {mode:o}, owner uid {owner}); chmod 700 it if you made it yourself"
+        ));
+    }
+    None
 }
 
 /// Creates a client-side node with the given name; creating a node also removes stale resources
@@ -294,6 +378,7 @@ pub fn create_server_node<S: Service>(name: &str, max_clients: usize) -> anyhow:
 
 fn create_node_with<S: Service>(name: &str, server_expired: usize) -> anyhow::Result<Node<S>> {
     set_log_level_from_env_or(LogLevel::Error);
+    ensure_namespace().context("iceoryx2 namespace")?;
     let node_name = NodeName::new(name).map_err(|e| anyhow!("invalid node name '{name}': {e:?}"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
@@ -321,14 +406,11 @@ pub enum Liveness {
 /// system for [`node_liveness`]; `Unknown` where `/proc` is not available.
 pub fn process_liveness(pid: u32) -> Liveness {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => {
-            // the state letter follows the parenthesised command name
-            match stat.rsplit_once(')').and_then(|(_, rest)| rest.trim_start().chars().next()) {
-                Some('Z') | Some('X') | Some('x') => Liveness::Gone,
-                Some(_) => Liveness::Alive,
-                None => Liveness::Unknown,
-            }
-        }
+        Ok(stat) => match stat_field(&stat, 0).and_then(|s| s.chars().next()) {
+            Some('Z') | Some('X') | Some('x') => Liveness::Gone,
+            Some(_) => Liveness::Alive,
+            None => Liveness::Unknown,
+        },
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             if std::path::Path::new("/proc/self/stat").exists() {
                 Liveness::Gone
@@ -338,6 +420,49 @@ pub fn process_liveness(pid: u32) -> Liveness {
         }
         Err(_) => Liveness::Unknown,
     }
+}
+
+/// Field `i` of a `/proc/<pid>/stat` line counted from the state letter (0), which follows the
+/// parenthesised command name (that may itself hold spaces and parentheses).
+fn stat_field(stat: &str, i: usize) -> Option<&str> {
+    stat.rsplit_once(')')?.1.split_whitespace().nth(i)
+}
+
+/// The state letter of process `pid` (`R`, `S`, `T` stopped, `Z`...), None where unknown.
+pub fn process_state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat_field(&stat, 0)?.chars().next()
+}
+
+/// When process `pid` started, in seconds since boot (field 22 of `/proc/<pid>/stat`, in clock
+/// ticks), None where unknown.
+pub fn process_start_s(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let ticks: f64 = stat_field(&stat, 19)?.parse().ok()?;
+    // SAFETY: sysconf has no preconditions
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    (hz > 0).then(|| ticks / hz as f64)
+}
+
+/// The process id in an iceoryx2 node id (an ipc node id is a `UniqueSystemId`, which holds
+/// the pid of the process that made it); 0 if it does not fit.
+pub fn node_pid(node_id: u128) -> u32 {
+    let pid = iceoryx2_bb_posix::unique_system_id::UniqueSystemId::from(node_id).pid().value();
+    u32::try_from(pid).unwrap_or(0)
+}
+
+/// Whether the process that made node `node_id` still runs: its pid is alive and that process
+/// started no later than the node (a later start is another process under a reused pid).
+/// A node id holds its creation time on the monotonic clock, seconds since boot here.
+pub fn node_process_alive(node_id: u128) -> bool {
+    let id = iceoryx2_bb_posix::unique_system_id::UniqueSystemId::from(node_id);
+    let pid = node_pid(node_id);
+    if pid == 0 || process_liveness(pid) != Liveness::Alive {
+        return false;
+    }
+    let made = id.creation_time().as_duration().as_secs_f64();
+    // ticks of 10 ms and two clocks: a second of slack
+    process_start_s(pid).is_none_or(|started| started <= made + 1.0)
 }
 
 /// Looks a node up by `UniqueNodeId::value()` (walks every node of the system: costly with many
