@@ -6,9 +6,10 @@
 //! Loop: block in the `WaitSet` until a client's wake-up event (or the liveness interval),
 //! then serve *rounds* ([`crate::ipc::round`]): each client with a request pending is answered
 //! once before any is answered twice, whatever the request rates. A session whose last step
-//! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead
-//! while the loop answers the others, and is answered when it is done ([`Host::finish_jobs`]):
-//! one big batch no longer holds up every other client's step (issue 11, F9). After a round the
+//! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead,
+//! and a big reset ([`BACKGROUND_MIN_RESET_BYTES`]) runs there, while the loop answers the
+//! others; each is answered when it is done ([`Host::finish_jobs`]): one big batch no longer
+//! holds up every other client's step (issue 11, F9). After a round the
 //! loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going
 //! back to block.
 //!
@@ -27,7 +28,7 @@
 use crate::ipc::round::{RoundIo, Rounds};
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
-use crate::session::{Failure, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
+use crate::session::{Failure, Handled, Reset, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
 use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
     HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
@@ -147,7 +148,7 @@ struct Host {
     scratch: Vec<u8>,
     /// When [`ipc::janitor::sweep`] last ran.
     last_sweep: Instant,
-    /// Steps running on the worker pool ([`Host::step_in_background`]).
+    /// Steps and resets running on the worker pool ([`Host::in_background`]).
     jobs: Jobs,
     /// [`ServeOptions::background_min_step`].
     background_min_step: Option<Duration>,
@@ -165,12 +166,26 @@ struct Host {
 /// costs count; below it a step costs little more than handing it over (~10-20 us).
 pub const BACKGROUND_MIN_STEP: Duration = Duration::from_micros(200);
 
-/// A step finished on the worker pool: the session, its results, or its panic.
+/// A reset request at least this large (JSON bytes: ~200 envs' seeds, or fewer envs with
+/// options), or one of a session of at least [`crate::session::PARALLEL_MIN_ENVS`] envs, runs
+/// on the worker pool while other sessions are open, like a costly step: a reset of 4,096 envs
+/// with per-env options (5.5 MB) took 3.2 s, during which every other client waited.
+pub const BACKGROUND_MIN_RESET_BYTES: usize = 4096;
+
+/// What a job on the worker pool produced.
+enum JobOutput {
+    /// A step's outputs.
+    Step(StepBuffers),
+    /// A reset's reply bytes (observations, then the info's JSON) and their shape.
+    Reset { bytes: Vec<u8>, n: u32, d: u32 },
+}
+
+/// A request finished on the worker pool: the session, its results, or its panic.
 struct JobDone {
     id: u64,
     taken: Taken,
-    /// The step's outputs, its refusal, or the message of its panic.
-    result: Result<Result<StepBuffers, Failure>, String>,
+    /// The request's outputs, its refusal, or the message of its panic.
+    result: Result<Result<JobOutput, Failure>, String>,
     took: Duration,
 }
 
@@ -204,7 +219,7 @@ impl RoundIo for Host {
     }
 }
 
-/// The background steps of a server: their requests, waiting for [`JobDone`].
+/// The background steps and resets of a server: their requests, waiting for [`JobDone`].
 struct Jobs {
     tx: std::sync::mpsc::Sender<JobDone>,
     rx: std::sync::mpsc::Receiver<JobDone>,
@@ -509,54 +524,76 @@ impl Host {
         self.rounds = rounds;
     }
 
-    /// Starts a big step of a session on the worker pool (see [`BACKGROUND_MIN_ENVS`]) and
-    /// keeps its request until [`Self::finish_jobs`] answers it; gives the request back for
-    /// the usual path otherwise (any other request, a small batch, no other session open, or
-    /// anything the usual path must refuse).
-    fn step_in_background(&mut self, origin: u128, req: Request) -> Option<Request> {
+    /// Starts a big step or reset of a session on the worker pool ([`BACKGROUND_MIN_STEP`],
+    /// [`BACKGROUND_MIN_RESET_BYTES`]) and keeps its request until [`Self::finish_jobs`]
+    /// answers it; gives the request back for the usual path otherwise (any other request, a
+    /// small batch, no other session open, or anything the usual path must refuse).
+    fn in_background(&mut self, origin: u128, req: Request) -> Option<Request> {
         let h = *req.user_header();
-        let n = h.n_envs as usize;
-        let costly = |min: Duration| self.step_cost.get(&h.session).is_some_and(|c| *c >= min);
-        if h.kind != RequestKind::Step as u32
-            || !self.background_min_step.is_some_and(costly)
-            || self.sessions.len() < 2
-            || h.protocol != PROTOCOL_VERSION
-            || h.fingerprint != LAYOUT_FINGERPRINT
-        {
+        if self.sessions.len() < 2 || h.protocol != PROTOCOL_VERSION || h.fingerprint != LAYOUT_FINGERPRINT {
             return Some(req);
         }
-        let Ok(input) = StepLayout { n, obs_dim: 0 }.request(req.payload()) else { return Some(req) };
-        let (actions, modes) = (input.actions.to_vec(), input.modes.to_vec());
+        let job: Box<dyn FnOnce(&mut Taken) -> Handled<JobOutput> + Send> = if h.kind == RequestKind::Step as u32 {
+            let costly = |min: Duration| self.step_cost.get(&h.session).is_some_and(|c| *c >= min);
+            if !self.background_min_step.is_some_and(costly) {
+                return Some(req);
+            }
+            let n = h.n_envs as usize;
+            let Ok(input) = StepLayout { n, obs_dim: 0 }.request(req.payload()) else { return Some(req) };
+            let (actions, modes) = (input.actions.to_vec(), input.modes.to_vec());
+            Box::new(move |taken: &mut Taken| {
+                let (n, d) = taken.shape();
+                let mut b = StepBuffers::new(n, d);
+                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))?;
+                Ok(JobOutput::Step(b))
+            })
+        } else if h.kind == RequestKind::Reset as u32 {
+            let big_session =
+                self.sessions.shape(origin, h.session).is_ok_and(|(n, _)| n >= crate::session::PARALLEL_MIN_ENVS);
+            if self.background_min_step.is_none() || (req.payload().len() < BACKGROUND_MIN_RESET_BYTES && !big_session)
+            {
+                return Some(req);
+            }
+            let payload = req.payload().to_vec();
+            Box::new(move |taken: &mut Taken| {
+                let mut bytes = Vec::new();
+                let (n, d) = run_reset(&payload, taken, &mut bytes)?;
+                Ok(JobOutput::Reset { bytes, n, d })
+            })
+        } else {
+            return Some(req);
+        };
         let Ok(mut taken) = self.sessions.take(origin, h.session) else { return Some(req) };
         let id = self.jobs.next;
         self.jobs.next += 1;
         let tx = self.jobs.tx.clone();
         rayon::spawn(move || {
             let started = Instant::now();
-            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                let (n, d) = taken.shape();
-                let mut b = StepBuffers::new(n, d);
-                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))?;
-                Ok(b)
-            }))
-            .map_err(|p| crate::session::panic_message(&*p));
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(&mut taken)))
+                .map_err(|p| crate::session::panic_message(&*p));
             let _ = tx.send(JobDone { id, taken, result, took: started.elapsed() });
         });
         self.jobs.pending.insert(id, (req, h));
         None
     }
 
-    /// Answers the background steps that finished, and wakes their clients.
+    /// Answers the background steps and resets that finished, and wakes their clients.
     fn finish_jobs(&mut self) {
         while let Ok(done) = self.jobs.rx.try_recv() {
             let Some((req, h)) = self.jobs.pending.remove(&done.id) else { continue };
-            self.step_cost.insert(h.session, done.took);
             let origin = req.origin().value();
             let (n, d) = done.taken.shape();
             match done.result {
-                Ok(Ok(b)) => {
+                Ok(Ok(out)) => {
                     self.sessions.put(done.taken);
-                    if let Err(f) = send_step(&req, &h, n, d, &b) {
+                    let sent = match out {
+                        JobOutput::Step(b) => {
+                            self.step_cost.insert(h.session, done.took);
+                            send_step(&req, &h, n, d, &b)
+                        }
+                        JobOutput::Reset { bytes, n, d } => send_bytes(&req, &h, &bytes, n, d),
+                    };
+                    if let Err(f) = sent {
                         crate::log_line!("wmr-server: {}", f.message);
                     }
                 }
@@ -567,7 +604,8 @@ impl Host {
                 Err(msg) => {
                     // back in the table, then closed as any session whose request panicked
                     self.sessions.put(done.taken);
-                    let f = self.sessions.close_panicked(origin, h.session, "a Step request", &msg);
+                    let what = if h.kind == RequestKind::Reset as u32 { "a Reset request" } else { "a Step request" };
+                    let f = self.sessions.close_panicked(origin, h.session, what, &msg);
                     crate::log_line!("wmr-server: {}", f.message);
                     send_failure(&req, &h, &f);
                 }
@@ -581,7 +619,7 @@ impl Host {
     /// Answers one request. A panic in its handling (a bug) closes the request's session, so
     /// one session's failure never takes the server and the other sessions down.
     fn respond(&mut self, origin: u128, req: Request) {
-        let Some(req) = self.step_in_background(origin, req) else { return };
+        let Some(req) = self.in_background(origin, req) else { return };
         let h = *req.user_header();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.handle(origin, &h, &req)));
         match r {
@@ -672,26 +710,9 @@ impl Host {
                 send_bytes(req, h, &self.scratch, 0, 0)
             }
             RequestKind::Reset => {
-                let r: ResetRequest = parse("reset", payload, MAX_JSON_REQUEST_BYTES)?;
-                let options = match reset_options(&r) {
-                    Ok(o) => o,
-                    Err(f) => {
-                        // the client asked to replace these episodes: none of them goes on
-                        self.sessions.refuse_reset(origin, h.session, r.envs.as_deref())?;
-                        return Err(f);
-                    }
-                };
-                let batch =
-                    ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: r.with_info };
-                let reset = self.sessions.reset(origin, h.session, batch)?;
-                let d = reset.obs_dim;
-                self.scratch.clear();
-                self.scratch.extend_from_slice(bytemuck::cast_slice(&reset.obs));
-                if r.with_info {
-                    crate::finite::to_writer(&mut self.scratch, &reset.info)
-                        .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reset info: {e}")))?;
-                }
-                send_bytes(req, h, &self.scratch, (reset.obs.len() / d.max(1)) as u32, d as u32)
+                let mut target = InTable { sessions: &mut self.sessions, owner: origin, id: h.session };
+                let (n, d) = run_reset(payload, &mut target, &mut self.scratch)?;
+                send_bytes(req, h, &self.scratch, n, d)
             }
             RequestKind::Step => {
                 let n = h.n_envs as usize;
@@ -701,7 +722,7 @@ impl Host {
                 let mut resp = None;
                 let slot = &mut resp;
                 // a step's cost only matters while other sessions could wait behind it
-                // (`step_in_background`): a lone session's step is not timed
+                // (`in_background`): a lone session's step is not timed
                 let started = (self.sessions.len() > 1).then(Instant::now);
                 let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
                     let layout = StepLayout { n, obs_dim: d };
@@ -753,6 +774,63 @@ impl Host {
             }
         }
     }
+}
+
+/// What a reset request resets: a session in the table, or one taken out of it to run on the
+/// worker pool.
+trait ResetTarget {
+    fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset>;
+    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()>;
+}
+
+/// Session `id` of `owner` in the table.
+struct InTable<'a> {
+    sessions: &'a mut Sessions,
+    owner: u128,
+    id: u64,
+}
+
+impl ResetTarget for InTable<'_> {
+    fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset> {
+        self.sessions.reset(self.owner, self.id, batch)
+    }
+    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()> {
+        self.sessions.refuse_reset(self.owner, self.id, envs)
+    }
+}
+
+impl ResetTarget for Taken {
+    fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset> {
+        Taken::reset(self, batch)
+    }
+    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()> {
+        Taken::refuse_reset(self, envs)
+    }
+}
+
+/// Runs the reset request `payload` on `target` and writes its reply into `out` (the first
+/// observations, then, with `with_info`, the reset info's JSON); returns the reply's number of
+/// observations and their length.
+fn run_reset(payload: &[u8], target: &mut impl ResetTarget, out: &mut Vec<u8>) -> Result<(u32, u32), Failure> {
+    let r: ResetRequest = parse("reset", payload, MAX_JSON_REQUEST_BYTES)?;
+    let options = match reset_options(&r) {
+        Ok(o) => o,
+        Err(f) => {
+            // the client asked to replace these episodes: none of them goes on
+            target.refuse_reset(r.envs.as_deref())?;
+            return Err(f);
+        }
+    };
+    let batch = ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: r.with_info };
+    let reset = target.reset(batch)?;
+    let d = reset.obs_dim;
+    out.clear();
+    out.extend_from_slice(bytemuck::cast_slice(&reset.obs));
+    if r.with_info {
+        crate::finite::to_writer(&mut *out, &reset.info)
+            .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reset info: {e}")))?;
+    }
+    Ok(((reset.obs.len() / d.max(1)) as u32, d as u32))
 }
 
 /// Sends `value` as a JSON reply (refusing non-finite numbers, see `finite.rs`), encoded into

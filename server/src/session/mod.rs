@@ -110,7 +110,7 @@ pub struct Sessions {
     taken: HashMap<u64, u128>,
 }
 
-/// A session taken out of [`Sessions`] to be stepped on another thread while the table serves
+/// A session taken out of [`Sessions`] to be stepped or reset on another thread while the table serves
 /// other sessions ([`Sessions::take`], [`Sessions::put`]): a batch big enough to keep the
 /// request loop busy for long then no longer holds up every other client's step.
 #[derive(Debug)]
@@ -132,6 +132,16 @@ impl Taken {
         out: impl FnOnce(usize, usize) -> Handled<StepOut<'o>>,
     ) -> Handled<()> {
         step_session(&mut self.session, self.id, input, out)
+    }
+
+    /// [`Sessions::reset`] on the taken session.
+    pub fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset> {
+        Sessions::reset_of(&mut self.session, batch)
+    }
+
+    /// [`Sessions::refuse_reset`] on the taken session.
+    pub fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()> {
+        Sessions::refuse_reset_of(&mut self.session, envs)
     }
 }
 
@@ -324,6 +334,10 @@ impl Sessions {
     /// invalid selection changes nothing.
     pub fn refuse_reset(&mut self, owner: u128, id: u64, envs: Option<&[u32]>) -> Handled<()> {
         let s = self.session(owner, id)?;
+        Self::refuse_reset_of(s, envs)
+    }
+
+    fn refuse_reset_of(s: &mut Session, envs: Option<&[u32]>) -> Handled<()> {
         for i in Self::env_indices(s, envs, "reset")? {
             s.envs[i].refuse_reset();
         }
@@ -338,6 +352,10 @@ impl Sessions {
     /// then. A selection naming an env out of range or twice changes nothing.
     pub fn reset(&mut self, owner: u128, id: u64, batch: ResetBatch<'_>) -> Handled<Reset> {
         let s = self.session(owner, id)?;
+        Self::reset_of(s, batch)
+    }
+
+    fn reset_of(s: &mut Session, batch: ResetBatch<'_>) -> Handled<Reset> {
         let idx = Self::env_indices(s, batch.envs, "reset")?;
         let r = Self::reset_envs(s, &idx, batch);
         if r.is_err() {
