@@ -1,6 +1,6 @@
 """Kill storm driver (run as a script by ``test_kill_storm.py``, or by hand).
 
-Forks clients that each open ``make_vec(64)`` on server NAME and step it, and kills each with
+Forks clients that each open ``make_vec(NUM_ENVS)`` (64 by default) on server NAME and step it, and kills each with
 SIGKILL 0-40 ms after it starts to run (it says so through a pipe, so the fork's own latency on
 a loaded machine does not count), PARALLEL at a time, until KILLS were killed: they die while
 creating their iceoryx2 node, ports or session, or mid-request, the moments that once wedged a
@@ -8,7 +8,7 @@ namespace (issue 11, F1). Besides, every 10th child is killed 0-40 ms after it h
 (or 5 s after its start), with a session and mid-request (``late=L`` more kills). Prints one line:
 ``kills=N late=L connected=M seconds=S``.
 
-Usage: ``python kill_storm.py NAME KILLS [PARALLEL] [SEED]``
+Usage: ``python kill_storm.py NAME KILLS [PARALLEL] [SEED] [NUM_ENVS]``
 """
 
 from __future__ import annotations
@@ -29,14 +29,15 @@ def _say(w: int, what: bytes) -> None:
     os.write(w, what + os.getpid().to_bytes(4, "little"))
 
 
-def _child(name: str, w: int) -> None:
+def _child(name: str, w: int, k: int) -> None:
     try:
         _say(w, b"s")  # running
-        v = gym.make_vec("WMR/PoseRegulation-v0", num_envs=64, server_name=name, spawn_server=False, timeout_s=5.0)
+        v = gym.make_vec("WMR/PoseRegulation-v0", num_envs=k, server_name=name, spawn_server=False, timeout_s=5.0)
         _say(w, b"c")  # connected
         v.reset(seed=0)
         for _ in range(50):
-            v.step(np.zeros((64, 2), np.float32))
+            v.step(np.zeros((k, 2), np.float32))
+        v.close()
     finally:
         os._exit(0)
 
@@ -45,6 +46,7 @@ def main(argv: list[str]) -> int:
     name, kills = argv[0], int(argv[1])
     parallel = int(argv[2]) if len(argv) > 2 else 8
     rng = random.Random(int(argv[3]) if len(argv) > 3 else 0)
+    k = int(argv[4]) if len(argv) > 4 else 64
     r, w = os.pipe()
     os.set_blocking(r, False)
     live: dict[int, float] = {}  # pid -> when to kill it
@@ -57,7 +59,7 @@ def main(argv: list[str]) -> int:
             pid = os.fork()
             if pid == 0:
                 os.close(r)
-                _child(name, w)
+                _child(name, w, k)
             live[pid] = time.monotonic() + 5.0  # until it says it runs
             forks += 1
             if forks % 10 == 0:
