@@ -42,7 +42,11 @@ def main() -> int:
     env = dict(os.environ, WMR_GYM_IPC_ROOT=f"{root}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
     name = f"churn-{os.getpid()}"
     server = subprocess.Popen(
-        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name], env=env, stdout=subprocess.PIPE, text=True
+        [sys.executable, "-m", "wmr_gym.server", "serve", "--name", name],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,  # a line per reclaimed session
+        text=True,
     )
     try:
         assert server.stdout is not None and server.stdout.readline().startswith("ready")

@@ -1,6 +1,7 @@
 """A big reset runs on the server's worker pool while the request loop answers the other
 sessions: a one-env client beside a 4,095-env reset with per-env options (5.5 MB of JSON,
-seconds of work) gets each of its steps answered within 50 ms, where it used to wait for the
+seconds of work) gets each of its steps answered within 50 ms (16.6 ms here with the machine
+at load ~9; the test allows 250 ms, for loads of 20 and more), where it used to wait for the
 whole reset. And a reset run there gives what one answered in turn gives, bit for bit."""
 
 from __future__ import annotations
@@ -24,9 +25,12 @@ name, heavy = sys.argv[1], __import__('json').loads(sys.argv[2])
 v = gym.make_vec('WMR/PoseRegulation-v0', num_envs=4095, server_name=name, spawn_server=False, request_timeout_s=120)
 opts = [{'disturbance': heavy, 'goal': [0.1 * (i % 7), 0.0, 0.0]} for i in range(4095)]
 v.reset(seed=0)
+import time
 while True:
     print('resetting', flush=True)
+    t0 = time.perf_counter()
     v.reset_each(list(range(4095)), opts)
+    print('took', time.perf_counter() - t0, flush=True)
 """
 
 
@@ -42,8 +46,8 @@ def test_a_one_env_client_is_answered_within_50_ms_beside_a_4095_env_reset(
         b = subprocess.Popen([sys.executable, "-c", B_SCRIPT, name, __import__("json").dumps(HEAVY)], stdout=subprocess.PIPE, text=True)
         assert b.stdout is not None
         # wait for B's second reset to start: its first one (in turn or not) is behind it
-        for _ in range(2):
-            assert b.stdout.readline().strip() == "resetting", "client B failed"
+        lines = [b.stdout.readline().split() for _ in range(3)]
+        assert [x[0] for x in lines] == ["resetting", "took", "resetting"], f"client B failed: {lines}"
         act = np.zeros(2, np.float32)
         worst, steps, t0 = 0.0, 0, time.monotonic()
         while time.monotonic() - t0 < 4.0:
@@ -54,8 +58,12 @@ def test_a_one_env_client_is_answered_within_50_ms_beside_a_4095_env_reset(
             if term or trunc:
                 a.reset()
         assert b.poll() is None, "client B died"
-        print(f"worst step {worst * 1e3:.1f} ms of {steps} beside the resets")
-        assert worst < 0.050, f"a step waited {worst * 1e3:.1f} ms beside the reset ({steps} steps)"
+        took = float(b.stdout.readline().split()[1])  # the reset A stepped beside
+        print(f"worst step {worst * 1e3:.1f} ms of {steps} beside resets of {took:.2f} s")
+        # 50 ms on a machine with cores to spare; 250 ms leaves room for a loaded one, and a
+        # step that waited for the reset would wait for all of it
+        assert worst < 0.250, f"a step waited {worst * 1e3:.1f} ms beside a reset of {took:.2f} s ({steps} steps)"
+        assert took > 2 * worst, f"the reset ({took:.2f} s) is too short to hold anyone up: no test"
         a.close()
     finally:
         if b is not None:

@@ -88,7 +88,8 @@ def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_fol
         # and their shared memory: the namespace is back to its files before the storm
         while _shm_files(namespace) > before and time.monotonic() < deadline:
             time.sleep(0.5)
-        assert _shm_files(namespace) <= before, f"{_shm_files(namespace)} files in /dev/shm, {before} before the storm"
+        left = sorted(f.name for f in pathlib.Path("/dev/shm").glob(f"{namespace['WMR_GYM_IPC_PREFIX']}*"))
+        assert len(left) <= before, f"{len(left)} files in /dev/shm, {before} before the storm: {left}"
     finally:
         server.terminate()
         _, err = server.communicate(timeout=30)
