@@ -180,6 +180,9 @@ enum JobOutput {
     Reset { bytes: Vec<u8>, n: u32, d: u32 },
 }
 
+/// The work of a background request, run on the taken session on the worker pool.
+type Job = Box<dyn FnOnce(&mut Taken) -> Handled<JobOutput> + Send>;
+
 /// A request finished on the worker pool: the session, its results, or its panic.
 struct JobDone {
     id: u64,
@@ -533,7 +536,7 @@ impl Host {
         if self.sessions.len() < 2 || h.protocol != PROTOCOL_VERSION || h.fingerprint != LAYOUT_FINGERPRINT {
             return Some(req);
         }
-        let job: Box<dyn FnOnce(&mut Taken) -> Handled<JobOutput> + Send> = if h.kind == RequestKind::Step as u32 {
+        let job: Job = if h.kind == RequestKind::Step as u32 {
             let costly = |min: Duration| self.step_cost.get(&h.session).is_some_and(|c| *c >= min);
             if !self.background_min_step.is_some_and(costly) {
                 return Some(req);
