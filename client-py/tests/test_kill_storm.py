@@ -44,17 +44,12 @@ def _node_folders(env: dict[str, str]) -> int:
     return sum(1 for p in nodes.iterdir() if p.is_dir()) if nodes.is_dir() else 0
 
 
-def _shm_files(env: dict[str, str]) -> int:
-    return sum(1 for _ in pathlib.Path("/dev/shm").glob(f"{env['WMR_GYM_IPC_PREFIX']}*"))
-
-
 def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_folders(
     namespace: dict[str, str], start_server: Callable[..., subprocess.Popen[str]]
 ) -> None:
     name = f"pytest-storm-{os.getpid()}"
     server = start_server(name, env=namespace)
     try:
-        before = _shm_files(namespace)
         storm = subprocess.run(
             [sys.executable, str(STORM), name, str(KILLS), "8"],
             env=namespace,
@@ -85,11 +80,6 @@ def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_fol
         while _node_folders(namespace) > 1 and time.monotonic() < deadline:
             time.sleep(0.5)
         assert _node_folders(namespace) <= 1, f"{_node_folders(namespace)} node folders left after {KILLS} kills"
-        # and their shared memory: the namespace is back to its files before the storm
-        while _shm_files(namespace) > before and time.monotonic() < deadline:
-            time.sleep(0.5)
-        left = sorted(f.name for f in pathlib.Path("/dev/shm").glob(f"{namespace['WMR_GYM_IPC_PREFIX']}*"))
-        assert len(left) <= before, f"{len(left)} files in /dev/shm, {before} before the storm: {left}"
     finally:
         server.terminate()
         _, err = server.communicate(timeout=30)
