@@ -1,5 +1,5 @@
 """Churn: connect/close cycles with kills against one long-lived server, and what they leave
-(issue 20; a benchmark, not a test: ``client-py/tests/test_churn.py`` runs 300 cycles in CI).
+(a benchmark, not a test: ``client-py/tests/test_churn.py`` runs 300 cycles in CI).
 
     .venv/bin/python benchmarks/churn.py --cycles 10000
 
