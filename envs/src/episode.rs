@@ -63,8 +63,9 @@ pub struct Episode {
     /// Virtual point (2) of the true pose at t_k; meaningful only with a plan (its side of
     /// the robot is the plan's direction).
     z: Vector2<f64>,
-    /// The estimator of pose and d, if one runs (see [`Episode::attach_estimator`]).
-    estimator: Option<Ekf>,
+    /// The estimator of pose and d, if one runs (see [`Episode::attach_estimator`]); boxed, so
+    /// that an episode without one stays as small as before in a batch of thousands.
+    estimator: Option<Box<Ekf>>,
     /// The baselines subtract the estimated d from their command (needs an estimator).
     feedforward: bool,
 }
@@ -114,7 +115,7 @@ impl Episode {
     /// baselines then act on its pose, and with `feedforward` cancel its d; its errors enter
     /// the metrics.
     pub fn attach_estimator(&mut self, ekf: Ekf, feedforward: bool) {
-        self.estimator = Some(ekf);
+        self.estimator = Some(Box::new(ekf));
         self.feedforward = feedforward;
         self.record_estimate();
     }
@@ -122,13 +123,13 @@ impl Episode {
     /// The estimator, if one runs.
     #[inline]
     pub fn estimator(&self) -> Option<&Ekf> {
-        self.estimator.as_ref()
+        self.estimator.as_deref()
     }
 
     /// The pose the baselines act on: the estimate if an estimator runs, else the measured pose.
     #[inline]
     pub fn feedback_pose(&self) -> Pose {
-        self.estimator.as_ref().map_or(self.measured, Ekf::pose)
+        self.estimator.as_deref().map_or(self.measured, Ekf::pose)
     }
 
     /// Accumulates the estimate's errors at this instant against the true state (within [0, tau]).
