@@ -5,13 +5,13 @@
 # gymnasium it supports. The client itself is the one scripts/venv.sh builds: its sources,
 # native module included (maturin develop writes it beside them), are put on the path by a
 # .pth file, so nothing is compiled twice. Run scripts/venv.sh first.
-# Idempotent: pip runs again only when the extras' requirements change.
+# Idempotent: uv runs again only when the extras' requirements change.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv-rllib"
 py="${PYTHON:-python3}"
 
-if ! ls "$root"/client-py/python/wmr_gym/_core*.so >/dev/null 2>&1; then
+if ! ls "$root"/client-py/python/wmr_gym/_core*.so >/dev/null 2>&1 || [ ! -x "$root/.venv/bin/uv" ]; then
   echo "no native module in client-py/python/wmr_gym: run scripts/venv.sh first" >&2
   exit 1
 fi
@@ -31,7 +31,9 @@ EOF
 stamp="$venv/.wmr-deps"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   mapfile -t deps <<< "$want"
-  "$venv/bin/python" -m pip --disable-pip-version-check -q install "${deps[@]}"
+  # .venv's uv and cache (scripts/venv.sh): the packages both venvs share are hard links
+  UV_CACHE_DIR="$root/.uv-cache" "$root/.venv/bin/uv" pip --quiet install \
+    --python "$venv/bin/python" "${deps[@]}"
   printf '%s' "$want" > "$stamp"
 fi
 

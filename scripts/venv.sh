@@ -10,14 +10,20 @@ py="${PYTHON:-python3}"
 if [ ! -x "$venv/bin/python" ]; then
   "$py" -m venv "$venv"
 fi
-pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+# uv installs from a cache in the repo (on the venvs' filesystem), by hard links: torch and its
+# CUDA wheels (~5 GB) are stored once for .venv and .venv-rllib, and a reinstall takes seconds.
+if [ ! -x "$venv/bin/uv" ]; then
+  "$venv/bin/python" -m pip --disable-pip-version-check -q install "uv>=0.9"
+fi
+export UV_CACHE_DIR="$root/.uv-cache"
+pip=("$venv/bin/uv" pip --quiet)
 
 deps=(numpy "gymnasium>=1.1" "stable-baselines3>=2.4" pyyaml tensorboard "optuna>=4" "sbx-rl>=0.27" matplotlib pytest
   "maturin>=1.9.4,<2" "rl_zoo3>=2.9.2" tyro)
 stamp="$venv/.wmr-deps"
 want="$(printf '%s\n' "${deps[@]}")"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-  "${pip[@]}" install "${deps[@]}"
+  "${pip[@]}" install --python "$venv/bin/python" "${deps[@]}"
   printf '%s' "$want" > "$stamp"
 fi
 
