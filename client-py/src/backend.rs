@@ -17,8 +17,8 @@ pub enum Error {
     Interrupted,
 }
 
-/// Output buffers of a batched step: the engine's own type.
-pub use wmr_server::session::StepOut;
+/// Inputs and output buffers of a batched step: the engine's own types.
+pub use wmr_server::session::{Autoreset, StepIn, StepOut};
 
 /// Names of the columns of `Backend::state`, world frame, SI units (m, rad, s): the task's own.
 pub use wmr_server::wire::STATE_COLUMNS;
@@ -52,12 +52,16 @@ pub trait Backend: Send {
         with_info: bool,
         obs: &mut [f32],
     ) -> Result<Records, Error>;
-    /// Steps all K envs; `modes[i]` a [`wmr_server::wire::Mode`] code. The batch is checked
-    /// whole (modes, finite agent actions, every env mid-episode) before any env steps.
-    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error>;
+    /// Steps all K envs, with the autoreset of `input`; `modes[i]` a
+    /// [`wmr_server::wire::Mode`] code. The batch is checked whole (modes, finite agent
+    /// actions, every env mid-episode) before any env steps. The metrics of the episodes that
+    /// end are written when `out` has room for them.
+    fn step(&mut self, input: StepIn<'_>, out: StepOut<'_>) -> Result<(), Error>;
     /// Metrics of the finished episodes of envs `indices` (checked in range), `Null` for an env
     /// whose episode runs: one round trip for any number of envs.
     fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error>;
+    /// What the last reset of envs `indices` drew and planned, `Null` for an env never reset.
+    fn info(&mut self, indices: &[u32]) -> Result<Records, Error>;
     /// True state, K x `STATE_COLUMNS.len()`, f64.
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error>;
     /// Releases the slots; idempotent.

@@ -43,6 +43,12 @@ fn served_facts(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MODES", modes)?;
     m.add("PAPER_CASES", wmr_envs::scenario::PAPER_NAMES.to_vec())?;
     m.add("METRIC_NAMES", wmr_envs::metrics::HorizonMetrics::NAMES.to_vec())?;
+    m.add("METRIC_COLUMNS", wmr_envs::task::METRIC_COLUMNS.to_vec())?;
+    let labels = pyo3::types::PyDict::new(py);
+    for (column, names) in wmr_envs::task::METRIC_LABELS {
+        labels.set_item(column, names.to_vec())?;
+    }
+    m.add("METRIC_LABELS", labels)?;
     m.add("STATE_COLUMNS", backend::STATE_COLUMNS.to_vec())?;
     m.add("SEED_BOUND", SEED_BOUND)?;
     let spec = serde_json::to_value(space_spec(&TaskConfig::default()))

@@ -3,10 +3,10 @@
 //! same lifecycle and the same stepping as a server, so `backend="local"` measures what the
 //! transport costs and nothing else.
 
-use crate::backend::{Backend, Error, Records, StepOut};
+use crate::backend::{Backend, Error, Records, StepIn, StepOut};
 use serde_json::Value;
 use wmr_envs::task::{ResetOptions, TaskConfig};
-use wmr_server::session::{Failure, ResetBatch, Sessions, StepIn};
+use wmr_server::session::{Failure, ResetBatch, Sessions};
 
 /// The owner id of the one in-process client.
 const OWNER: u128 = 0;
@@ -46,11 +46,12 @@ fn typed<T: serde::de::DeserializeOwned + Default>(what: &str, v: &Value) -> Res
 
 impl Local {
     /// K envs of the task configured by `config` (`Null`: defaults; unknown keys are rejected
-    /// by name).
-    pub fn new(num_envs: usize, config: &Value) -> Result<Self, Error> {
+    /// by name), their autoresets starting episodes with `reset_options` (`Null`: none).
+    pub fn new(num_envs: usize, config: &Value, reset_options: &Value) -> Result<Self, Error> {
         let cfg: TaskConfig = typed("task config", config).map_err(Error::Request)?;
+        let opts: ResetOptions = typed("reset options", reset_options).map_err(Error::Request)?;
         let mut engine = Sessions::new(num_envs);
-        let o = engine.open(OWNER, num_envs, cfg).map_err(request)?;
+        let o = engine.open_with(OWNER, num_envs, cfg, opts).map_err(request)?;
         // the same spec the server serves, resolved config included
         let spec = value("spec", engine.spec(OWNER, o.session).map_err(request)?)?;
         Ok(Self { engine, id: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim, spec })
@@ -93,8 +94,12 @@ impl Backend for Local {
         obs.copy_from_slice(&r.obs);
         records("reset info", &r.info)
     }
-    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
-        self.engine.step(OWNER, self.id, StepIn { actions, modes }, |_, _| Ok(out)).map_err(request)
+    fn step(&mut self, input: StepIn<'_>, out: StepOut<'_>) -> Result<(), Error> {
+        self.engine.step(OWNER, self.id, input, |_, _| Ok(out)).map_err(request)
+    }
+    fn info(&mut self, indices: &[u32]) -> Result<Records, Error> {
+        let i = self.engine.info(OWNER, self.id, Some(indices)).map_err(request)?;
+        records("reset info", &i)
     }
     fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let m = self.engine.metrics(OWNER, self.id, Some(indices)).map_err(request)?;

@@ -12,7 +12,7 @@
 //! (SIGSTOP) as `ServerTimeout` after the request timeout, naming its pid, and in the connect
 //! as `ServerUnavailable` within `timeout_s`.
 
-use crate::backend::{Backend, Error, Records, StepOut};
+use crate::backend::{Backend, Error, Records, StepIn, StepOut};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -53,6 +53,7 @@ pub fn open(
     name: &str,
     num_envs: usize,
     config: serde_json::Value,
+    reset_options: serde_json::Value,
     timeout_s: f64,
     request_timeout_s: f64,
 ) -> Result<Box<dyn Backend>, (Error, Option<PyErr>)> {
@@ -91,7 +92,7 @@ pub fn open(
         })
     })?;
     client.set_slow_hook(Some(Box::new(crate::gil::release_if_armed)));
-    let session = client.open(num_envs, config).map_err(|e| take(map(e)))?;
+    let session = client.open_with(num_envs, config, reset_options).map_err(|e| take(map(e)))?;
     let spec = client.spec_json(&session).map_err(|e| take(map(e)))?;
     let spec = parse("spec", &spec).map_err(|e| (e, None))?;
     Ok(Box::new(Remote { client, session: Some(session), spec, signal, dead: false }))
@@ -149,9 +150,16 @@ impl Backend for Remote {
             Err(e) => Err(self.fail(e)),
         }
     }
-    fn step(&mut self, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> Result<(), Error> {
+    fn step(&mut self, input: StepIn<'_>, out: StepOut<'_>) -> Result<(), Error> {
         let s = self.s()?;
-        self.client.step(&s, actions, modes, out).map_err(|e| self.fail(e))
+        self.client.step_in(&s, input, out).map_err(|e| self.fail(e))
+    }
+    fn info(&mut self, indices: &[u32]) -> Result<Records, Error> {
+        let s = self.s()?;
+        match self.client.info_json(&s, Some(indices)) {
+            Ok(i) => Ok(Records(i)),
+            Err(e) => Err(self.fail(e)),
+        }
     }
     fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
         let s = self.s()?;

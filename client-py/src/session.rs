@@ -2,7 +2,7 @@
 //! NumPy arrays. Calls release the GIL while they wait (the one-env step once its answer is
 //! slow to come, `gil.rs`) and check for Python signals (Ctrl-C) between bounded waiting slices.
 
-use crate::backend::{Backend, Error, Records, StepOut, STATE_COLUMNS};
+use crate::backend::{Autoreset, Backend, Error, Records, StepIn, StepOut, STATE_COLUMNS};
 use crate::errors::{err, request, Kind};
 use crate::pyvalue::{from_python, to_python};
 use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
@@ -14,6 +14,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use std::sync::Mutex;
+use wmr_server::wire::N_METRIC_COLUMNS;
 
 fn to_py(e: Error) -> PyErr {
     match e {
@@ -133,6 +134,11 @@ fn config_value(config: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value
     config.map_or(Ok(serde_json::Value::Null), |c| from_python(c, "config"))
 }
 
+/// `options` (a dict of `ResetOptions` fields, or None) in the JSON data model.
+fn options_value(options: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value> {
+    options.map_or(Ok(serde_json::Value::Null), |o| from_python(o, "reset_options"))
+}
+
 /// `arg` as a NumPy array of element `T` and dimension `D`, else a TypeError naming what was
 /// expected and what came. A plain cast, no borrow bookkeeping: the step methods only copy a
 /// few values out of their inputs, with the GIL held, right away.
@@ -176,13 +182,93 @@ impl Inputs {
     }
 }
 
+/// The fresh NumPy arrays a batch step writes into.
+struct Outputs<'py> {
+    obs: Bound<'py, PyArray2<f32>>,
+    reward: Bound<'py, PyArray1<f32>>,
+    terminated: Bound<'py, PyArray1<bool>>,
+    truncated: Bound<'py, PyArray1<bool>>,
+    applied: Bound<'py, PyArray2<f32>>,
+    success: Bound<'py, PyArray1<bool>>,
+    final_obs: Bound<'py, PyArray2<f32>>,
+    metrics: Bound<'py, PyArray2<f64>>,
+}
+
+impl<'py> Outputs<'py> {
+    /// Arrays for `k` envs of `d` observations, with room for final observations and metrics
+    /// when asked (else 0 rows); metrics start as NaN.
+    fn new(py: Python<'py>, k: usize, d: usize, final_obs: bool, metrics: bool) -> Self {
+        Self {
+            obs: PyArray2::zeros(py, [k, d], false),
+            reward: PyArray1::zeros(py, k, false),
+            terminated: PyArray1::zeros(py, k, false),
+            truncated: PyArray1::zeros(py, k, false),
+            applied: PyArray2::zeros(py, [k, 2], false),
+            success: PyArray1::zeros(py, k, false),
+            final_obs: PyArray2::zeros(py, [if final_obs { k } else { 0 }, d], false),
+            metrics: PyArray2::from_owned_array(
+                py,
+                Array2::from_elem((if metrics { k } else { 0 }, N_METRIC_COLUMNS), f64::NAN),
+            ),
+        }
+    }
+
+    /// The arrays as the engine's output buffers.
+    ///
+    /// # Safety
+    /// The arrays must be fresh and not shared with anyone, so that writing them with the GIL
+    /// released is safe.
+    unsafe fn out(&self) -> StepOut<'_> {
+        StepOut {
+            obs: self.obs.as_slice_mut().expect("contiguous"),
+            reward: self.reward.as_slice_mut().expect("contiguous"),
+            terminated: self.terminated.as_slice_mut().expect("contiguous"),
+            truncated: self.truncated.as_slice_mut().expect("contiguous"),
+            applied: self.applied.as_slice_mut().expect("contiguous"),
+            success: self.success.as_slice_mut().expect("contiguous"),
+            final_obs: self.final_obs.as_slice_mut().expect("contiguous"),
+            metrics: self.metrics.as_slice_mut().expect("contiguous"),
+        }
+    }
+}
+
+impl Session {
+    /// A batch's actions (float32 (K, 2)) and modes (uint8 (K,)), checked and copied while
+    /// the GIL is held (another thread may write the arrays once it is released); small
+    /// batches stay on the stack.
+    fn inputs(&self, actions: &Bound<'_, PyAny>, modes: &Bound<'_, PyAny>) -> PyResult<Inputs> {
+        let k = self.num_envs;
+        let actions = typed::<f32, Ix2>(actions, "actions", "float32 (K, 2)")?;
+        let modes = typed::<u8, Ix1>(modes, "modes", "uint8 (K,)")?;
+        if actions.shape() != [k, 2] {
+            return Err(request(format!("actions must have shape ({k}, 2), got {:?}", actions.shape())));
+        }
+        if modes.shape() != [k] {
+            return Err(request(format!("modes must have shape ({k},), got {:?}", modes.shape())));
+        }
+        let mut inputs = Inputs::new(k);
+        let (a, md) = inputs.slices();
+        // SAFETY: read with the GIL held and copied at once.
+        match unsafe { actions.as_slice() } {
+            Ok(s) => a.copy_from_slice(s),
+            Err(_) => a.iter_mut().zip(actions.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
+        }
+        match unsafe { modes.as_slice() } {
+            Ok(s) => md.copy_from_slice(s),
+            Err(_) => md.iter_mut().zip(modes.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
+        }
+        Ok(inputs)
+    }
+}
+
 #[pymethods]
 impl Session {
     /// Opens a session of `num_envs` environments on the server `name`: finding the server,
     /// connecting and the hello take at most `timeout_s`, every later request at most
     /// `request_timeout_s` (then `ServerTimeout`).
+    /// `reset_options` (a dict, or None) are the options of the episodes its autoresets start.
     #[new]
-    #[pyo3(signature = (name, num_envs, config = None, timeout_s = 1.0, request_timeout_s = 10.0))]
+    #[pyo3(signature = (name, num_envs, config = None, timeout_s = 1.0, request_timeout_s = 10.0, reset_options = None))]
     fn new(
         py: Python<'_>,
         name: &str,
@@ -190,6 +276,7 @@ impl Session {
         config: Option<&Bound<'_, PyAny>>,
         timeout_s: f64,
         request_timeout_s: f64,
+        reset_options: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(request("num_envs must be >= 1"));
@@ -201,8 +288,9 @@ impl Session {
             return Err(request(format!("request_timeout_s must be in (0, 1e6] seconds, got {request_timeout_s}")));
         }
         let config = config_value(config)?;
+        let options = options_value(reset_options)?;
         let b = py
-            .detach(|| crate::remote::open(name, num_envs, config, timeout_s, request_timeout_s))
+            .detach(|| crate::remote::open(name, num_envs, config, options, timeout_s, request_timeout_s))
             .map_err(|(e, sig)| sig.unwrap_or_else(|| to_py(e)))?;
         Self::from_backend(py, b, "server")
     }
@@ -215,12 +303,18 @@ impl Session {
 
     /// An in-process session: the same task stepped in this process without a server.
     #[staticmethod]
-    #[pyo3(signature = (num_envs, config = None))]
-    fn local(py: Python<'_>, num_envs: usize, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (num_envs, config = None, reset_options = None))]
+    fn local(
+        py: Python<'_>,
+        num_envs: usize,
+        config: Option<&Bound<'_, PyAny>>,
+        reset_options: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(request("num_envs must be >= 1"));
         }
-        let b = crate::local::Local::new(num_envs, &config_value(config)?).map_err(to_py)?;
+        let b = crate::local::Local::new(num_envs, &config_value(config)?, &options_value(reset_options)?)
+            .map_err(to_py)?;
         Self::from_backend(py, Box::new(b), "local")
     }
 
@@ -285,57 +379,67 @@ impl Session {
         Bound<'py, PyArray2<f32>>,
         Bound<'py, PyArray1<bool>>,
     )> {
-        let k = self.num_envs;
-        let actions = typed::<f32, Ix2>(actions, "actions", "float32 (K, 2)")?;
-        let modes = typed::<u8, Ix1>(modes, "modes", "uint8 (K,)")?;
-        if actions.shape() != [k, 2] {
-            return Err(request(format!("actions must have shape ({k}, 2), got {:?}", actions.shape())));
-        }
-        if modes.shape() != [k] {
-            return Err(request(format!("modes must have shape ({k},), got {:?}", modes.shape())));
-        }
-        // Copied while the GIL is held (another thread may write the arrays once it is
-        // released); small batches stay on the stack.
-        let mut inputs = Inputs::new(k);
+        let mut inputs = self.inputs(actions, modes)?;
         let (a, md) = inputs.slices();
-        // SAFETY: read with the GIL held and copied at once.
-        match unsafe { actions.as_slice() } {
-            Ok(s) => a.copy_from_slice(s),
-            Err(_) => a.iter_mut().zip(actions.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
-        }
-        match unsafe { modes.as_slice() } {
-            Ok(s) => md.copy_from_slice(s),
-            Err(_) => md.iter_mut().zip(modes.to_owned_array().iter()).for_each(|(d, s)| *d = *s),
-        }
-        let d = self.obs_dim;
-        // The results go straight into fresh NumPy arrays: nobody else sees them before they
-        // are returned, so writing them with the GIL released is safe.
-        let obs = PyArray2::<f32>::zeros(py, [k, d], false);
-        let rew = PyArray1::<f32>::zeros(py, k, false);
-        let term = PyArray1::<bool>::zeros(py, k, false);
-        let trunc = PyArray1::<bool>::zeros(py, k, false);
-        let app = PyArray2::<f32>::zeros(py, [k, 2], false);
-        let succ = PyArray1::<bool>::zeros(py, k, false);
-        // SAFETY: the arrays were just created, are contiguous and not shared with anyone.
-        let out = unsafe {
-            StepOut {
-                obs: obs.as_slice_mut().expect("contiguous"),
-                reward: rew.as_slice_mut().expect("contiguous"),
-                terminated: term.as_slice_mut().expect("contiguous"),
-                truncated: trunc.as_slice_mut().expect("contiguous"),
-                applied: app.as_slice_mut().expect("contiguous"),
-                success: succ.as_slice_mut().expect("contiguous"),
+        let o = Outputs::new(py, self.num_envs, self.obs_dim, false, false);
+        // SAFETY: fresh arrays nobody else sees yet (see `Outputs::out`).
+        let out = unsafe { o.out() };
+        without_gil(py, &self.backend, |b| b.step(StepIn::new(a, md), out))?;
+        Ok((o.obs, o.reward, o.terminated, o.truncated, o.applied, o.success))
+    }
+
+    /// [`Self::step`] with the engine's autoreset: `seeds` uint64 (K,) the seed of each env's
+    /// next episode (read for the envs reset in this step), `autoreset`
+    /// 1 same-step or 2 next-step. Returns the six arrays of `step`, then the last observations
+    /// of the envs reset in the step (K, D) (same-step; else None) and the metrics of the
+    /// episodes that ended (K, len(METRIC_COLUMNS)) float64, each meaningful only in the rows
+    /// of those envs.
+    #[allow(clippy::type_complexity)]
+    fn step_autoreset<'py>(
+        &self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        modes: &Bound<'py, PyAny>,
+        seeds: PyReadonlyArray1<'py, u64>,
+        autoreset: u32,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<bool>>,
+        Option<Bound<'py, PyArray2<f32>>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let mode = match Autoreset::from_code(autoreset) {
+            Some(Autoreset::Off) | None => {
+                return Err(request(format!("autoreset must be 1 (same step) or 2 (next step), got {autoreset}")))
             }
+            Some(m) => m,
         };
-        without_gil(py, &self.backend, |b| b.step(a, md, out))?;
-        Ok((obs, rew, term, trunc, app, succ))
+        let k = self.num_envs;
+        let seeds = seeds.as_slice()?.to_vec();
+        if seeds.len() != k {
+            return Err(request(format!("seeds must have shape ({k},), got ({},)", seeds.len())));
+        }
+        let mut inputs = self.inputs(actions, modes)?;
+        let (a, md) = inputs.slices();
+        let same = mode == Autoreset::SameStep;
+        let o = Outputs::new(py, k, self.obs_dim, same, true);
+        // SAFETY: fresh arrays nobody else sees yet (see `Outputs::out`).
+        let out = unsafe { o.out() };
+        let input = StepIn { actions: a, modes: md, seeds: &seeds, autoreset: mode };
+        without_gil(py, &self.backend, |b| b.step(input, out))?;
+        let final_obs = same.then_some(o.final_obs);
+        Ok((o.obs, o.reward, o.terminated, o.truncated, o.applied, o.success, final_obs, o.metrics))
     }
 
     /// The single env's step (the session must have one env): `action` float32 (2,), `mode`
     /// 0 agent, 1 PI, 2 STC. Returns (obs (D,), reward, terminated, truncated, applied (2,),
-    /// success),
-    /// the scalars as Python float and bools: what `Env.step` returns, without the batch
-    /// arrays and their indexing.
+    /// success, metrics), the scalars as Python float and bools, and the metrics of the
+    /// episode as a float64 row of METRIC_COLUMNS when it ended in this step (else None): what
+    /// `Env.step` returns, without the batch arrays and their indexing, in one round trip.
     #[allow(clippy::type_complexity)]
     #[pyo3(signature = (action, mode = 0))]
     fn step1<'py>(
@@ -343,7 +447,15 @@ impl Session {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
         mode: u8,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyArray1<f32>>, bool)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f32>>,
+        f64,
+        bool,
+        bool,
+        Bound<'py, PyArray1<f32>>,
+        bool,
+        Option<Bound<'py, PyArray1<f64>>>,
+    )> {
         if self.num_envs != 1 {
             return Err(request(format!("step1 needs a session of 1 env, this one has {}", self.num_envs)));
         }
@@ -357,6 +469,7 @@ impl Session {
         // arrays dropped unseen when it fails)
         let (obs, app) = unsafe { (PyArray1::<f32>::new(py, self.obs_dim, false), PyArray1::<f32>::new(py, 2, false)) };
         let (mut rew, mut term, mut trunc, mut succ) = ([0f32], [false], [false], [false]);
+        let mut metrics = [f64::NAN; N_METRIC_COLUMNS];
         // SAFETY: as in `step`, fresh arrays nobody else sees yet.
         let out = unsafe {
             StepOut {
@@ -366,10 +479,13 @@ impl Session {
                 truncated: &mut trunc,
                 applied: app.as_slice_mut().expect("contiguous"),
                 success: &mut succ,
+                final_obs: &mut [],
+                metrics: &mut metrics,
             }
         };
-        held_while_quick(py, &self.backend, |b| b.step(&a, &[mode], out))?;
-        Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0]))
+        held_while_quick(py, &self.backend, |b| b.step(StepIn::new(&a, &[mode]), out))?;
+        let ended = (term[0] || trunc[0]).then(|| PyArray1::from_slice(py, &metrics));
+        Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0], ended))
     }
 
     /// Metrics (a dict) of env `index`'s last finished episode, or None while it runs.
@@ -390,6 +506,16 @@ impl Session {
             return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
         }
         py_list(py, &without_gil(py, &self.backend, |b| b.metrics(&idx))?, "metrics")
+    }
+
+    /// What the last resets of envs `indices` (u32, M) drew and planned, in one round trip, as
+    /// a list of M dicts (None for an env never reset).
+    fn info<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<Bound<'py, PyList>> {
+        let idx = indices.as_slice()?.to_vec();
+        if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
+            return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
+        }
+        py_list(py, &without_gil(py, &self.backend, |b| b.info(&idx))?, "info")
     }
 
     /// True state of every env, float64 (K, len(STATE_COLUMNS)), world frame, SI units.

@@ -32,7 +32,8 @@ def _run(name: str) -> list[tuple[np.ndarray, ...]]:
         other.step(other.action_space.sample())  # the other session is served meanwhile
         ended = []
         if "final_info" in info:
-            ended = [f["metrics"]["final_centre_error_m"] for f in info["final_info"][info["_final_info"]]]
+            m = info["final_info"]["metrics"]
+            ended = m["final_centre_error_m"][m["_final_centre_error_m"]]
         out.append((obs.copy(), rew.copy(), term.copy(), trunc.copy(), np.array(ended)))
     venv.close()
     other.close()

@@ -33,7 +33,7 @@ def test_threads_sharing_one_session_step_it_in_turn(backend: str) -> None:
             try:
                 for _ in range(400):
                     try:
-                        obs, reward, terminated, truncated, applied, success = session.step1(ZERO)
+                        obs, reward, terminated, truncated, applied, success, metrics = session.step1(ZERO)
                     except wmr_gym.RequestError as e:  # the other thread ended the episode
                         assert "reset" in str(e).lower(), e
                         with lock:

@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 
 import wmr_gym  # noqa: F401  (registers the ids)
 from wmr_gym.baselines import PI
-from wmr_gym.vector import PoseRegulationVectorEnv
+from wmr_gym.vector import PoseRegulationVectorEnv, final_metrics
 
 CFG = {"tau": 3.0, "start_half_width": 1.0}
 PLAN_METRICS = ("final_point_error_m", "tracking_mse_m2", "direction", "trajectory")
@@ -118,7 +118,7 @@ def test_vector_env_without_a_plan_reports_none(backend: str) -> None:
                 _, _, term, _, info = venv.step(a)
             assert term.all()
             for i in range(3):
-                m = info["final_info"][i]["metrics"]
+                m = final_metrics(info, i)
                 if baseline:  # planned at the first step: everything
                     assert isinstance(m["final_point_error_m"], float) and isinstance(m["tracking_mse_m2"], float)
                     assert isinstance(m["direction"], str)

@@ -10,7 +10,7 @@ import pytest
 import wmr_gym  # noqa: F401  (registers the ids)
 from wmr_gym.baselines import STC
 from wmr_gym.sb3 import SB3VecEnv
-from wmr_gym.vector import PoseRegulationVectorEnv
+from wmr_gym.vector import PoseRegulationVectorEnv, final_metrics
 
 CFG = {"tau": 15.0, "start_half_width": 1.0}
 
@@ -53,7 +53,7 @@ def test_vector_and_sb3_envs_report_success(backend: str) -> None:
             assert all(isinstance(i["is_success"], bool) for i in infos)
         assert term.all() and dones.all()
         assert info["is_success"].all(), "STC reaches 5 cm / 5 deg from 1 m in 15 s"
-        assert all(f["is_success"] for f in info["final_info"])
+        assert info["final_info"]["is_success"].all() and info["final_info"]["_is_success"].all()
         assert all(i["is_success"] for i in infos)
     finally:
         venv.close()
@@ -111,7 +111,7 @@ def test_residual_mode_in_a_batch_is_served_per_env(backend: str) -> None:
             orr, rr, tr, _, ir = res.step(zero)
             assert np.array_equal(ob, orr) and np.array_equal(rb, rr) and np.array_equal(tb, tr)
         assert tb.all()
-        assert [f["metrics"] for f in ib["final_info"]] == [f["metrics"] for f in ir["final_info"]]
+        assert [final_metrics(ib, i) for i in range(4)] == [final_metrics(ir, i) for i in range(4)]
     finally:
         base.close()
         res.close()

@@ -9,6 +9,7 @@ from gymnasium.vector import AutoresetMode
 
 import wmr_gym
 from wmr_gym.sb3 import SB3VecEnv
+from wmr_gym.vector import final_metrics
 
 SHORT = {"tau": 1.0, "control_period": 0.1}  # 10-step episodes
 
@@ -27,11 +28,12 @@ def test_make_vec_is_native_and_autoresets_same_step(backend: str) -> None:
         assert term.all() and info["_final_obs"].all()
         assert np.allclose(info["final_obs"][0][4], 0.0)  # time to go 0 at tau
         assert np.allclose(obs[:, 4], 1.0)  # reset observations
-        assert info["final_info"][1]["metrics"]["steps"] == 10
+        assert final_metrics(info, 1)["steps"] == 10
+        assert info["final_info"]["metrics"]["steps"].tolist() == [10, 10, 10], "Gymnasium's batched layout"
         # each env gets its own metrics (fetched together): the final centre error is the
         # distance of its own final observation's position
         for i in range(3):
-            m = info["final_info"][i]["metrics"]
+            m = final_metrics(info, i)
             dist = float(np.hypot(info["final_obs"][i][0], info["final_obs"][i][1]))
             assert m["final_centre_error_m"] == pytest.approx(dist, rel=1e-5, abs=1e-6), i
     finally:
@@ -91,7 +93,8 @@ def _episodes(mode: str, backend: str, steps: int) -> list[list[tuple[np.ndarray
             for i in range(3):
                 if restart[i]:
                     assert rew[i] == 0.0 and not term[i] and not trunc[i]
-                    assert "start" in info and info["_start"][i]  # the reset info
+                    assert not info["_applied_action"][i], "no command was applied at a reset"
+                    assert "start" in venv.unwrapped.episode_info(i)  # the reset info
                     current[i] = [(obs[i].copy(), np.nan)]
                     continue
                 last = info["final_obs"][i] if mode == "SameStep" and term[i] else obs[i]
@@ -141,16 +144,18 @@ def test_episode_seeds_are_each_envs_own_generator_draws_one_by_one() -> None:
     n = 5
     venv = wmr_gym.PoseRegulationVectorEnv(n, backend="local", **SHORT)
     try:
-        venv.reset(seed=100)  # draws one seed per env
+        venv.reset(seed=100)  # draws two seeds per env: its episode's and the next (ahead)
         ref = [np.random.default_rng(100 + i) for i in range(n)]
         for r in ref:
-            r.integers(0, _core.SEED_BOUND)
+            r.integers(0, _core.SEED_BOUND, size=2)
         pick = np.random.default_rng(0)
         for k in range(120):  # several blocks per env, irregular subsets
             idx = np.flatnonzero(pick.random(n) < 0.6).astype(np.uint32)
             if k == 50:
-                venv.reset_each([None, 7, None, None, None], [{}] * n)  # reseeds env 1, draws for all
+                # reseeds env 1 (two draws); the others start the episode drawn ahead (one)
+                venv.reset_each([None, 7, None, None, None], [{}] * n)
                 ref[1] = np.random.default_rng(7)
+                ref[1].integers(0, _core.SEED_BOUND)
                 for r in ref:
                     r.integers(0, _core.SEED_BOUND)
             got = venv._seeds(idx)

@@ -23,12 +23,12 @@
 
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
-use crate::session::StepOut;
+use crate::session::{Autoreset, StepIn, StepOut};
 use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
 use crate::wire::{
     f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, LayoutError, MetricsRequest, OpenReply,
-    OpenRequest, RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepLayout, StepRequestMut,
-    StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    OpenRequest, RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepFlags, StepLayout,
+    StepRequestMut, StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -357,8 +357,19 @@ impl Client {
 
     /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
     pub fn open(&mut self, n_envs: usize, config: serde_json::Value) -> ClientResult<SessionInfo> {
-        let req =
-            serde_json::to_vec(&OpenRequest { n_envs, config }).map_err(|e| ClientError::Protocol(e.to_string()))?;
+        self.open_with(n_envs, config, serde_json::Value::Null)
+    }
+
+    /// [`Self::open`], the episodes the session's autoresets start having `reset_options`
+    /// (`ResetOptions` as JSON, `null` = none).
+    pub fn open_with(
+        &mut self,
+        n_envs: usize,
+        config: serde_json::Value,
+        reset_options: serde_json::Value,
+    ) -> ClientResult<SessionInfo> {
+        let req = serde_json::to_vec(&OpenRequest { n_envs, config, reset_options })
+            .map_err(|e| ClientError::Protocol(e.to_string()))?;
         let r: OpenReply = self.json_call(RequestKind::Open, 0, 0, &req)?;
         Ok(SessionInfo { id: r.session, n_envs: r.n_envs, obs_dim: r.obs_dim })
     }
@@ -438,7 +449,7 @@ impl Client {
         fill: impl FnOnce(StepRequestMut<'_>),
         read: impl FnOnce(StepResponseView<'_>) -> R,
     ) -> ClientResult<R> {
-        let layout = StepLayout { n: s.n_envs, obs_dim: s.obs_dim };
+        let layout = StepLayout::plain(s.n_envs, s.obs_dim);
         self.call(
             RequestKind::Step,
             s.id,
@@ -459,31 +470,45 @@ impl Client {
     /// Steps every env with `actions` (`2 * n_envs`, normalised) and `modes` (one
     /// [`crate::wire::Mode`] byte per env), copying the results into `out`.
     pub fn step(&mut self, s: &SessionInfo, actions: &[f32], modes: &[u8], out: StepOut<'_>) -> ClientResult<()> {
+        self.step_in(s, StepIn::new(actions, modes), out)
+    }
+
+    /// Steps every env with `input` (its autoreset and seeds included), copying the results
+    /// into `out`; the metrics of the episodes that end are asked for when `out` has room for
+    /// them.
+    pub fn step_in(&mut self, s: &SessionInfo, input: StepIn<'_>, out: StepOut<'_>) -> ClientResult<()> {
         let n = s.n_envs;
-        if actions.len() != 2 * n || modes.len() != n {
+        if input.actions.len() != 2 * n || input.modes.len() != n {
             return Err(ClientError::Protocol(format!(
                 "step of {n} envs needs {} actions and {n} modes, got {} and {}",
                 2 * n,
-                actions.len(),
-                modes.len()
+                input.actions.len(),
+                input.modes.len()
             )));
         }
-        if out.envs(s.obs_dim) != Some(n) {
+        let autoreset = input.autoreset != Autoreset::Off;
+        if autoreset && input.seeds.len() != n {
+            return Err(ClientError::Protocol(format!("autoreset step of {n} envs needs {n} seeds")));
+        }
+        let same = input.autoreset == Autoreset::SameStep;
+        if out.envs(s.obs_dim) != Some(n) || (same && out.final_obs.is_empty()) {
             return Err(ClientError::Protocol(format!(
                 "step output buffers do not match {n} envs of obs_dim {}",
                 s.obs_dim
             )));
         }
-        let layout = StepLayout { n, obs_dim: s.obs_dim };
-        self.call(
+        let flags = StepFlags { autoreset: input.autoreset, metrics: !out.metrics.is_empty() };
+        let layout = StepLayout { n, obs_dim: s.obs_dim, flags };
+        self.call_flagged(
             RequestKind::Step,
             s.id,
-            n as u32,
+            (n as u32, flags.to_u32()),
             layout.request_len(),
             |p| {
                 if let Ok(req) = layout.request_mut(p) {
-                    req.actions.copy_from_slice(actions);
-                    req.modes.copy_from_slice(modes);
+                    req.actions.copy_from_slice(input.actions);
+                    req.seeds.copy_from_slice(input.seeds);
+                    req.modes.copy_from_slice(input.modes);
                 }
             },
             |_, payload| layout.copy_response(payload, out).map_err(|e| ClientError::Protocol(e.0)),
@@ -511,9 +536,14 @@ impl Client {
 
     /// What the last reset of each env drew and planned (`None` for an env never reset).
     pub fn info(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeInfo>>> {
+        decode(RequestKind::Info, &self.info_json(s, envs)?)
+    }
+
+    /// [`Self::info`] as the server wrote it: a JSON array with `null` for an env never reset.
+    pub fn info_json(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<u8>> {
         let req = serde_json::to_vec(&InfoRequest { envs: envs.map(<[u32]>::to_vec) })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        self.json_call(RequestKind::Info, s.id, 0, &req)
+        self.call(RequestKind::Info, s.id, 0, req.len(), |p| p.copy_from_slice(&req), |_, p| Ok(p.to_vec()))
     }
 
     /// Closes a session and frees its env slots.
@@ -530,7 +560,8 @@ impl Client {
         n_envs: u32,
         payload: &[u8],
     ) -> ClientResult<(ResponseHeader, Vec<u8>)> {
-        self.exchange(kind, session, n_envs, payload.len(), |p| p.copy_from_slice(payload), |h, p| Ok((*h, p.to_vec())))
+        let fill = |p: &mut [u8]| p.copy_from_slice(payload);
+        self.exchange(kind, session, (n_envs, 0), payload.len(), fill, |h, p| Ok((*h, p.to_vec())))
     }
 
     fn json_call<T: serde::de::DeserializeOwned>(
@@ -553,7 +584,20 @@ impl Client {
         fill: impl FnOnce(&mut [u8]),
         read: impl FnOnce(&ResponseHeader, &[u8]) -> ClientResult<R>,
     ) -> ClientResult<R> {
-        self.exchange(kind as u32, session, n_envs, len, fill, |h, p| {
+        self.call_flagged(kind, session, (n_envs, 0), len, fill, read)
+    }
+
+    /// [`Self::call`] with the header's `n_envs` and `flags`.
+    fn call_flagged<R>(
+        &mut self,
+        kind: RequestKind,
+        session: u64,
+        (n_envs, flags): (u32, u32),
+        len: usize,
+        fill: impl FnOnce(&mut [u8]),
+        read: impl FnOnce(&ResponseHeader, &[u8]) -> ClientResult<R>,
+    ) -> ClientResult<R> {
+        self.exchange(kind as u32, session, (n_envs, flags), len, fill, |h, p| {
             let status = Status::from_u32(h.status);
             if status != Status::Ok {
                 return Err(ClientError::Server { status, message: String::from_utf8_lossy(p).into_owned() });
@@ -566,7 +610,7 @@ impl Client {
         &mut self,
         kind: u32,
         session: u64,
-        n_envs: u32,
+        (n_envs, flags): (u32, u32),
         len: usize,
         fill: impl FnOnce(&mut [u8]),
         read: impl FnOnce(&ResponseHeader, &[u8]) -> ClientResult<R>,
@@ -581,7 +625,7 @@ impl Client {
             session,
             seq,
             n_envs,
-            reserved: 0,
+            flags,
         };
         fill(req.payload_mut());
         let pending = req.send().map_err(transport("send a request"))?;

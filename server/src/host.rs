@@ -28,11 +28,11 @@
 use crate::ipc::round::{RoundIo, Rounds};
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
-use crate::session::{Failure, Handled, Reset, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
+use crate::session::{Autoreset, Failure, Handled, Reset, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
 use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
     HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
-    ResetRequest, ResponseHeader, Status, StepLayout, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    ResetRequest, ResponseHeader, Status, StepFlags, StepLayout, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use anyhow::{anyhow, bail};
 use iceoryx2::active_request::ActiveRequest;
@@ -542,12 +542,15 @@ impl Host {
                 return Some(req);
             }
             let n = h.n_envs as usize;
-            let Ok(input) = StepLayout { n, obs_dim: 0 }.request(req.payload()) else { return Some(req) };
-            let (actions, modes) = (input.actions.to_vec(), input.modes.to_vec());
+            let Some(flags) = StepFlags::from_u32(h.flags) else { return Some(req) };
+            let Ok(input) = (StepLayout { n, obs_dim: 0, flags }).request(req.payload()) else { return Some(req) };
+            let (actions, modes, seeds) = (input.actions.to_vec(), input.modes.to_vec(), input.seeds.to_vec());
             Box::new(move |taken: &mut Taken| {
                 let (n, d) = taken.shape();
-                let mut b = StepBuffers::new(n, d);
-                taken.step(StepIn { actions: &actions, modes: &modes }, |_, _| Ok(b.out()))?;
+                let same = flags.autoreset == Autoreset::SameStep;
+                let mut b = StepBuffers::with(n, d, same, flags.metrics);
+                let input = StepIn { actions: &actions, modes: &modes, seeds: &seeds, autoreset: flags.autoreset };
+                taken.step(input, |_, _| Ok(b.out()))?;
                 Ok(JobOutput::Step(b))
             })
         } else if h.kind == RequestKind::Reset as u32 {
@@ -701,7 +704,13 @@ impl Host {
                     serde_json::from_value(open.config)
                         .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?
                 };
-                let o = self.sessions.open(origin, open.n_envs, config)?;
+                let options: ResetOptions = if open.reset_options.is_null() {
+                    ResetOptions::default()
+                } else {
+                    serde_json::from_value(open.reset_options)
+                        .map_err(|e| Failure::new(Status::BadOption, format!("invalid reset options: {e}")))?
+                };
+                let o = self.sessions.open_with(origin, open.n_envs, config, options)?;
                 let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
                 json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
             }
@@ -719,7 +728,9 @@ impl Host {
             }
             RequestKind::Step => {
                 let n = h.n_envs as usize;
-                let input = StepLayout { n, obs_dim: 0 }
+                let flags = StepFlags::from_u32(h.flags)
+                    .ok_or_else(|| Failure::new(Status::BadRequest, format!("unknown step flags {:#x}", h.flags)))?;
+                let input = StepLayout { n, obs_dim: 0, flags }
                     .request(payload)
                     .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
                 let mut resp = None;
@@ -728,7 +739,7 @@ impl Host {
                 // (`in_background`): a lone session's step is not timed
                 let started = (self.sessions.len() > 1).then(Instant::now);
                 let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
-                    let layout = StepLayout { n, obs_dim: d };
+                    let layout = StepLayout { n, obs_dim: d, flags };
                     let r = slot.insert(
                         req.loan_slice(layout.response_len())
                             .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?,
@@ -911,7 +922,8 @@ fn send_bytes(req: &Request, h: &RequestHeader, bytes: &[u8], n: u32, d: u32) ->
 
 /// Answers a step with results computed elsewhere ([`Host::finish_jobs`]).
 fn send_step(req: &Request, h: &RequestHeader, n: usize, d: usize, b: &StepBuffers) -> Result<(), Failure> {
-    let layout = StepLayout { n, obs_dim: d };
+    let flags = StepFlags::from_u32(h.flags).unwrap_or_default();
+    let layout = StepLayout { n, obs_dim: d, flags };
     let mut r = req
         .loan_slice(layout.response_len())
         .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?;
@@ -923,6 +935,8 @@ fn send_step(req: &Request, h: &RequestHeader, n: usize, d: usize, b: &StepBuffe
     out.terminated.copy_from_slice(&b.terminated);
     out.truncated.copy_from_slice(&b.truncated);
     out.success.copy_from_slice(&b.success);
+    out.final_obs.copy_from_slice(&b.final_obs);
+    out.metrics.copy_from_slice(&b.metrics);
     r.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
 }
 

@@ -26,12 +26,15 @@
 //! field offsets and of the step layout rules), and the server answers a mismatch with
 //! [`Status::VersionMismatch`] naming both sides' values.
 
-use crate::session::{StepIn, StepOut};
+use crate::session::{Autoreset, StepIn, StepOut};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Version of the protocol; bump on any change of meaning or layout.
 ///
+/// 7: a step may autoreset the envs whose episode ends (seeds in the request, final
+/// observations in the response) and answer with their metrics as fixed rows
+/// ([`StepFlags`]); the open request may carry the autoreset's reset options.
 /// 6: the task config has the estimator entries (`estimator`, `estimator_params`,
 /// `feedforward`, `observe_estimate`) and the metrics the estimate's errors (`estimate_*`,
 /// `null` without an estimator); a version-5 server would refuse such a config as unknown keys.
@@ -39,7 +42,7 @@ use serde::{Deserialize, Serialize};
 /// (`final_point_error_m`, `tracking_mse_m2`, `direction`, `trajectory`) when an episode never
 /// planned (lazy planning, `wmr_envs::task::PoseEnv`); a version-4 client would read them as
 /// numbers and strings.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
 pub use crate::task::STATE_COLUMNS;
@@ -162,8 +165,8 @@ pub struct RequestHeader {
     pub seq: u64,
     /// Number of envs the payload is laid out for (step), or 0.
     pub n_envs: u32,
-    /// Reserved, zero.
-    pub reserved: u32,
+    /// A step's [`StepFlags`]; zero for every other kind.
+    pub flags: u32,
 }
 
 /// Fixed header of every response (an iceoryx2 response user header).
@@ -215,7 +218,7 @@ pub const LAYOUT_FINGERPRINT: u64 = {
         offset_of!(RequestHeader, session) as u64,
         offset_of!(RequestHeader, seq) as u64,
         offset_of!(RequestHeader, n_envs) as u64,
-        offset_of!(RequestHeader, reserved) as u64,
+        offset_of!(RequestHeader, flags) as u64,
         size_of::<ResponseHeader>() as u64,
         align_of::<ResponseHeader>() as u64,
         offset_of!(ResponseHeader, protocol) as u64,
@@ -225,28 +228,64 @@ pub const LAYOUT_FINGERPRINT: u64 = {
         offset_of!(ResponseHeader, n_envs) as u64,
         offset_of!(ResponseHeader, obs_dim) as u64,
         PAYLOAD_ALIGN as u64,
-        // Step layout rules: request regions (actions f32 x2, modes u8), response regions
-        // (obs f32 x d, reward f32, applied f32 x2, terminated u8, truncated u8, success u8), in
-        // order.
-        0x5354_4550_5245_5131, // "STEPREQ1"
-        0x5354_4550_5253_5032, // "STEPRSP2"
+        // Step layout rules: request regions (actions f32 x2, seeds u64 with an autoreset,
+        // modes u8), response regions (metrics f64 x columns when asked, obs f32 x d, reward
+        // f32, applied f32 x2, final obs f32 x d with a same-step autoreset, terminated u8,
+        // truncated u8, success u8), in order, and the metric columns.
+        0x5354_4550_5245_5132, // "STEPREQ2"
+        0x5354_4550_5253_5033, // "STEPRSP3"
+        N_METRIC_COLUMNS as u64,
     ])
 };
 
 /// Step mode codes, one `u8` per env in the step request: the task's own table.
 pub use crate::task::Mode;
 
+/// Columns of a metrics row in a step response: the task's own definition.
+pub use crate::task::{METRIC_COLUMNS, METRIC_LABELS, N_METRIC_COLUMNS};
+
+/// What a step request asks beyond the step, in its header's `flags`: bits 0-1 the autoreset
+/// mode ([`Autoreset`]), bit 2 the metrics of the episodes that end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StepFlags {
+    /// What happens to the envs whose episode ends.
+    pub autoreset: Autoreset,
+    /// Answer with the metrics of the episodes that end in the step.
+    pub metrics: bool,
+}
+
+impl StepFlags {
+    /// The header's `flags` word.
+    pub fn to_u32(self) -> u32 {
+        self.autoreset as u32 | (u32::from(self.metrics) << 2)
+    }
+
+    /// Decodes a header's `flags`; `None` for an unknown mode or bit.
+    pub fn from_u32(v: u32) -> Option<Self> {
+        if v & !0b111 != 0 {
+            return None;
+        }
+        Some(Self { autoreset: Autoreset::from_code(v & 0b11)?, metrics: v & 0b100 != 0 })
+    }
+}
+
 /// Byte layout of a step request and response for `n` envs with observations of `obs_dim`.
 ///
-/// Request: `actions: [f32; 2n]` at 0, `modes: [u8; n]` at `8n`.
-/// Response: `obs: [f32; n*obs_dim]` at 0, `reward: [f32; n]`, `applied: [f32; 2n]`,
-/// `terminated: [u8; n]`, `truncated: [u8; n]`, `success: [u8; n]`, contiguous in that order.
+/// Request: `actions: [f32; 2n]` at 0, with an autoreset `seeds: [u64; n]` at `8n`, then
+/// `modes: [u8; n]`.
+/// Response: with metrics `metrics: [f64; n * N_METRIC_COLUMNS]` at 0, then `obs: [f32;
+/// n*obs_dim]`, `reward: [f32; n]`, `applied: [f32; 2n]`, with a same-step autoreset
+/// `final_obs: [f32; n*obs_dim]`, then `terminated: [u8; n]`, `truncated: [u8; n]`,
+/// `success: [u8; n]`, contiguous in that order. Only the rows of the envs whose episode
+/// ended (metrics) or that were reset in the step (final_obs) hold values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StepLayout {
     /// Number of envs in the batch.
     pub n: usize,
     /// Observation length per env.
     pub obs_dim: usize,
+    /// What the step asks beyond the step.
+    pub flags: StepFlags,
 }
 
 /// Mutable view of a step request payload, for the client to fill in place.
@@ -254,6 +293,8 @@ pub struct StepLayout {
 pub struct StepRequestMut<'a> {
     /// `[v, w]` normalised actions, env-major.
     pub actions: &'a mut [f32],
+    /// With an autoreset, the seed of each env's next episode; else empty.
+    pub seeds: &'a mut [u64],
     /// [`Mode`] bytes, one per env.
     pub modes: &'a mut [u8],
 }
@@ -273,6 +314,10 @@ pub struct StepResponseView<'a> {
     pub truncated: &'a [u8],
     /// 1 when the pose after the step is within the success tolerance (`info["is_success"]`).
     pub success: &'a [u8],
+    /// Same-step autoreset: last observations of the envs reset in the step; else empty.
+    pub final_obs: &'a [f32],
+    /// Metrics rows of the envs whose episode ended; empty unless asked for.
+    pub metrics: &'a [f64],
 }
 
 /// Why a payload could not be viewed with a layout.
@@ -287,26 +332,63 @@ impl std::fmt::Display for LayoutError {
 
 impl std::error::Error for LayoutError {}
 
-fn f32s(bytes: &[u8]) -> Result<&[f32], LayoutError> {
+fn cast<'a, T: bytemuck::Pod>(bytes: &'a [u8], what: &str) -> Result<&'a [T], LayoutError> {
     bytemuck::try_cast_slice(bytes)
-        .map_err(|e| LayoutError(format!("payload of {} bytes is not an aligned f32 array: {e:?}", bytes.len())))
+        .map_err(|e| LayoutError(format!("payload of {} bytes is not an aligned {what} array: {e:?}", bytes.len())))
+}
+
+fn cast_mut<'a, T: bytemuck::Pod>(bytes: &'a mut [u8], what: &str) -> Result<&'a mut [T], LayoutError> {
+    let len = bytes.len();
+    bytemuck::try_cast_slice_mut(bytes)
+        .map_err(|e| LayoutError(format!("payload of {len} bytes is not an aligned {what} array: {e:?}")))
+}
+
+fn f32s(bytes: &[u8]) -> Result<&[f32], LayoutError> {
+    cast(bytes, "f32")
 }
 
 fn f32s_mut(bytes: &mut [u8]) -> Result<&mut [f32], LayoutError> {
-    let len = bytes.len();
-    bytemuck::try_cast_slice_mut(bytes)
-        .map_err(|e| LayoutError(format!("payload of {len} bytes is not an aligned f32 array: {e:?}")))
+    cast_mut(bytes, "f32")
 }
 
 impl StepLayout {
+    /// The layout of a plain step (no autoreset, no metrics).
+    pub fn plain(n: usize, obs_dim: usize) -> Self {
+        Self { n, obs_dim, flags: StepFlags::default() }
+    }
+
+    fn seeds_len(&self) -> usize {
+        if self.flags.autoreset == Autoreset::Off {
+            0
+        } else {
+            8 * self.n
+        }
+    }
+
+    fn metrics_len(&self) -> usize {
+        if self.flags.metrics {
+            8 * self.n * N_METRIC_COLUMNS
+        } else {
+            0
+        }
+    }
+
+    fn final_obs_len(&self) -> usize {
+        if self.flags.autoreset == Autoreset::SameStep {
+            4 * self.n * self.obs_dim
+        } else {
+            0
+        }
+    }
+
     /// Bytes of a step request.
     pub fn request_len(&self) -> usize {
-        9 * self.n
+        9 * self.n + self.seeds_len()
     }
 
     /// Bytes of a step response.
     pub fn response_len(&self) -> usize {
-        4 * self.n * self.obs_dim + 15 * self.n
+        self.metrics_len() + 4 * self.n * self.obs_dim + 15 * self.n + self.final_obs_len()
     }
 
     fn check(&self, what: &str, got: usize, want: usize) -> Result<(), LayoutError> {
@@ -317,28 +399,31 @@ impl StepLayout {
         }
     }
 
-    /// Views a step request payload.
-    /// The engine's step input, viewed in place.
+    /// The engine's step input, viewed in place in a step request payload.
     pub fn request<'a>(&self, bytes: &'a [u8]) -> Result<StepIn<'a>, LayoutError> {
         self.check("request", bytes.len(), self.request_len())?;
-        let (a, m) = bytes.split_at(8 * self.n);
-        Ok(StepIn { actions: f32s(a)?, modes: m })
+        let (a, rest) = bytes.split_at(8 * self.n);
+        let (seeds, m) = rest.split_at(self.seeds_len());
+        Ok(StepIn { actions: f32s(a)?, modes: m, seeds: cast(seeds, "u64")?, autoreset: self.flags.autoreset })
     }
 
     /// Views a step request payload mutably.
     pub fn request_mut<'a>(&self, bytes: &'a mut [u8]) -> Result<StepRequestMut<'a>, LayoutError> {
         self.check("request", bytes.len(), self.request_len())?;
-        let (a, m) = bytes.split_at_mut(8 * self.n);
-        Ok(StepRequestMut { actions: f32s_mut(a)?, modes: m })
+        let (a, rest) = bytes.split_at_mut(8 * self.n);
+        let (seeds, m) = rest.split_at_mut(self.seeds_len());
+        Ok(StepRequestMut { actions: f32s_mut(a)?, seeds: cast_mut(seeds, "u64")?, modes: m })
     }
 
     /// Views a step response payload.
     pub fn response<'a>(&self, bytes: &'a [u8]) -> Result<StepResponseView<'a>, LayoutError> {
         self.check("response", bytes.len(), self.response_len())?;
         let n = self.n;
-        let (obs, rest) = bytes.split_at(4 * n * self.obs_dim);
+        let (metrics, rest) = bytes.split_at(self.metrics_len());
+        let (obs, rest) = rest.split_at(4 * n * self.obs_dim);
         let (reward, rest) = rest.split_at(4 * n);
         let (applied, rest) = rest.split_at(8 * n);
+        let (final_obs, rest) = rest.split_at(self.final_obs_len());
         let (terminated, rest) = rest.split_at(n);
         let (truncated, success) = rest.split_at(n);
         Ok(StepResponseView {
@@ -348,6 +433,8 @@ impl StepLayout {
             terminated,
             truncated,
             success,
+            final_obs: f32s(final_obs)?,
+            metrics: cast(metrics, "f64")?,
         })
     }
 
@@ -356,9 +443,11 @@ impl StepLayout {
     pub fn step_out<'a>(&self, bytes: &'a mut [u8]) -> Result<StepOut<'a>, LayoutError> {
         self.check("response", bytes.len(), self.response_len())?;
         let n = self.n;
-        let (obs, rest) = bytes.split_at_mut(4 * n * self.obs_dim);
+        let (metrics, rest) = bytes.split_at_mut(self.metrics_len());
+        let (obs, rest) = rest.split_at_mut(4 * n * self.obs_dim);
         let (reward, rest) = rest.split_at_mut(4 * n);
-        let (applied, flags) = rest.split_at_mut(8 * n);
+        let (applied, rest) = rest.split_at_mut(8 * n);
+        let (final_obs, flags) = rest.split_at_mut(self.final_obs_len());
         flags.fill(0);
         // SAFETY: every byte of `flags` is 0, a valid `bool`; `bool` has the size and alignment
         // of `u8`, and the engine writes only `bool`s through the view, which lives as long as
@@ -373,10 +462,13 @@ impl StepLayout {
             terminated,
             truncated,
             success,
+            final_obs: f32s_mut(final_obs)?,
+            metrics: cast_mut(metrics, "f64")?,
         })
     }
 
-    /// Copies a step response payload into the engine's output type (on the client).
+    /// Copies a step response payload into the engine's output type (on the client); the
+    /// final observations and metrics only where `out` has room for them.
     pub fn copy_response(&self, bytes: &[u8], out: StepOut<'_>) -> Result<(), LayoutError> {
         let v = self.response(bytes)?;
         if out.envs(self.obs_dim) != Some(self.n) {
@@ -387,6 +479,12 @@ impl StepLayout {
         out.applied.copy_from_slice(v.applied);
         for (flags, bytes) in [(out.terminated, v.terminated), (out.truncated, v.truncated), (out.success, v.success)] {
             flags.iter_mut().zip(bytes).for_each(|(f, &b)| *f = b != 0);
+        }
+        if out.final_obs.len() == v.final_obs.len() {
+            out.final_obs.copy_from_slice(v.final_obs);
+        }
+        if out.metrics.len() == v.metrics.len() {
+            out.metrics.copy_from_slice(v.metrics);
         }
         Ok(())
     }
@@ -442,6 +540,10 @@ pub struct OpenRequest {
     /// `TaskConfig` as JSON; `null` for the defaults. Unknown fields are refused by name.
     #[serde(default)]
     pub config: serde_json::Value,
+    /// `ResetOptions` of the episodes the session's autoresets start, as JSON; `null` for
+    /// none. Unknown fields are refused by name.
+    #[serde(default)]
+    pub reset_options: serde_json::Value,
 }
 
 /// Open reply.
@@ -497,7 +599,7 @@ mod tests {
 
     #[test]
     fn step_layout_round_trip() {
-        let l = StepLayout { n: 3, obs_dim: 7 };
+        let l = StepLayout::plain(3, 7);
         // u64 backing store gives the alignment the service guarantees.
         let mut store = vec![0u64; l.response_len().div_ceil(8)];
         let bytes = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut store)[..l.response_len()];
@@ -518,14 +620,7 @@ mod tests {
         assert_eq!((v.terminated, v.truncated, v.success), (&[0, 1, 0][..], &[0, 0, 1][..], &[1, 0, 0][..]));
         let (mut obs, mut rew, mut app) = (vec![0.0; 21], vec![0.0; 3], vec![0.0; 6]);
         let (mut t, mut u, mut c) = ([false; 3], [false; 3], [false; 3]);
-        let out = StepOut {
-            obs: &mut obs,
-            reward: &mut rew,
-            applied: &mut app,
-            terminated: &mut t,
-            truncated: &mut u,
-            success: &mut c,
-        };
+        let out = StepOut::plain(&mut obs, &mut rew, &mut app, &mut t, &mut u, &mut c);
         l.copy_response(bytes, out).unwrap();
         assert_eq!(
             (obs[20], rew[2], app[5], t, u, c),
@@ -536,7 +631,41 @@ mod tests {
         let mut rq = vec![0u64; l.request_len().div_ceil(8)];
         let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..l.request_len()];
         let r = l.request_mut(rb).unwrap();
-        assert_eq!((r.actions.len(), r.modes.len()), (6, 3));
+        assert_eq!((r.actions.len(), r.seeds.len(), r.modes.len()), (6, 0, 3));
+    }
+
+    #[test]
+    fn autoreset_regions_are_laid_out_aligned_and_apart() {
+        for autoreset in [Autoreset::SameStep, Autoreset::NextStep] {
+            let flags = StepFlags { autoreset, metrics: true };
+            assert_eq!(StepFlags::from_u32(flags.to_u32()), Some(flags));
+            let l = StepLayout { n: 3, obs_dim: 5, flags };
+            let mut rq = vec![0u64; l.request_len().div_ceil(8)];
+            let rb = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut rq)[..l.request_len()];
+            let r = l.request_mut(rb).unwrap();
+            r.seeds.copy_from_slice(&[7, u64::MAX, 9]);
+            r.modes[2] = 2;
+            let v = l.request(rb).unwrap();
+            assert_eq!((v.seeds, v.modes, v.autoreset), (&[7, u64::MAX, 9][..], &[0, 0, 2][..], autoreset));
+            let mut store = vec![0u64; l.response_len().div_ceil(8)];
+            let bytes = &mut bytemuck::cast_slice_mut::<u64, u8>(&mut store)[..l.response_len()];
+            {
+                let m = l.step_out(bytes).unwrap();
+                let same = autoreset == Autoreset::SameStep;
+                assert_eq!((m.final_obs.len(), m.metrics.len()), (if same { 15 } else { 0 }, 3 * N_METRIC_COLUMNS));
+                m.metrics[N_METRIC_COLUMNS] = 0.5;
+                m.obs[0] = 2.0;
+                if same {
+                    m.final_obs[14] = 3.0;
+                }
+                m.success[2] = true;
+            }
+            let v = l.response(bytes).unwrap();
+            assert_eq!((v.metrics[N_METRIC_COLUMNS], v.obs[0], v.success), (0.5, 2.0, &[0, 0, 1][..]));
+            assert_eq!(v.final_obs.last().copied(), (autoreset == Autoreset::SameStep).then_some(3.0));
+        }
+        assert_eq!(StepFlags::from_u32(3), None, "mode 3 is not a mode");
+        assert_eq!(StepFlags::from_u32(8), None, "bit 3 means nothing");
     }
 
     #[test]

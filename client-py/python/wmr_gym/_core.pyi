@@ -11,6 +11,8 @@ PROTOCOL_VERSION: int
 MODES: dict[str, int]
 PAPER_CASES: list[str]
 METRIC_NAMES: list[str]
+METRIC_COLUMNS: list[str]
+METRIC_LABELS: dict[str, list[str]]
 STATE_COLUMNS: list[str]
 SEED_BOUND: int
 DEFAULT_SPEC: dict[str, Any]
@@ -38,9 +40,14 @@ class Session:
         config: Optional[dict[str, Any]] = None,
         timeout_s: float = 1.0,
         request_timeout_s: float = 10.0,
+        reset_options: Optional[dict[str, Any]] = None,
     ) -> None: ...
     @staticmethod
-    def local(num_envs: int, config: Optional[dict[str, Any]] = None) -> Session: ...
+    def local(
+        num_envs: int,
+        config: Optional[dict[str, Any]] = None,
+        reset_options: Optional[dict[str, Any]] = None,
+    ) -> Session: ...
     def reset(
         self,
         indices: NDArray[np.uint32],
@@ -58,9 +65,28 @@ class Session:
         NDArray[np.float32],
         NDArray[np.bool_],
     ]: ...
+    def step_autoreset(
+        self,
+        actions: NDArray[np.float32],
+        modes: NDArray[np.uint8],
+        seeds: NDArray[np.uint64],
+        autoreset: int,
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float32],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        NDArray[np.float32],
+        NDArray[np.bool_],
+        Optional[NDArray[np.float32]],
+        NDArray[np.float64],
+    ]: ...
     def step1(
         self, action: NDArray[np.float32], mode: int = 0
-    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32], bool]: ...
+    ) -> tuple[
+        NDArray[np.float32], float, bool, bool, NDArray[np.float32], bool, Optional[NDArray[np.float64]]
+    ]: ...
+    def info(self, indices: NDArray[np.uint32]) -> list[Optional[dict[str, Any]]]: ...
     def metrics(self, index: int) -> Optional[dict[str, Any]]: ...
     def metrics_many(self, indices: NDArray[np.uint32]) -> list[Optional[dict[str, Any]]]: ...
     def state(self) -> NDArray[np.float64]: ...

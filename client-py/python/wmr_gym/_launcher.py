@@ -292,6 +292,7 @@ def open_session(
     request_timeout_s: float | None = None,
     spawn: bool = True,
     server_args: list[str] | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> _core.Session:
     """Opens a session of `num_envs` environments on server `name` (default: per-user name).
 
@@ -299,14 +300,15 @@ def open_session(
     first when none does (see the module docs). Connecting waits at most `timeout_s` (plus the
     start of a server when one is started); every later request at most `request_timeout_s`
     (:func:`resolve_request_timeout`). With ``spawn=False`` a missing server is an error after
-    `timeout_s`.
+    `timeout_s`. `reset_options` are the options of the episodes its autoresets start.
     """
     name = name or default_name()
     rt = resolve_request_timeout(request_timeout_s)
+    opts = reset_options
     if not spawn:
-        return _core.Session(name, num_envs, config, timeout_s, rt)
+        return _core.Session(name, num_envs, config, timeout_s, rt, opts)
     try:
-        return _core.Session(name, num_envs, config, min(timeout_s, PROBE_TIMEOUT_S), rt)
+        return _core.Session(name, num_envs, config, min(timeout_s, PROBE_TIMEOUT_S), rt, opts)
     except _core.ServerUnavailable:
         pass
     with _lock:  # one start per name at a time in this process
@@ -319,7 +321,7 @@ def open_session(
                 # another process started a server on the name meanwhile: attach to it
                 pass
             try:
-                return _core.Session(name, num_envs, config, timeout_s, rt)
+                return _core.Session(name, num_envs, config, timeout_s, rt, opts)
             except _core.ServerUnavailable as e:
                 # the server that held the name went away in between (its idle exit): once more
                 gone = "no wmr-server is serving" in str(e) or "is gone" in str(e)

@@ -34,7 +34,8 @@ class Session:
     :func:`wmr_gym._launcher.resolve_request_timeout`); past it, ``ServerTimeout``.
     ``backend="local"`` is an explicit opt-in that steps the same Rust task inside this
     process, without a server: a debugging aid and a way to measure what the transport costs,
-    not the way the package is meant to be used.
+    not the way the package is meant to be used. `reset_options` are the options of the
+    episodes the server's autoresets start (:meth:`step_autoreset`).
     """
 
     def __init__(
@@ -47,6 +48,7 @@ class Session:
         timeout_s: float = 1.0,
         request_timeout_s: float | None = None,
         backend: str = "server",
+        reset_options: dict[str, Any] | None = None,
     ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
@@ -59,9 +61,10 @@ class Session:
                 timeout_s=timeout_s,
                 request_timeout_s=request_timeout_s,
                 spawn=spawn_server,
+                reset_options=reset_options,
             )
         elif backend == "local":
-            self._native = _core.Session.local(self.num_envs, config)
+            self._native = _core.Session.local(self.num_envs, config, reset_options)
         else:
             raise ValueError(f"backend must be 'server' or 'local', got {backend!r}")
         self._finalizer = weakref.finalize(self, _close, self._native)
@@ -71,7 +74,7 @@ class Session:
         self._shape = (self.num_envs, 2)
         #: The one-env fast path of a session of 1 env (the single env's step): the native
         #: ``step1(action float32 (2,), mode=0) -> (obs (D,), reward float, terminated bool,
-        #: truncated bool, applied (2,), success bool)``, bound once. It checks the shape and finiteness
+        #: truncated bool, applied (2,), success bool, metrics row or None)``, bound once. It checks the shape and finiteness
         #: itself; callers pass it float32 ndarrays only (anything else goes through
         #: :meth:`step`, which converts or refuses by name).
         self.step1 = self._native.step1
@@ -129,6 +132,25 @@ class Session:
         ):
             actions = check_actions(actions, self.num_envs)
         return self._native.step(actions, self._modes if modes is None else modes)
+
+    def step_autoreset(
+        self, actions: Any, modes: NDArray[np.uint8], seeds: NDArray[np.uint64], mode: int
+    ) -> tuple[Any, ...]:
+        """:meth:`step` with the server's autoreset (`mode` 1 same-step, 2 next-step) and
+        `seeds` (K,) the seed of each env's next episode: the six arrays of :meth:`step`, then
+        the final observations (K, D) of the envs reset in the step (same-step; else None) and
+        the metrics rows (K, ``METRIC_COLUMNS``) of the episodes that ended, one round trip."""
+        if (
+            type(actions) is not np.ndarray
+            or actions.dtype != _F32
+            or actions.shape != self._shape
+        ):
+            actions = check_actions(actions, self.num_envs)
+        return self._native.step_autoreset(actions, modes, seeds, mode)
+
+    def info(self, indices: NDArray[np.uint32]) -> list[dict[str, Any] | None]:
+        """What the last resets of the envs `indices` drew and planned, in one round trip."""
+        return self._native.info(indices)
 
     def metrics(self, index: int) -> dict[str, Any] | None:
         """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them

@@ -8,12 +8,14 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core, modes, spaces
+from . import _core, _metrics, modes, spaces
 from ._copy import RebuiltOnUnpickle, init_arguments
-from ._session import Session
+from ._session import Session, check_actions
 from .errors import RequestError
 
 _F32 = np.dtype(np.float32)
+#: The action sent with a baseline's step (the server ignores it).
+_ZERO_ACTION = np.zeros(2, dtype=np.float32)
 
 
 class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -263,33 +265,29 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
         if type(action) is np.ndarray and action.dtype is _F32 and action.shape == (2,):
             # the common case, kept lean: one native call returning what step returns;
             # finiteness is checked there (naming the problem)
-            obs, reward, terminated, truncated, applied, success = self._step1(action)
+            obs, reward, terminated, truncated, applied, success, metrics = self._step1(action)
         else:
-            obs, reward, terminated, truncated, applied, success = self._step_other(action)
+            obs, reward, terminated, truncated, applied, success, metrics = self._step_other(action)
         info: dict[str, Any] = {"applied_action": applied, "is_success": success}
-        if terminated or truncated:
+        if metrics is not None:
             self._done = True
-            info["metrics"] = self._session.metrics(0)
+            info["metrics"] = _metrics.as_dict(metrics)
         if self.render_mode is not None:  # one check on the hot path for both
             self._renderer_now().add(self._session.state()[0])
             if self.render_mode == "human":
                 self.render()
         return obs, reward, terminated, truncated, info
 
-    def _step_other(
-        self, action: Any
-    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float32], bool]:
+    def _step_other(self, action: Any) -> tuple[Any, ...]:
         """Every action but a float32 (2,) ndarray: a baseline, another dtype (converted or
-        refused by name by the session), another shape (refused)."""
+        refused by name by the session), another shape (refused); the one-env step of the
+        common case after that."""
         if isinstance(action, modes.BaselineAction):
-            batch, mode_arr = modes.split(action, 1)
-            obs, rew, term, trunc, applied, succ = self._session.step(batch, mode_arr)
-        else:
-            a = np.asarray(action)
-            if a.shape != (2,):
-                raise RequestError(f"action shape must be (2,), got {a.shape}")
-            obs, rew, term, trunc, applied, succ = self._session.step(a.reshape(1, 2), self._agent)
-        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), applied[0], bool(succ[0])
+            return self._step1(_ZERO_ACTION, int(action.mode))
+        a = np.asarray(action)
+        if a.shape != (2,):
+            raise RequestError(f"action shape must be (2,), got {a.shape}")
+        return self._step1(np.ascontiguousarray(check_actions(a.reshape(1, 2), 1)[0]))
 
     def state(self) -> dict[str, float]:
         """True state in float64 (``t``, ``x``, ``y``, ``theta``, virtual point ``z_*`` and

@@ -12,10 +12,11 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from . import modes
+from . import _metrics, modes
 from ._copy import RebuiltOnUnpickle
 from .vector import PoseRegulationVectorEnv
 
@@ -30,6 +31,8 @@ class SB3VecEnv(RebuiltOnUnpickle, VecEnv):
     """
 
     def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        if kwargs.get("autoreset_mode", AutoresetMode.SAME_STEP) not in (AutoresetMode.SAME_STEP, "SameStep"):
+            raise ValueError("SB3's VecEnv resets an env in the step that ends it: autoreset_mode must be SAME_STEP")
         self.venv = PoseRegulationVectorEnv(num_envs, **kwargs)
         self._init_arguments = dict(self.venv._init_arguments)
         super().__init__(
@@ -70,17 +73,16 @@ class SB3VecEnv(RebuiltOnUnpickle, VecEnv):
         actions = self._actions
         if not isinstance(actions, modes.BaselineAction):
             actions = np.asarray(actions)
-        obs, rew, term, trunc, vinfo = self.venv.step(actions)
+        obs, rew, term, trunc, applied, success, final_obs, rows = self.venv.advance(actions)
         dones = term | trunc
         # SB3 wants one dict per env; iterating the rows is the cheapest way to build them
         infos: list[dict[str, Any]] = [
-            {"applied_action": a, "is_success": s} for a, s in zip(vinfo["applied_action"], vinfo["is_success"].tolist())
+            {"applied_action": a, "is_success": s} for a, s in zip(applied, success.tolist())
         ]
-        if "final_obs" in vinfo:
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = vinfo["final_obs"][i]
-                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-                infos[i]["metrics"] = vinfo["final_info"][i]["metrics"]
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = final_obs[i]
+            infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+            infos[i]["metrics"] = _metrics.as_dict(rows[i])
         return obs, rew, dones, infos  # float32 from the task, as SB3 wants
 
     def close(self) -> None:

@@ -10,10 +10,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from . import _core, modes, spaces
+from . import _core, _metrics, modes, spaces
 from ._copy import RebuiltOnUnpickle, init_arguments
-from ._session import Session, check_actions
-
+from ._session import Session
 
 
 #: Episode seeds drawn per env at a time (see ``PoseRegulationVectorEnv._seeds``).
@@ -23,21 +22,23 @@ _SEED_BLOCK = 16
 class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """N copies of :class:`wmr_gym.PoseRegulationEnv` in one server session.
 
-    Each ``step`` is one request for the whole batch. The server never resets an env by itself
-    (an env whose episode ended refuses to step), so the vector env does, as its
+    Each ``step`` is one request for the whole batch, whether or not episodes end: the server
+    resets the envs whose episode ended, with the seeds the request carries, as
     ``metadata["autoreset_mode"]`` says (`autoreset_mode`, one of):
 
-    - ``SAME_STEP`` (the default): the envs that ended are reset within the same call, in one
-      more round trip for just those envs (only on steps where some ended), so the next batch
-      steps all of them again. The last observation of an ended env is in
-      ``infos["final_obs"]`` and its final info (with ``metrics``) in ``infos["final_info"]``,
-      masked by ``infos["_final_obs"]``.
+    - ``SAME_STEP`` (the default): the envs that ended are reset within the same step, so the
+      next batch steps all of them again. As Gymnasium's ``SyncVectorEnv`` lays them out, the
+      last observations are in ``infos["final_obs"]`` (a (num_envs, D) float32 array whose
+      rows of the ended envs hold values) and the final infos in ``infos["final_info"]``, a
+      dict of arrays: ``metrics`` (one array per metric, ``METRIC_COLUMNS``),
+      ``applied_action`` and ``is_success``; each is masked by its ``_name`` entry
+      (``infos["_final_obs"]`` for the final observations).
     - ``NEXT_STEP`` (Gymnasium's ``SyncVectorEnv`` default, and what RLlib's env runners
       expect): a step that ends an episode returns its last observation, with ``metrics`` in
       ``infos`` (masked by ``infos["_metrics"]``); the next step ignores that env's action and
-      returns its reset observation and reset info, reward 0, not terminated. The episodes
-      are the same as with ``SAME_STEP`` (same seeds, same dynamics); it costs one more reset
-      round trip for the ended envs (see :meth:`step`).
+      returns its reset observation, reward 0, not terminated. The episodes are the same as
+      with ``SAME_STEP`` (same seeds, same dynamics). The reset info of these episodes is not
+      in the infos (it would cost a round trip): :meth:`episode_info` reads it.
 
     Episode seeds after the first reset come from each env's own generator, seeded from the
     reset seed, so a seeded run is reproducible. Arguments as for the single env, plus
@@ -94,6 +95,7 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
             timeout_s=timeout_s,
             request_timeout_s=request_timeout_s,
             backend=backend,
+            reset_options=dict(reset_options) if reset_options else None,
         )
         self.num_envs = self._session.num_envs
         self.task_spec: dict[str, Any] = self._session.spec
@@ -105,10 +107,10 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         self._renderer: Any = None
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         self._next_step = mode == AutoresetMode.NEXT_STEP
-        #: NEXT_STEP: the envs whose episode ended on the last step (already reset on the
-        #: server, so the batch can step) and the seeds they were reset with.
-        self._pending = np.zeros(0, dtype=np.uint32)
-        self._pending_seeds = np.zeros(0, dtype=np.uint64)
+        self._autoreset = 2 if self._next_step else 1  # the server's code of the mode
+        #: NEXT_STEP: the envs whose episode ended on the last step, which the server resets
+        #: at this one.
+        self._pending = np.zeros(0, dtype=np.intp)
         self._default_options = dict(reset_options or {})
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         #: the next seeds of each env's generator, drawn _SEED_BLOCK at a time, and how many
@@ -116,11 +118,17 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         self._seed_rows = np.zeros((self.num_envs, _SEED_BLOCK), dtype=np.uint64)
         self._seeds_used = np.full(self.num_envs, _SEED_BLOCK)
         self._all = np.arange(self.num_envs, dtype=np.uint32)
+        #: the seed of each env's next episode, sent with every step for the server's
+        #: autoreset: drawn from the env's generator when its episode starts (when
+        #: `_drawn_ahead`; a reset without a new seed then starts that episode)
+        self._next_seeds = np.zeros(self.num_envs, dtype=np.uint64)
+        self._drawn_ahead = np.zeros(self.num_envs, dtype=bool)
 
     def _reseed(self, i: int, seed: int) -> None:
         """Env i's episode seeds from now on come from a generator seeded with `seed`."""
         self._rngs[i] = np.random.default_rng(seed)
         self._seeds_used[i] = _SEED_BLOCK
+        self._drawn_ahead[i] = False
 
     def _seeds(self, idx: NDArray[np.uint32]) -> NDArray[np.uint64]:
         """The next episode seed of each env of `idx` (unique), from its own generator.
@@ -137,6 +145,17 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         self._seeds_used[idx] += 1
         return out
 
+    def _start_seeds(self) -> NDArray[np.uint64]:
+        """The seeds of the episodes a reset of every env starts, each env's next (the one
+        drawn ahead for its autoreset, if any), and the next ones drawn ahead."""
+        seeds = self._next_seeds.copy()
+        fresh = np.flatnonzero(~self._drawn_ahead)
+        if fresh.size:
+            seeds[fresh] = self._seeds(fresh)
+        self._next_seeds = self._seeds(self._all)
+        self._drawn_ahead[:] = True
+        return seeds
+
     def reset(
         self,
         *,
@@ -152,10 +171,8 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
                 if s is not None:
                     self._reseed(i, s)
         merged = {**self._default_options, **(options or {})} or None
-        self._pending = np.zeros(0, dtype=np.uint32)
-        obs, infos = self._session.reset(
-            self._all, self._seeds(self._all), [merged] * self.num_envs
-        )
+        self._pending = np.zeros(0, dtype=np.intp)
+        obs, infos = self._session.reset(self._all, self._start_seeds(), [merged] * self.num_envs)
         if self.render_mode is not None:
             self._renderer_now().reset(infos[0], self._session.state()[0])
         return obs, self._batch_infos(infos, self._all)
@@ -173,7 +190,8 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
             if s is not None:
                 self._reseed(i, s)
         merged = [{**self._default_options, **o} for o in options]
-        return self._session.reset(self._all, self._seeds(self._all), merged)
+        self._pending = np.zeros(0, dtype=np.intp)
+        return self._session.reset(self._all, self._start_seeds(), merged)
 
     def state(self) -> NDArray[np.float64]:
         """True state of every env, (num_envs, len(STATE_COLUMNS)) float64, world frame, SI
@@ -185,99 +203,66 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
     ) -> tuple[
         NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
     ]:
-        """Steps all envs in one round trip, then resets those whose episode ended (see the
-        class docs for the two autoreset modes). Rewards are the task's own float32,
+        """Steps all envs in one round trip; the server resets those whose episode ended (see
+        the class docs for the two autoreset modes). Rewards are the task's own float32,
         unconverted."""
+        pending = self._pending
+        obs, rew, term, trunc, applied, success, final_obs, rows = self.advance(actions)
+        ended = term | trunc
+        infos: dict[str, Any] = {"applied_action": applied, "is_success": success}
         if self._next_step:
-            return self._step_next(actions)
-        batch, mode_arr = modes.split(actions, self.num_envs)
-        obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
+            shown = np.ones(self.num_envs, bool)
+            shown[pending] = False
+            infos.update(_applied_action=shown, _is_success=shown.copy())
+            if ended.any():
+                infos.update(metrics=_metrics.batched(rows, ended), _metrics=ended)
+            return obs, rew, term, trunc, infos
         every = np.ones(self.num_envs, bool)
-        infos: dict[str, Any] = {
-            "applied_action": applied,
-            "_applied_action": every,
-            "is_success": success,
-            "_is_success": every.copy(),
-        }
-        done = np.flatnonzero(term | trunc).astype(np.uint32)
-        if done.size:
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            final_info = np.full(self.num_envs, None, dtype=object)
-            # one copy of the ended rows, then plain lists: thousands of envs end together
-            ended_obs, ended_applied, ended_success = obs[done], applied[done], success[done].tolist()
-            for j, (i, m) in enumerate(zip(done.tolist(), self._session.metrics_many(done))):
-                final_obs[i] = ended_obs[j]
-                final_info[i] = {"metrics": m, "applied_action": ended_applied[j], "is_success": ended_success[j]}
-            merged = {**self._default_options} or None
-            # env 0's new episode is drawn from its reset on: the renderer needs its reset info
-            redraw = self._renderer is not None and done[0] == 0
-            if redraw:
-                self._renderer.add(self._session.state()[0])  # the ended episode's last state
-            new_obs, new_infos = self._session.reset(
-                done, self._seeds(done), [merged] * done.size, with_info=redraw
-            )
-            if redraw:
-                self._renderer.reset(new_infos[0], self._session.state()[0])
-            obs[done] = new_obs
-            mask = np.zeros(self.num_envs, dtype=bool)
-            mask[done] = True
-            infos.update(
-                final_obs=final_obs, _final_obs=mask, final_info=final_info, _final_info=mask.copy()
-            )
-        if self._renderer is not None and not (done.size and done[0] == 0):
-            self._renderer.add(self._session.state()[0])
+        infos.update(_applied_action=every, _is_success=every.copy())
+        if ended.any():
+            final_info = {
+                "metrics": _metrics.batched(rows, ended),
+                "_metrics": ended,
+                "applied_action": applied,
+                "_applied_action": ended,
+                "is_success": success,
+                "_is_success": ended,
+            }
+            infos.update(final_obs=final_obs, _final_obs=ended, final_info=final_info, _final_info=ended)
         return obs, rew, term, trunc, infos
 
-    def _step_next(
-        self, actions: Any
-    ) -> tuple[
-        NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]
-    ]:
-        """NEXT_STEP autoreset. An env that ended on the last step was reset right then (so
-        this batch can step all envs in one round trip); here it steps once with a zero action
-        and is reset again with the same seed, which restores exactly that reset state, so its
-        step is undone and its action ignored, as ``NEXT_STEP`` says. Cost: one more reset
-        round trip for the envs that ended, on the step after they did."""
+    def advance(self, actions: Any) -> tuple[Any, ...]:
+        """The step without its infos: (obs, reward, terminated, truncated, applied_action,
+        is_success, final_obs, metrics), the last two as the server answers them (final_obs
+        (num_envs, D) or None for ``NEXT_STEP``; metrics rows (num_envs, ``METRIC_COLUMNS``),
+        see :mod:`wmr_gym._metrics`), each meaningful in the rows of the envs that ended. For
+        wrappers that lay out their own infos (the SB3 VecEnv)."""
         batch, mode_arr = modes.split(actions, self.num_envs)
-        pending = self._pending
-        if pending.size:
-            batch = check_actions(batch, self.num_envs).copy()
-            batch[pending] = 0.0
-            mode_arr = mode_arr.copy()
-            mode_arr[pending] = int(modes.Mode.AGENT)
-        obs, rew, term, trunc, applied, success = self._session.step(batch, mode_arr)
-        shown = np.ones(self.num_envs, bool)
-        infos: dict[str, Any] = {}
-        if pending.size:
-            merged = {**self._default_options} or None
-            new_obs, reset_infos = self._session.reset(
-                pending, self._pending_seeds, [merged] * pending.size
-            )
-            obs[pending] = new_obs
-            rew[pending] = 0.0
-            term[pending] = False
-            trunc[pending] = False
-            applied[pending] = 0.0
-            success[pending] = False
-            shown[pending] = False
-            for j, i in enumerate(pending):
-                infos = self._add_info(infos, reset_infos[j], int(i))
-            if self._renderer is not None and pending[0] == 0:
-                self._renderer.reset(reset_infos[0], self._session.state()[0])
-        infos.update(
-            applied_action=applied, _applied_action=shown, is_success=success, _is_success=shown.copy()
-        )
-        done = np.flatnonzero(term | trunc).astype(np.uint32)
-        if self._renderer is not None and not (pending.size and pending[0] == 0):
-            self._renderer.add(self._session.state()[0])  # before an ended env 0 is reset
-        self._pending = done
-        if done.size:
-            for i, m in zip(done, self._session.metrics_many(done)):
-                infos = self._add_info(infos, {"metrics": m}, int(i))
-            self._pending_seeds = self._seeds(done)
-            merged = {**self._default_options} or None
-            self._session.reset(done, self._pending_seeds, [merged] * done.size, with_info=False)
-        return obs, rew, term, trunc, infos
+        out = self._session.step_autoreset(batch, mode_arr, self._next_seeds, self._autoreset)
+        done = np.flatnonzero(out[2] | out[3])
+        # the envs reset in this step start their next episode: draw the one after it
+        reset = self._pending if self._next_step else done
+        if reset.size:
+            self._next_seeds[reset] = self._seeds(reset)
+        if self._next_step:
+            self._pending = done
+        if self._renderer is not None:
+            self._render_step(reset)
+        return out
+
+    def _render_step(self, reset: NDArray[np.intp]) -> None:
+        """Records env 0's state after a step, or starts its new episode's picture when the
+        server reset it in this step (two more round trips, only with a render mode)."""
+        if reset.size and reset[0] == 0:
+            self._renderer.reset(self._session.info(np.zeros(1, np.uint32))[0], self._session.state()[0])
+        else:
+            self._renderer.add(self._session.state()[0])
+
+    def episode_info(self, index: int) -> dict[str, Any] | None:
+        """What env `index`'s current episode drew and planned at its reset (start, goal,
+        realised disturbance, plan): the reset info, for an episode an autoreset started; one
+        round trip."""
+        return self._session.info(np.array([index], dtype=np.uint32))[0]
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an image of env 0's episode so far (robot, path, reference, goal).
@@ -321,6 +306,15 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
         session = getattr(self, "_session", None)
         if session is not None:
             session.close()
+
+
+def final_metrics(infos: dict[str, Any], index: int) -> dict[str, Any] | None:
+    """The metrics dict of env `index`'s episode that ended in the step whose `infos` these
+    are (``infos["final_info"]["metrics"]`` with ``SAME_STEP``, ``infos["metrics"]`` with
+    ``NEXT_STEP``), as the single env's ``info["metrics"]`` holds them; None when it did not
+    end there."""
+    metrics = infos.get("final_info", infos).get("metrics")
+    return None if metrics is None else _metrics.of_env(metrics, index)
 
 
 def _autoreset_mode(value: AutoresetMode | str) -> AutoresetMode:

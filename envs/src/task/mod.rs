@@ -13,11 +13,13 @@
 //! stream of the seed; the disturbance and noise use the seed exactly as `wmr-server baseline
 //! --seed` does, so a fixed scenario stepped here with a baseline gives that command's metrics.
 
+pub mod columns;
 pub mod config;
 pub mod options;
 pub mod reward;
 pub mod spec;
 
+pub use columns::{METRIC_COLUMNS, METRIC_LABELS, N_METRIC_COLUMNS};
 pub use config::{RewardForm, RewardWeights, SuccessTolerance, TaskConfig};
 pub use options::{DisturbanceOption, ResetOptions};
 pub use spec::{space_spec, SpaceEntry, SpaceSpec};

@@ -113,7 +113,7 @@ fn echo_server(
         let mut served = false;
         while let Ok(Some(req)) = server.receive() {
             let h: RequestHeader = *req.user_header();
-            let len = StepLayout { n: h.n_envs as usize, obs_dim }.response_len();
+            let len = StepLayout::plain(h.n_envs as usize, obs_dim).response_len();
             if let Ok(mut resp) = req.loan_slice(len) {
                 *resp.user_header_mut() = ResponseHeader { seq: h.seq, ..Default::default() };
                 let _ = resp.send();
@@ -256,7 +256,7 @@ fn engine_step(
     modes: &[u8],
     out: &mut StepBuffers,
 ) -> anyhow::Result<bool> {
-    t.step(1, id, StepIn { actions, modes }, |_, _| Ok(out.out())).map_err(|f| anyhow!(f.message))?;
+    t.step(1, id, StepIn::new(actions, modes), |_, _| Ok(out.out())).map_err(|f| anyhow!(f.message))?;
     Ok(out.terminated.iter().any(|&v| v))
 }
 
@@ -310,8 +310,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     // 1. bare echo, on the server's own service limits: iceoryx2 scans every client slot on
     // each poll, loan and send, so a floor with fewer slots than the server has would
     // understate the transport the server runs on (the 4-slot echo is printed for comparison)
-    let one = StepLayout { n: 1, obs_dim: default_obs_dim() };
-    let big = StepLayout { n: a.batch, obs_dim: default_obs_dim() };
+    let one = StepLayout::plain(1, default_obs_dim());
+    let big = StepLayout::plain(a.batch, default_obs_dim());
     let slots = ServeOptions::new("bench").max_clients;
     let runs: &[_] = if a.echo_only { &[(one, a.iters)] } else { &[(one, a.iters), (big, a.batch_iters)] };
     let echoed = echo_round_trips(&format!("bench-echo-{pid}"), spin, slots, runs)?;

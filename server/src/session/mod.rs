@@ -14,7 +14,7 @@
 
 mod batch;
 
-pub use batch::{StepBuffers, StepIn, StepOut};
+pub use batch::{Autoreset, StepBuffers, StepIn, StepOut};
 
 use crate::task::STATE_COLUMNS;
 use crate::task::{space_spec, EpisodeInfo, EpisodeMetrics, PoseEnv, ResetOptions, SpaceSpec, TaskConfig};
@@ -61,6 +61,8 @@ struct Session {
     envs: Vec<PoseEnv>,
     /// The space spec, resolved config included.
     spec: SpaceSpec,
+    /// Options of the episodes an autoreset starts.
+    autoreset_options: ResetOptions,
 }
 
 /// An opened session: its id and shape.
@@ -214,8 +216,20 @@ impl Sessions {
         self.map.insert(t.id, t.session);
     }
 
-    /// Opens a session of `n_envs` envs of `config` for `owner`.
+    /// Opens a session of `n_envs` envs of `config` for `owner`; its autoresets start their
+    /// episodes without options.
     pub fn open(&mut self, owner: u128, n_envs: usize, config: TaskConfig) -> Handled<Opened> {
+        self.open_with(owner, n_envs, config, ResetOptions::default())
+    }
+
+    /// [`Self::open`], the episodes its autoresets start having `autoreset_options`.
+    pub fn open_with(
+        &mut self,
+        owner: u128,
+        n_envs: usize,
+        config: TaskConfig,
+        autoreset_options: ResetOptions,
+    ) -> Handled<Opened> {
         if n_envs == 0 {
             return Err(Failure::new(Status::BadRequest, "a session needs at least 1 env"));
         }
@@ -239,7 +253,7 @@ impl Sessions {
         let id = self.next_id;
         self.next_id += 1;
         self.used_envs += n_envs;
-        self.map.insert(id, Session { owner, obs_dim, envs: vec![env; n_envs], spec });
+        self.map.insert(id, Session { owner, obs_dim, envs: vec![env; n_envs], spec, autoreset_options });
         Ok(Opened { session: id, n_envs, obs_dim })
     }
 
@@ -482,12 +496,18 @@ fn step_session<'o>(
             format!("step of {n} envs got {} action values, {} expected", input.actions.len(), 2 * n),
         ));
     }
+    if input.autoreset != Autoreset::Off && input.seeds.len() != n {
+        return Err(Failure::new(
+            Status::BatchSize,
+            format!("autoreset step of {n} envs got {} seeds, {n} expected", input.seeds.len()),
+        ));
+    }
     batch::check(&s.envs, input)?;
     let out = out(n, d)?;
-    if out.envs(d) != Some(n) {
+    if out.envs(d) != Some(n) || (input.autoreset == Autoreset::SameStep && out.final_obs.len() != n * d) {
         return Err(Failure::new(Status::Internal, format!("step output buffers do not hold {n} envs of {d}")));
     }
-    let part = Part { first: 0, envs: &mut s.envs, input, out };
+    let part = Part { first: 0, envs: &mut s.envs, input, out, options: &s.autoreset_options };
     let threads = rayon::current_num_threads();
     // envs that plan at this step (reset since the last one in a config that reads the plan,
     // or unplanned and stepped by a baseline; ~0.03 ms each): worth spreading even in a
@@ -514,5 +534,7 @@ fn step_session<'o>(
     parts.into_par_iter().map(|p| p.step(d)).collect::<Vec<_>>().into_iter().collect()
 }
 
+#[cfg(test)]
+mod autoreset_tests;
 #[cfg(test)]
 mod tests;

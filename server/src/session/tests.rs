@@ -22,7 +22,7 @@ fn reset(
 
 /// One batch step into `out`.
 fn step(t: &mut Sessions, owner: u128, id: u64, actions: &[f32], modes: &[u8], out: &mut StepBuffers) -> Handled<()> {
-    t.step(owner, id, StepIn { actions, modes }, |_, _| Ok(out.out()))
+    t.step(owner, id, StepIn::new(actions, modes), |_, _| Ok(out.out()))
 }
 
 /// Opens, resets and steps a session of `n` envs on a pool of `threads`, with a baseline on

@@ -4,7 +4,7 @@ Each batch of up to ``num_envs`` episodes is reset with its own seeds and option
 stepped together, one server round trip per step for the whole batch (plus one per step for
 the true state when the batch is traced). Baselines stay server-side: their ``predict``
 returns a :class:`~wmr_gym.modes.BaselineAction` the env turns into the PI/STC step mode.
-Metrics are the ``info["final_info"][i]["metrics"]`` the env reports at episode end, i.e.
+Metrics are the metrics the env reports at episode end (``info["final_info"]["metrics"]``), i.e.
 exactly what ``wmr-server baseline`` computes for the same run; the return is the sum of the
 rewards the env served over the episode (so it is the reward of the session's config).
 A policy may change some options of every episode (a model runs at the control period it was
@@ -19,6 +19,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _metrics
 from ..vector import PoseRegulationVectorEnv
 from .policies import Policy
 from .records import EpisodeResult
@@ -110,17 +111,17 @@ def _run_batch(
     while len(metrics) < m:
         state = venv.true_state() if any(i not in metrics for i in traced) else None
         action = policy.act(obs)
-        obs, reward, term, trunc, info = venv.step(action)
+        obs, reward, term, trunc, applied_action, _, _, metric_rows = venv.advance(action)
         returns += np.where(ended, 0.0, reward)  # an ended env's autoreset episode is not counted
         live = m - len(metrics)
         if state is not None:
-            applied = np.asarray(info["applied_action"], dtype=np.float64) * scale
+            applied = np.asarray(applied_action, dtype=np.float64) * scale
             for i in traced:
                 if i not in metrics:
                     rows[i].append(np.concatenate([state[i], applied[i]]))
         for i in np.flatnonzero(term | trunc):
             if i < m and i not in metrics:
-                metrics[int(i)] = dict(info["final_info"][i]["metrics"])
+                metrics[int(i)] = _metrics.as_dict(metric_rows[i])
         ended |= term | trunc
         if on_steps is not None:
             on_steps(live)
