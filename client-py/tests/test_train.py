@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from wmr_gym.benchmark import cli as bench_cli
-from wmr_gym.benchmark.policies import detect_algorithm, resolve
+from wmr_gym.benchmark.policies import resolve
+from wmr_gym.models import detect_algorithm
 from wmr_gym.benchmark.records import read_csv
 from wmr_gym import train
 

@@ -18,7 +18,7 @@ import torch
 from stable_baselines3.common.vec_env import VecNormalize
 
 from wmr_gym import train
-from wmr_gym.benchmark.policies import load_model
+from wmr_gym.models import load_model
 from wmr_gym.train import normalize, recipes
 
 torch.set_num_threads(1)

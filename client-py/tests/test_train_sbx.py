@@ -15,7 +15,8 @@ import pytest
 
 from wmr_gym import train
 from wmr_gym.benchmark import cli as bench_cli
-from wmr_gym.benchmark.policies import detect_algorithm, resolve
+from wmr_gym.benchmark.policies import resolve
+from wmr_gym.models import detect_algorithm
 from wmr_gym.benchmark.records import read_csv
 from wmr_gym.train import recipes
 

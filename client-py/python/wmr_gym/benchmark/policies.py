@@ -9,7 +9,7 @@ do not depend on the batch it runs in); ``zero`` commands nothing (the disturban
 the robot); ``pretrained:NAME`` is a model shipped in :mod:`wmr_gym.pretrained`;
 ``rllib:DIR`` an RLlib policy saved by :func:`wmr_gym.rllib.save_policy` (needs the ``rllib``
 extra); anything else is a saved Stable-Baselines3 model: ``ALGO:PATH`` or a bare ``PATH``,
-whose algorithm is read from the zip (see :func:`detect_algorithm`), or an RL Zoo run folder
+whose algorithm is read from the zip (see :func:`wmr_gym.models.detect_algorithm`), or an RL Zoo run folder
 (``logs/sac/ENV_1``, or a model zip in one; see :mod:`.zoo`).
 
 Fairness to learned models: a model runs in the session config it was trained in (its record
@@ -24,11 +24,9 @@ control period, so every row of a table is at one period (or each period gets it
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import warnings
-import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -37,13 +35,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..baselines import PI, STC, ServerBaseline
+from ..models import ALGORITHMS, detect_algorithm, load_model, meta_path
 from . import normalization, zoo
 from .observations import Adapter, adapter
 from .suites import Episode
 
-#: Algorithms a model file may be loaded with, by the name used in ``ALGO:PATH``.
-#: The ``sbx-`` ones are SBX's JAX versions (the ``sbx`` extra), saved in SB3's zip format.
-ALGORITHMS = ("sac", "td3", "ddpg", "ppo", "a2c", "sbx-sac", "sbx-tqc", "sbx-crossq")
 BUILTIN = ("pi", "stc", "random", "zero")
 #: Estimators a baseline can run on, as a name's ``+`` modifier (``stc+ekf``, ``stc+ekf+ff``).
 ESTIMATORS = ("ekf",)
@@ -153,33 +149,6 @@ class Policy:
         return np.asarray(action, dtype=np.float32)
 
 
-def detect_algorithm(path: Path) -> str:
-    """The SB3 or SBX algorithm that saved the model zip at `path`, from its ``data`` entry.
-
-    SBX's policies live in ``sbx.<algo>.policies`` (``sbx-sac``, ``sbx-tqc``, ``sbx-crossq``); SAC and TD3 have their own policy modules; DDPG is saved as a TD3 policy with
-    ``policy_delay == 1`` and no target noise; PPO and A2C share ``ActorCriticPolicy`` and are
-    told apart by PPO's ``clip_range``. Raises ``ValueError`` when the file is not such a model.
-    """
-    try:
-        with zipfile.ZipFile(path) as z:
-            data = json.load(io.TextIOWrapper(z.open("data"), encoding="utf-8"))
-    except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: not a Stable-Baselines3 model zip ({e}); use ALGO:PATH") from e
-    module = str(data.get("policy_class", {}).get("__module__", ""))
-    if module.startswith("sbx."):
-        algo = f"sbx-{module.split('.')[1]}"
-        if algo not in ALGORITHMS:
-            raise ValueError(f"{path}: an SBX model of {module!r}, which the benchmark does not run (it runs {', '.join(ALGORITHMS)})")
-        return algo
-    if ".sac." in module:
-        return "sac"
-    if ".td3." in module:
-        return "ddpg" if data.get("policy_delay") == 1 and data.get("target_policy_noise") == 0.1 and data.get("target_noise_clip") == 0.0 else "td3"
-    if module.endswith("common.policies"):
-        return "ppo" if "clip_range" in data else "a2c"
-    raise ValueError(f"{path}: cannot tell the algorithm from policy module {module!r}; use ALGO:PATH")
-
-
 def _model_path(text: str) -> Path:
     p = Path(text)
     if not p.exists() and p.with_suffix(".zip").exists():
@@ -187,31 +156,6 @@ def _model_path(text: str) -> Path:
     if not p.exists():
         raise ValueError(f"no policy named {text!r} (built-in: {', '.join(BUILTIN)}) and no model file there")
     return p
-
-
-#: What an off-policy model is loaded with to predict: no saved replay-buffer class (HER's
-#: needs the training env, which a benchmark does not have) and a one-entry buffer.
-_PREDICT_ONLY = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
-
-
-def load_model(algo: str, path: Path) -> Any:
-    """Loads a saved model with the SB3 (or SBX) class of `algo` on the CPU, to predict with."""
-    if algo.startswith("sbx-"):
-        from .._sbx import import_sbx
-
-        sbx = import_sbx(f"{path}, an {algo} model,")
-        sbx_cls = {"sbx-sac": sbx.SAC, "sbx-tqc": sbx.TQC, "sbx-crossq": sbx.CrossQ}[algo]
-        return sbx_cls.load(str(path), device="cpu", custom_objects=dict(_PREDICT_ONLY))
-    import stable_baselines3 as sb3
-
-    cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO, "a2c": sb3.A2C}[algo]
-    off_policy = algo in ("sac", "td3", "ddpg")
-    return cls.load(str(path), device="cpu", custom_objects=dict(_PREDICT_ONLY) if off_policy else None)
-
-
-def meta_path(model_path: Path) -> Path:
-    """Where :mod:`wmr_gym.train` writes the training record of a model: ``NAME.json``."""
-    return model_path.with_suffix(".json")
 
 
 def resolve(spec: str, *, seed: int = 0) -> Policy:

@@ -42,7 +42,7 @@ def record(name: str) -> dict[str, Any]:
 def load(name: str) -> Any:
     """The SB3 model `name` on the CPU (its algorithm read from the zip), without its
     VecNormalize statistics: ``wmr_gym.benchmark.resolve("pretrained:NAME")`` applies them."""
-    from ..benchmark.policies import detect_algorithm, load_model
+    from ..models import detect_algorithm, load_model
 
     p = path(name)
     return load_model(detect_algorithm(p), p)

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..benchmark.policies import meta_path
+from ..models import meta_path
 
 #: SB3's CheckpointCallback names: ``<prefix>_<N>_steps.zip`` and
 #: ``<prefix>_replay_buffer_<N>_steps.pkl``.

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..benchmark.policies import detect_algorithm
+from ..models import detect_algorithm
 from ..benchmark.run import LIMITS
 from . import recipes
 from . import record as records
