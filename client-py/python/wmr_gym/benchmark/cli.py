@@ -7,19 +7,11 @@ import sys
 import time
 from pathlib import Path
 
+from ..cli_help import HelpFormatter
 from ..errors import WmrError
 from .policies import BUILTIN, ESTIMATORS, assign_control_periods, resolve_all, with_estimator
 from .run import run_benchmark, write_outputs
 from .suites import SUITE_NAMES, build_suite, expand
-
-
-class _Help(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows defaults, except where there is none (the help then says what applies)."""
-
-    def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default is None:
-            return action.help or ""
-        return super()._get_help_string(action) or ""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -31,7 +23,7 @@ def parser() -> argparse.ArgumentParser:
             "identical seeded episodes of the wmr-gym pose-regulation task; print a table and write "
             "episodes.csv, episodes.json, table.txt and plots/*.png."
         ),
-        formatter_class=_Help,
+        formatter_class=HelpFormatter,
     )
     p.add_argument(
         "--suite", action="append", choices=[*SUITE_NAMES, "all"], metavar="NAME",

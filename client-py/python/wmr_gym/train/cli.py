@@ -22,11 +22,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..benchmark.cli import _Help
 from ..benchmark.policies import resolve
 from ..benchmark.run import run_benchmark, write_outputs
 from ..benchmark.runner import EpisodeVectorEnv
 from ..benchmark.suites import build_suite
+from ..cli_help import HelpFormatter
 from ..errors import WmrError
 from . import normalize, recipes
 from . import record as records
@@ -42,7 +42,7 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="wmr-train",
         description="Train an SB3 policy on the wmr-gym pose-regulation task and benchmark it beside PI and STC.",
-        formatter_class=_Help,
+        formatter_class=HelpFormatter,
     )
     which = p.add_mutually_exclusive_group()
     which.add_argument("--recipe", default=None, help="hyperparameter recipe shipped in the package (see --list-recipes; default: sac)")
