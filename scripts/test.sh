@@ -34,7 +34,7 @@ echo "cargo: ${passed} passed, 0 failed"
 
 echo "== python client (venv in .venv, reused when present)"
 bash scripts/venv.sh
-.venv/bin/python -m pytest client-py/tests benchmarks -W error -q -p no:cacheprovider \
+.venv/bin/python -m pytest client-py/tests perf -W error -q -p no:cacheprovider \
   --ignore=client-py/tests/rllib
 
 # Ray RLlib (client-py/tests/rllib), and the client's Gymnasium-facing tests again at the

@@ -7,7 +7,7 @@ The shared-memory files once grew by ~20 per 300 cycles, for as long as the serv
 request of a client killed before the server answered it stayed borrowed in the server
 (iceoryx2 0.10 dropped it without releasing it; ``server/vendor/README.md``), and with it the
 connection's file. CI runs ``CYCLES`` (300) cycles; ``$WMR_CHURN_CYCLES`` sets another count
-(``benchmarks/churn.py`` runs 10,000). Runs in a namespace of its own."""
+(``perf/churn.py`` runs 10,000). Runs in a namespace of its own."""
 
 from __future__ import annotations
 

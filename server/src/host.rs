@@ -162,7 +162,7 @@ struct Host {
 /// when other sessions are open. Why: the loop answers a round's requests one after another,
 /// so a batch that takes milliseconds (4096 envs, or 256 with 16 sinusoid terms) held up
 /// every other client's step by as much: a one-env client beside such a batch kept 0.4 % of
-/// its speed (`benchmarks/fairness.py`). Measured, not estimated, so planning and disturbance
+/// its speed (`perf/fairness.py`). Measured, not estimated, so planning and disturbance
 /// costs count; below it a step costs little more than handing it over (~10-20 us).
 pub const BACKGROUND_MIN_STEP: Duration = Duration::from_micros(200);
 

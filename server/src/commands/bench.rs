@@ -393,13 +393,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         one_thread,
         inproc / one_thread
     );
-    // after the 1024-env line: benchmarks/floors.py takes the first in-process line it finds
+    // after the 1024-env line: perf/floors.py takes the first in-process line it finds
     println!("in-process step, 1 env (no IPC): p50 {:.0} ns  p99 {:.0} ns", l1_ns(inproc1.p50), l1_ns(inproc1.p99));
     print_echo_4_slots(slots, few, &format!(" (server step = {:.2}x that)", us(l1.p50) / us(few.p50)));
     Ok(())
 }
 
-/// The 1-env bare echo line (`benchmarks/floors.py` reads its p50 as the round-trip floor).
+/// The 1-env bare echo line (`perf/floors.py` reads its p50 as the round-trip floor).
 fn print_echo_1(one: StepLayout, e1: Lat) {
     println!(
         "bare iceoryx2 echo, 1-env payload ({} B -> {} B): p50 {:.2} us  p99 {:.1} us",

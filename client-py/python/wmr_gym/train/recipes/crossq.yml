@@ -1,6 +1,6 @@
 # SBX's CrossQ: batch-normalised critics and no target networks, so it learns with one gradient
 # step per env step where SAC wants more. At its default widths (1024x1024 critics) an update
-# costs 11x SB3 SAC's 128x128 one on a CPU; at these, 1.8x (benchmarks/learner_cost.py prints
+# costs 11x SB3 SAC's 128x128 one on a CPU; at these, 1.8x (perf/learner_cost.py prints
 # both).
 description: SBX CrossQ, actor 128x128, critics 256x256, 4 envs at 50 ms, 20 min
 algo: sbx-crossq

@@ -1,5 +1,5 @@
 # The sac recipe on SBX's JAX SAC: the same values, a cheaper gradient step on a CPU
-# (benchmarks/learner_cost.py measures it against SB3's).
+# (perf/learner_cost.py measures it against SB3's).
 description: SBX (JAX) SAC, 128x128 MLP, 4 envs at 50 ms, 20 min; the sac recipe on SBX
 algo: sbx-sac
 env: WMR/PoseRegulation-v0

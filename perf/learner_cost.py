@@ -1,6 +1,6 @@
 """What an off-policy learner's env step costs, SB3 (torch) against SBX (JAX), in one run.
 
-    python benchmarks/learner_cost.py [--steps 3000] [--learners sb3-sac,sbx-sac,...] [--json FILE]
+    python perf/learner_cost.py [--steps 3000] [--learners sb3-sac,sbx-sac,...] [--json FILE]
 
 Each learner trains on ``SB3VecEnv(4)`` at the recipes' settings (batch 256, one gradient step
 per vector step, buffer warm before timing) in a subprocess of its own (so torch's and XLA's

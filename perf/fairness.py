@@ -3,7 +3,7 @@
 Measures the steps per second of a light client A (one env, default config) stepping alone,
 then beside a heavy client B stepping flat out in another process, for several B's:
 
-    .venv/bin/python benchmarks/fairness.py --seconds 4
+    .venv/bin/python perf/fairness.py --seconds 4
 
 and prints A's rate beside each B as a ratio of A's rate alone, measured in the same run, on
 two servers: one with the default background stepping of big batches (``wmr-server serve

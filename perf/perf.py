@@ -1,7 +1,7 @@
 """wmr-gym against the usual alternatives, side by side in one run (issues 6 and 12).
 
-    python benchmarks/perf.py [--quick] [--out DIR] [--markdown FILE]
-    python benchmarks/perf.py --targets [--runs 3] [--markdown FILE]
+    python perf/perf.py [--quick] [--out DIR] [--markdown FILE]
+    python perf/perf.py --targets [--runs 3] [--markdown FILE]
 
 Measures env-steps/s and per-call latency p50/p99 of the pure-Python reference env (raw and via
 gym.make), its NumPy VectorEnv, gymnasium AsyncVectorEnv and SB3 SubprocVecEnv over it, envpool
@@ -9,7 +9,7 @@ Pendulum-v1, and wmr-gym's raw session, gym.make env, make_vec and SB3 VecEnv; r
 from ``wmr-server bench``; measures server CPU idle and with a sleeping client; and times SB3 PPO
 training on each. Anything missing (wmr_gym not importable yet, envpool, the server binary) gives
 "not available" rows. Prints the table with ratios and the target checks, writes
-``perf.json`` and ``perf.png`` to DIR (default ``benchmarks/results``). About 5 minutes
+``perf.json`` and ``perf.png`` to DIR (default ``perf/results``). About 5 minutes
 (``--quick``: under 2).
 
 ``--targets`` measures only the rows the targets compare (pure Python, NumPy, raw session,

@@ -1,6 +1,6 @@
 """RLlib sampling throughput on wmr-gym: the native batch against RLlib's default vectorization.
 
-    .venv-rllib/bin/python benchmarks/rllib_sampling.py [--seconds 2] [--repeats 3] [--runners 1 2] [--envs 1 8 64]
+    .venv-rllib/bin/python perf/rllib_sampling.py [--seconds 2] [--repeats 3] [--runners 1 2] [--envs 1 8 64]
 
 For 1 and 2 env runners times 1, 8 and 64 envs each, it builds PPO (a 2 x 64 network, the
 default config's sampling) and lets every env runner sample after a warm-up,

@@ -1,7 +1,7 @@
 """Soak: steps one server flat out for a number of env-steps and prints its resident memory
 (RSS) at the start and the end, and the env-steps per second (issue 11; a benchmark, not a test).
 
-    .venv/bin/python benchmarks/soak.py --steps 1e8 --num-envs 1024
+    .venv/bin/python perf/soak.py --steps 1e8 --num-envs 1024
 
 Starts its own server on a private name (in this process's iceoryx2 namespace) and stops it.
 The server's RSS is read from ``/proc/<pid>/status`` after the first reset and after the last

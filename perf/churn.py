@@ -1,7 +1,7 @@
 """Churn: connect/close cycles with kills against one long-lived server, and what they leave
 (a benchmark, not a test: ``client-py/tests/test_churn.py`` runs 300 cycles in CI).
 
-    .venv/bin/python benchmarks/churn.py --cycles 10000
+    .venv/bin/python perf/churn.py --cycles 10000
 
 Starts a server in a private iceoryx2 namespace, counts the namespace's files in ``/dev/shm``,
 runs ``client-py/tests/churn.py`` (workers that connect, reset, step and close ``make_vec(K)``

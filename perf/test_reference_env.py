@@ -3,7 +3,7 @@ Gymnasium env that follows the task's physics (and, where ``wmr_gym`` imports, m
 served task step for step), and the NumPy batch computes exactly what N copies of it compute.
 No timing here: the benchmark is ``perf.py``.
 
-Run: ``python -m pytest benchmarks/test_reference_env.py``.
+Run: ``python -m pytest perf/test_reference_env.py``.
 """
 
 from __future__ import annotations
