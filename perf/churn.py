@@ -1,10 +1,10 @@
 """Churn: connect/close cycles with kills against one long-lived server, and what they leave
-(a benchmark, not a test: ``client-py/tests/test_churn.py`` runs 300 cycles in CI).
+(a benchmark, not a test: ``client-py/tests/ipc/test_churn.py`` runs 300 cycles in CI).
 
     .venv/bin/python perf/churn.py --cycles 10000
 
 Starts a server in a private iceoryx2 namespace, counts the namespace's files in ``/dev/shm``,
-runs ``client-py/tests/churn.py`` (workers that connect, reset, step and close ``make_vec(K)``
+runs ``client-py/tests/ipc/churn.py`` (workers that connect, reset, step and close ``make_vec(K)``
 over and over, each killed at a random moment), prints its samples of the server's RSS and
 files, then the files and RSS after up to 60 s of settling, against the counts before.
 """
@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 
-CHURN = pathlib.Path(__file__).resolve().parents[1] / "client-py" / "tests" / "churn.py"
+CHURN = pathlib.Path(__file__).resolve().parents[1] / "client-py" / "tests" / "ipc" / "churn.py"
 
 
 def _shm(prefix: str) -> int:

@@ -43,9 +43,10 @@ bash scripts/venv.sh
 echo "== Ray RLlib and gymnasium 1.2.2 (venv in .venv-rllib, reused when present)"
 started=$SECONDS
 bash scripts/venv-rllib.sh
-gym_tests=(vector checkers goal_env rollouts success_and_residual baselines_faults
-  benchmark_fairness benchmark_suites sb3_training lazy_plan)
+gym_tests=(vector/test_vector env/test_checkers env/test_goal_env env/test_rollouts
+  env/test_success_and_residual env/test_lazy_plan baselines/test_baselines_faults
+  benchmark/test_benchmark_fairness benchmark/test_benchmark_suites sb3/test_sb3_training)
 .venv-rllib/bin/python -m pytest -W error -q -p no:cacheprovider client-py/tests/rllib \
-  $(printf "client-py/tests/test_%s.py " "${gym_tests[@]}") \
+  $(printf "client-py/tests/%s.py " "${gym_tests[@]}") \
   -k "not test_sac_learns_better_than_random and not test_her_with_the_dict_env"
 echo "rllib and gymnasium 1.2.2 part: $((SECONDS - started)) s"

@@ -1,5 +1,5 @@
 """Type stub of the private native module ``wmr_gym._core`` (checked against the binary by
-``tests/test_stub.py``)."""
+``tests/native/test_stub.py``)."""
 
 from typing import Any, Optional
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 #: 20-step episodes: tau 2 s at 100 ms.
 KWARGS = '{"tau": 2.0, "control_period": 0.1, "backend": "%s"}'
 

@@ -16,7 +16,7 @@ from wmr_gym.benchmark.suites import SUITE_NAMES, build_suite
 from wmr_gym.registration import all_ids
 from wmr_gym.variants import VARIANTS, disturbance_model
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+README = Path(__file__).resolve().parents[3] / "README.md"
 
 
 def test_every_id_is_registered_once_with_a_vector_entry_point() -> None:

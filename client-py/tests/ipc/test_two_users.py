@@ -27,7 +27,7 @@ import pytest
 
 import wmr_gym
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
+REPO = pathlib.Path(__file__).resolve().parents[3]
 OTHER = "nobody"
 
 
