@@ -13,37 +13,16 @@ from __future__ import annotations
 
 import os
 import pathlib
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import pytest
+from ipc_helpers import node_folders, shm_files
 
 CYCLES = int(os.environ.get("WMR_CHURN_CYCLES", "300"))
 CHURN = pathlib.Path(__file__).with_name("churn.py")
-
-
-@pytest.fixture
-def namespace() -> Iterator[dict[str, str]]:
-    """Environment of a private iceoryx2 namespace (a short root: iceoryx2's sockets live below)."""
-    root = tempfile.mkdtemp(prefix="wmrc", dir="/tmp")
-    prefix = f"wmrchurn{os.getpid()}_"
-    yield dict(os.environ, WMR_GYM_IPC_ROOT=f"{root}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
-    shutil.rmtree(root, ignore_errors=True)
-    for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
-        f.unlink(missing_ok=True)
-
-
-def _shm(prefix: str) -> int:
-    return sum(1 for _ in pathlib.Path("/dev/shm").glob(f"{prefix}*"))
-
-
-def _node_folders(env: dict[str, str]) -> int:
-    nodes = pathlib.Path(env["WMR_GYM_IPC_ROOT"]) / "nodes"
-    return sum(1 for p in nodes.iterdir() if p.is_dir()) if nodes.is_dir() else 0
 
 
 def test_connect_close_churn_with_kills_leaves_no_files_and_no_memory_behind(
@@ -53,7 +32,7 @@ def test_connect_close_churn_with_kills_leaves_no_files_and_no_memory_behind(
     prefix = namespace["WMR_GYM_IPC_PREFIX"]
     server = start_server(name, env=namespace)
     try:
-        before = _shm(prefix)
+        before = len(shm_files(prefix))
         out = subprocess.run(
             [sys.executable, str(CHURN), name, str(server.pid), prefix, str(CYCLES), "4", "64"],
             env=namespace,
@@ -71,11 +50,11 @@ def test_connect_close_churn_with_kills_leaves_no_files_and_no_memory_behind(
         assert max(int(s["shm"]) for s in samples) > before, "no client was caught holding files: no churn"
 
         deadline = time.monotonic() + 60
-        while (_shm(prefix) > before or _node_folders(namespace) > 1) and time.monotonic() < deadline:
+        while (len(shm_files(prefix)) > before or node_folders(namespace) > 1) and time.monotonic() < deadline:
             time.sleep(0.5)
-        left = sorted(f.name for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"))
+        left = [f.name for f in shm_files(prefix)]
         assert len(left) <= before, f"{len(left)} files in /dev/shm 60 s after the churn, {before} before: {left}"
-        assert _node_folders(namespace) <= 1, f"{_node_folders(namespace)} node folders left"
+        assert node_folders(namespace) <= 1, f"{node_folders(namespace)} node folders left"
         # the resident set after the churn against the one after the first tenth of it (warm)
         rss = int(pathlib.Path(f"/proc/{server.pid}/status").read_text().split("VmRSS:")[1].split()[0])
         warm = int(samples[1]["rss_kib"]) if len(samples) > 1 else rss

@@ -10,41 +10,20 @@ from __future__ import annotations
 
 import os
 import pathlib
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import pytest
+from ipc_helpers import node_folders
 
 
 KILLS = 1500
 STORM = pathlib.Path(__file__).with_name("kill_storm.py")
 
 
-@pytest.fixture
-def namespace() -> Iterator[dict[str, str]]:
-    """Environment of a private iceoryx2 namespace (root folder and prefix), removed after.
-
-    The root is short on purpose: iceoryx2's event sockets live under it, and a Unix socket
-    path has at most 107 bytes (pytest's ``tmp_path`` is too long)."""
-    root = tempfile.mkdtemp(prefix="wmrs", dir="/tmp")
-    prefix = f"wmrstorm{os.getpid()}_"
-    env = dict(os.environ, WMR_GYM_IPC_ROOT=f"{root}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
-    yield env
-    shutil.rmtree(root, ignore_errors=True)
-    for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
-        f.unlink(missing_ok=True)
-
-
-def _node_folders(env: dict[str, str]) -> int:
-    nodes = pathlib.Path(env["WMR_GYM_IPC_ROOT"]) / "nodes"
-    return sum(1 for p in nodes.iterdir() if p.is_dir()) if nodes.is_dir() else 0
-
-
-def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_folders(
+def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_nonode_folders(
     namespace: dict[str, str], start_server: Callable[..., subprocess.Popen[str]]
 ) -> None:
     name = f"pytest-storm-{os.getpid()}"
@@ -77,9 +56,9 @@ def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_no_node_fol
         # dead clients' node folders are removed (iceoryx2's cleanup, and the server's janitor
         # for folders of clients killed before their node existed): only the server's remains
         deadline = time.monotonic() + 60
-        while _node_folders(namespace) > 1 and time.monotonic() < deadline:
+        while node_folders(namespace) > 1 and time.monotonic() < deadline:
             time.sleep(0.5)
-        assert _node_folders(namespace) <= 1, f"{_node_folders(namespace)} node folders left after {KILLS} kills"
+        assert node_folders(namespace) <= 1, f"{node_folders(namespace)} node folders left after {KILLS} kills"
     finally:
         server.terminate()
         _, err = server.communicate(timeout=30)

@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import pytest
+from ipc_helpers import remove_shm
 
 import wmr_gym
 
@@ -50,5 +51,4 @@ def test_global_mgmt_is_private_and_a_truncated_one_is_named(
         server.terminate()
         server.communicate(timeout=20)
         shutil.rmtree(base, ignore_errors=True)
-        for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
-            f.unlink(missing_ok=True)
+        remove_shm(prefix)

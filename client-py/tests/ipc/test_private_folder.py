@@ -22,21 +22,11 @@ import tempfile
 from collections.abc import Iterator
 
 import pytest
-
-OTHER = "nobody"
-
-
-def _other_uid() -> int | None:
-    try:
-        import pwd
-
-        return pwd.getpwnam(OTHER).pw_uid
-    except (ImportError, KeyError):
-        return None
+from ipc_helpers import OTHER, other_uid, remove_shm
 
 
 needs_other_user = pytest.mark.skipif(
-    os.geteuid() != 0 or shutil.which("runuser") is None or _other_uid() is None,
+    os.geteuid() != 0 or shutil.which("runuser") is None or other_uid() is None,
     reason="needs root, runuser and a 'nobody' user to play the other user",
 )
 
@@ -75,8 +65,7 @@ class Tmp:
         return subprocess.run([sys.executable, "-c", code], env=self.env, capture_output=True, text=True, timeout=120)
 
     def cleanup(self) -> None:
-        for f in pathlib.Path("/dev/shm").glob(f"{self.prefix}*"):
-            f.unlink(missing_ok=True)
+        remove_shm(self.prefix)
         # a started server exits after its grace period; kill it now (it runs as this user)
         for p in pathlib.Path("/proc").iterdir():
             try:
@@ -109,7 +98,7 @@ def _victim(tmp: Tmp) -> pathlib.Path:
 @needs_other_user
 def test_a_squatted_folder_with_planted_links_is_refused_and_nothing_is_written_through_them(tmp: Tmp) -> None:
     victim = _victim(tmp)
-    uid = _other_uid()
+    uid = other_uid()
     _as_other("mkdir", "-m", "0777", str(tmp.user_dir))
     os.chmod(tmp.user_dir, 0o777)  # whatever nobody's umask
     # links at the names a client writes: the namespace's config, temporary files named by the
@@ -174,9 +163,9 @@ def test_a_file_another_user_planted_under_the_prefix_is_named_with_its_owner(tm
     out = tmp.make(timeout_s=5.0)
     msg = out.stdout + out.stderr
     assert out.stdout.startswith("ServerUnavailable") or out.stdout.startswith("ServerError"), msg
-    assert f"{planted} belongs to uid {_other_uid()}, not to this user (uid 0)" in msg, msg
+    assert f"{planted} belongs to uid {other_uid()}, not to this user (uid 0)" in msg, msg
     assert f"rm {planted}" in msg, msg
-    assert planted.stat().st_uid == _other_uid() and planted.stat().st_size == 0, "root wrote into it"
+    assert planted.stat().st_uid == other_uid() and planted.stat().st_size == 0, "root wrote into it"
 
 
 def test_the_log_has_a_working_fallback_when_its_file_cannot_be_opened(tmp: Tmp) -> None:

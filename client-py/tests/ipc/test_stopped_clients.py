@@ -15,15 +15,12 @@ hold time after the last was stopped. Runs on a private server name and namespac
 from __future__ import annotations
 
 import os
-import pathlib
 import random
-import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import pytest
 
@@ -39,17 +36,6 @@ try:
 except Exception as e:
     print(type(e).__name__, e, flush=True)
 """
-
-
-@pytest.fixture
-def namespace() -> Iterator[dict[str, str]]:
-    """Environment of a private iceoryx2 namespace (a short root: iceoryx2's sockets live below)."""
-    root = tempfile.mkdtemp(prefix="wmrz", dir="/tmp")
-    prefix = f"wmrstop{os.getpid()}_"
-    yield dict(os.environ, WMR_GYM_IPC_ROOT=f"{root}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
-    shutil.rmtree(root, ignore_errors=True)
-    for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
-        f.unlink(missing_ok=True)
 
 
 @pytest.mark.parametrize(

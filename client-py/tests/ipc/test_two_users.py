@@ -24,11 +24,11 @@ from collections.abc import Callable, Iterator
 import gymnasium as gym
 import numpy as np
 import pytest
+from ipc_helpers import OTHER, other_uid, remove_shm
 
 import wmr_gym
 
 REPO = pathlib.Path(__file__).resolve().parents[3]
-OTHER = "nobody"
 
 
 def _binary() -> pathlib.Path | None:
@@ -37,17 +37,8 @@ def _binary() -> pathlib.Path | None:
     return max(found, key=lambda p: p.stat().st_mtime) if found else None
 
 
-def _other_uid() -> int | None:
-    try:
-        import pwd
-
-        return pwd.getpwnam(OTHER).pw_uid
-    except (ImportError, KeyError):
-        return None
-
-
 pytestmark = pytest.mark.skipif(
-    os.geteuid() != 0 or shutil.which("runuser") is None or _other_uid() is None or _binary() is None,
+    os.geteuid() != 0 or shutil.which("runuser") is None or other_uid() is None or _binary() is None,
     reason="needs root, runuser, a 'nobody' user and a built wmr-server binary (cargo test builds it)",
 )
 
@@ -74,8 +65,7 @@ def shared_namespace() -> Iterator[dict[str, str]]:
     prefix = f"wmrtwo{os.getpid()}_"
     yield dict(os.environ, WMR_GYM_IPC_ROOT=f"{base}/iceoryx2", WMR_GYM_IPC_PREFIX=prefix)
     shutil.rmtree(base, ignore_errors=True)
-    for f in pathlib.Path("/dev/shm").glob(f"{prefix}*"):
-        f.unlink(missing_ok=True)
+    remove_shm(prefix)
 
 
 def test_a_server_of_another_user_is_refused_by_uid_and_goes_on(
@@ -91,7 +81,7 @@ def test_a_server_of_another_user_is_refused_by_uid_and_goes_on(
             gym.make("WMR/PoseRegulation-v0", server_name=name, spawn_server=False, timeout_s=5.0)
         took = time.monotonic() - t0
         msg = str(e.value)
-        assert f"runs as uid {_other_uid()}, not as this user (uid 0)" in msg, msg
+        assert f"runs as uid {other_uid()}, not as this user (uid 0)" in msg, msg
         assert "refusing to attach" in msg and name in msg, msg
         assert took < 5.0 + 5.0, f"refused after {took:.1f} s"
         assert other.poll() is None, "the other user's server died"
@@ -107,7 +97,7 @@ def test_another_users_server_on_their_default_namespace_starts_beside_ours(
     ours = gym.make("WMR/PoseRegulation-v0", backend=backend)
     ours.reset(seed=0)
     env = {k: v for k, v in os.environ.items() if k not in ("WMR_GYM_IPC_ROOT", "WMR_GYM_IPC_PREFIX")}
-    uid = _other_uid()
+    uid = other_uid()
     name = f"pytest-other-{os.getpid()}"
     other = start_server(name, env=env, command=_as_other())
     try:
