@@ -1,4 +1,4 @@
-"""Fairness between sessions of one server (issue 11, F9; a benchmark, not a test).
+"""Fairness between sessions of one server (a benchmark, not a test).
 
 Measures the steps per second of a light client A (one env, default config) stepping alone,
 then beside a heavy client B stepping flat out in another process, for several B's:

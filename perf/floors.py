@@ -1,7 +1,7 @@
 """The floors: ``wmr-server bench``'s bare iceoryx2 request/response round trip and in-process
 step, read from the binary's output.
 
-Why: they bound what any client can reach (issue 6 target: raw one-env step p50 <= 1.5x the
+Why: they bound what any client can reach (the target: raw one-env step p50 <= 1.5x the
 round trip). The binary is looked for at ``$WMR_SERVER_BIN``, ``<repo>/target/release/wmr-server``
 and on PATH. Its output is parsed line by line, so a change of wording degrades to "not parsed"
 (the raw text is kept in the JSON): a line naming a round trip or an in-process step gives a

@@ -1,7 +1,7 @@
 """NumPy-batched Gymnasium ``VectorEnv`` of :mod:`reference_env`: the fastest thing a user
 would write in Python for N robots.
 
-Why: issue 6 compares wmr-gym's batched step with what a NumPy user would do. Every quantity
+Why: the performance comparison puts wmr-gym's batched step beside with what a NumPy user would do. Every quantity
 is an array of shape (N,) and one ``step`` is a fixed number of NumPy calls whatever N is.
 The formulas are written again here (not shared with the scalar env), so that the agreement
 test of ``test_reference_env.py`` checks two independent implementations. Observation (13

@@ -1,4 +1,4 @@
-"""wmr-gym against the usual alternatives, side by side in one run (issues 6 and 12).
+"""wmr-gym against the usual alternatives, side by side in one run.
 
     python perf/perf.py [--quick] [--out DIR] [--markdown FILE]
     python perf/perf.py --targets [--runs 3] [--markdown FILE]

@@ -1,6 +1,6 @@
 """Pure-Python reference of the served pose-regulation task, as a user would write it.
 
-Why: the performance comparison (issue 6) needs the env a user would write *instead* of
+Why: the performance comparison needs the env a user would write *instead* of
 wmr-gym. It follows the served task (``envs/src/task``) entry for entry, so that a step of it
 does the same work as a step on the server:
 

@@ -1,4 +1,4 @@
-"""Turns measured figures into the printed table, the issue-6 target checks, the PNG and the JSON.
+"""Turns measured figures into the printed table, the target checks, the PNG and the JSON.
 
 Why separate: the numbers are taken once (``perf.py``); how they are compared lives here. Each
 row's ratio is its env-steps/s over that of the row named in "vs": for a reference row, its
@@ -85,7 +85,7 @@ def _rate(rows, key):
 
 
 def targets(rows: dict[str, dict], cpu: dict | None) -> list[dict]:
-    """The targets (issue 12, and issue 6's server CPU), each with its measured value, goal and
+    """The targets (``docs/performance.md``, the server CPU ones included), each with its measured value, goal and
     verdict (None: unmeasured); the server-CPU ones only with `cpu`."""
 
     def ratio(a, b, goal, name):

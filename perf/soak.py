@@ -1,5 +1,5 @@
 """Soak: steps one server flat out for a number of env-steps and prints its resident memory
-(RSS) at the start and the end, and the env-steps per second (issue 11; a benchmark, not a test).
+(RSS) at the start and the end, and the env-steps per second (a benchmark, not a test).
 
     .venv/bin/python perf/soak.py --steps 1e8 --num-envs 1024
 

@@ -50,9 +50,9 @@ pub const MAX_FREQUENCY_HZ: f64 = 1000.0;
 /// Largest |sinusoid phase|, rad.
 pub const MAX_PHASE: f64 = 1000.0;
 /// Most sinusoid terms in one disturbance: each costs 16 `sin` per env step (4 RK4 substeps of
-/// 4 stages), so this caps a step at ~256 of them: 2.8 us per env-step against 0.22 us with a
-/// constant d (256 envs, one thread, 2026-12-15); at that cost per term 100k terms would take
-/// ~16 ms per env-step.
+/// 4 stages), so this caps a step at ~256 of them, over ten times the cost of a step under a constant d
+/// (`docs/reliability.md` has the figure); without a cap, 100k terms would make one env-step cost
+/// milliseconds.
 pub const MAX_SINUSOID_TERMS: usize = 16;
 /// Largest position noise standard deviation, m.
 pub const MAX_POSITION_STD: f64 = 100.0;
@@ -109,7 +109,7 @@ mod tests {
         assert!(check_positive("x", f64::INFINITY, f64::INFINITY).is_err());
     }
 
-    /// The values of issue 11 that validation accepted and that then panicked the server or
+    /// Values that validation once accepted and that then panicked the server or
     /// gave non-finite results: each is refused now, naming its field.
     #[test]
     fn extreme_configs_and_options_are_refused_by_name() {

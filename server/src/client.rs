@@ -69,7 +69,7 @@ pub enum ClientError {
         /// How long connect waited.
         waited: Duration,
     },
-    /// The server runs as another user: the client never talks to it (issue 11, F6).
+    /// The server runs as another user: the client never talks to it.
     #[error(
         "the wmr-server serving '{name}' (pid {pid}) runs as uid {server_uid}, not as this user (uid {uid}): \
          refusing to attach; use a server name of your own (server_name=... or $WMR_GYM_SERVER) or a private \

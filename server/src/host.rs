@@ -9,7 +9,7 @@
 //! took long ([`ServeOptions::background_min_step`], 200 us) steps on the worker pool instead,
 //! and a big reset ([`BACKGROUND_MIN_RESET_BYTES`]) runs there, while the loop answers the
 //! others; each is answered when it is done ([`Host::finish_jobs`]): one big batch no longer
-//! holds up every other client's step (issue 11, F9). After a round the
+//! holds up every other client's step. After a round the
 //! loop spins (adaptive budget, see [`crate::ipc::spin`]) for the next request before going
 //! back to block.
 //!

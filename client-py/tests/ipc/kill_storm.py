@@ -4,7 +4,7 @@ Forks clients that each open ``make_vec(NUM_ENVS)`` (64 by default) on server NA
 SIGKILL 0-40 ms after it starts to run (it says so through a pipe, so the fork's own latency on
 a loaded machine does not count), PARALLEL at a time, until KILLS were killed: they die while
 creating their iceoryx2 node, ports or session, or mid-request, the moments that once wedged a
-namespace (issue 11, F1). Besides, every 10th child is killed 0-40 ms after it has connected
+namespace. Besides, every 10th child is killed 0-40 ms after it has connected
 (or 5 s after its start), with a session and mid-request (``late=L`` more kills). Prints one line:
 ``kills=N late=L connected=M seconds=S``.
 

@@ -1,7 +1,7 @@
 """A big reset runs on the server's worker pool while the request loop answers the other
 sessions: a one-env client beside a 4,095-env reset with per-env options (5.5 MB of JSON,
-seconds of work) gets each of its steps answered within 50 ms (16.6 ms here with the machine
-at load ~9; the test allows 250 ms, for loads of 20 and more), where it used to wait for the
+seconds of work) gets each of its steps answered within 50 ms (the test allows 250 ms, for loads of 20 and more;
+``docs/reliability.md`` has the measured worst steps), where it used to wait for the
 whole reset. And a reset run there gives what one answered in turn gives, bit for bit."""
 
 from __future__ import annotations

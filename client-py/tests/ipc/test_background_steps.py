@@ -1,5 +1,5 @@
 """A session whose steps are costly steps on the server's worker pool while the request loop
-answers the other sessions (``wmr-server serve --background-min-step-us``; issue 11, F9), and
+answers the other sessions (``wmr-server serve --background-min-step-us``), and
 its results are those of a step answered in turn, bit for bit: same observations, rewards,
 flags and episode metrics, across episode ends."""
 

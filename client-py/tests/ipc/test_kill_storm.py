@@ -1,9 +1,9 @@
 """Clients killed with SIGKILL at every moment of their life (1500 of them, 0-40 ms after they
-start) neither wedge nor take down the server, and leave no node folders behind (issue 11, F1).
+start) neither wedge nor take down the server, and leave no node folders behind.
 
-Before the fixes this wedged a namespace after ~100-400 kills (iceoryx2-cal retried opening a
-zero-byte connection file for ever: ``server/vendor/README.md``), or crashed the server when
-two clients died holding borrowed requests (an expired-connection buffer of 1), and left one
+Without the fixes this wedges a namespace after a few hundred kills (iceoryx2-cal retried opening a
+zero-byte connection file for ever: ``server/vendor/README.md``), or crashes the server when
+two clients die holding borrowed requests (an expired-connection buffer of 1), and leaves one
 node folder per killed client. Runs in a namespace of its own, so it can disturb nothing else."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The files of an iceoryx2 namespace that once let anyone hang every node (issue 11, F7): the
+"""The files of an iceoryx2 namespace that once let anyone hang every node: the
 ``.global_mgmt`` file is this user's alone (0600, not iceoryx2's 0666), and a truncated one
 makes a new client fail at once with an error that names the file and the fix, where it used
 to hang every new node for ever."""

@@ -169,7 +169,7 @@ def test_a_file_another_user_planted_under_the_prefix_is_named_with_its_owner(tm
 
 
 def test_the_log_has_a_working_fallback_when_its_file_cannot_be_opened(tmp: Tmp) -> None:
-    """H2: the anonymous fallback log is open (it was a closed descriptor: ``Bad file
+    """The anonymous fallback log is open (it was a closed descriptor: ``Bad file
     descriptor`` at every auto-start), both when the folder is unusable and when the log file is."""
     code = (
         "import os, wmr_gym._launcher as l\n"
@@ -188,7 +188,7 @@ def test_the_log_has_a_working_fallback_when_its_file_cannot_be_opened(tmp: Tmp)
 
 
 def test_an_own_folder_of_mode_0755_serves_and_a_group_writable_one_is_refused_by_name(tmp: Tmp) -> None:
-    """H2's case: a folder the user made with mode 0755 (closed to writes by others) is used;
+    """A folder the user made with mode 0755 (closed to writes by others) is used;
     one that group members may write is refused with its mode and the fix, not with ``Bad
     file descriptor``."""
     tmp.user_dir.mkdir()

@@ -1,4 +1,4 @@
-"""Two users on one machine (issue 11, F6 and F8): run as root, with ``nobody`` as the other user
+"""Two users on one machine: run as root, with ``nobody`` as the other user
 (through ``runuser``, where the machine allows: skipped otherwise).
 
 - A server that another user runs is refused by name, uid and pid before anything is sent to

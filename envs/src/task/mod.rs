@@ -246,7 +246,7 @@ pub fn config_needs_plan(cfg: &TaskConfig) -> bool {
 
 /// One environment of the task.
 ///
-/// Planning is lazy. A centre-mode plan (a search over 360 candidate curves, ~27 us) is made
+/// Planning is lazy. A centre-mode plan (a search over 360 candidate curves) is made
 /// only when something needs it: in every episode if the config reads it
 /// ([`config_needs_plan`], e.g. the default config, whose observation has the reference
 /// entries); else at the first baseline (PI/STC) step, at a [`Self::state_row`] (its z, z^d

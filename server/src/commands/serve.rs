@@ -26,7 +26,7 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 128)]
     pub max_clients: usize,
     /// Longest adaptive spin (microseconds) for the next request before blocking; 0 = always
-    /// block (lowest CPU, ~60-90 us more latency per step).
+    /// block (lowest CPU, a wake-up's latency more per step: `docs/wait-strategy.md`).
     #[arg(long, default_value_t = 1000)]
     pub spin_us: u64,
     /// Interval (milliseconds) of the check that reclaims the slots of vanished clients.

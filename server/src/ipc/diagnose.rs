@@ -114,7 +114,7 @@ fn problem_in(root: &str, prefix: &str) -> String {
 /// Makes this user's `.global_mgmt` files of the prefix readable and writable by this user only.
 ///
 /// Why: iceoryx2 creates them with mode 0666, meant for one namespace shared by all users;
-/// anyone who truncated one to zero bytes hung every node of the namespace (issue 11, F7).
+/// anyone who truncated one to zero bytes hung every node of the namespace.
 /// The namespace is per user ([`super::namespace`]), so nobody else needs them.
 pub fn restrict_global_files() {
     let (_, prefix) = super::namespace();

@@ -187,7 +187,7 @@ pub fn open_event<S: Service>(node: &Node<S>, name: &ServiceName) -> anyhow::Res
 /// in that buffer until the request is answered. iceoryx2 aborts the process (a
 /// `fatal_panic`, "Expired connection buffer exceeded") when more dead clients hold borrowed
 /// requests than the buffer has room for: with 1, two clients killed in one round took the
-/// server down (kill storm of issue 11). The server passes its client slots.
+/// server down in a kill storm. The server passes its client slots.
 ///
 /// It also puts every wmr-gym node in its own iceoryx2 namespace ([`namespace`]).
 fn node_config(server_expired: usize) -> Config {

@@ -2,7 +2,7 @@
 //! one: which pending request is answered when.
 //!
 //! A round answers its first request as soon as it has it (a lone client, the common case,
-//! waits for no look at the other client slots: iceoryx2 scans all of them, ~0.1 us with 128),
+//! waits for no look at the other client slots: iceoryx2 scans all of them),
 //! then receives every other pending request and answers them in that order. Each client waits
 //! for each answer, so it has at most one request in flight; the first client's next request,
 //! if it comes while the round is being received, is carried over and is the next round's

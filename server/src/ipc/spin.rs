@@ -1,10 +1,10 @@
 //! Adaptive spin-then-block waiting.
 //!
-//! Why: on these 2-vCPU VMs a blocking wake-up through an iceoryx2 event costs 55-90 us when
-//! the peer runs on the other vCPU (8-10 us on the same one), while polling shared memory sees a
-//! message after 1-2.5 us. A request/response round trip that blocks on both sides therefore
-//! costs ~150 us, one that spins ~5 us. Spinning forever would burn a core while idle, so each
-//! waiter polls for at most a *budget*, then blocks on its event:
+//! Why: a blocking wake-up through an iceoryx2 event costs tens of times what polling shared
+//! memory takes to see a message, so a request/response round trip that blocks on both sides
+//! costs far more than one that spins (`docs/wait-strategy.md` has the figures). Spinning
+//! forever would burn a core while idle, so each waiter polls for at most a *budget*, then
+//! blocks on its event:
 //!
 //! * the budget starts at `max` and grows back to `max` whenever a message arrived within the
 //!   window (spinning paid off, or would have: the gap after blocking was below `max`);
