@@ -43,7 +43,7 @@ bash scripts/venv.sh
 echo "== Ray RLlib and gymnasium 1.2.2 (venv in .venv-rllib, reused when present)"
 started=$SECONDS
 bash scripts/venv-rllib.sh
-gym_tests=(vector/test_vector env/test_checkers env/test_goal_env env/test_rollouts
+gym_tests=(vector/test_vector vector/test_episode_digest env/test_checkers env/test_goal_env env/test_rollouts
   env/test_success_and_residual env/test_lazy_plan baselines/test_baselines_faults
   benchmark/test_benchmark_fairness benchmark/test_benchmark_suites sb3/test_sb3_training)
 .venv-rllib/bin/python -m pytest -W error -q -p no:cacheprovider client-py/tests/rllib \

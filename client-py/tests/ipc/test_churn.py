@@ -32,7 +32,8 @@ def test_connect_close_churn_with_kills_leaves_no_files_and_no_memory_behind(
     prefix = namespace["WMR_GYM_IPC_PREFIX"]
     server = start_server(name, env=namespace)
     try:
-        before = len(shm_files(prefix))
+        before_names = {f.name for f in shm_files(prefix)}
+        before = len(before_names)
         out = subprocess.run(
             [sys.executable, str(CHURN), name, str(server.pid), prefix, str(CYCLES), "4", "64"],
             env=namespace,
@@ -53,7 +54,8 @@ def test_connect_close_churn_with_kills_leaves_no_files_and_no_memory_behind(
         while (len(shm_files(prefix)) > before or node_folders(namespace) > 1) and time.monotonic() < deadline:
             time.sleep(0.5)
         left = [f.name for f in shm_files(prefix)]
-        assert len(left) <= before, f"{len(left)} files in /dev/shm 60 s after the churn, {before} before: {left}"
+        new = sorted(set(left) - before_names)
+        assert len(left) <= before, f"{len(left)} files in /dev/shm 60 s after the churn, {before} before; new: {new}"
         assert node_folders(namespace) <= 1, f"{node_folders(namespace)} node folders left"
         # the resident set after the churn against the one after the first tenth of it (warm)
         rss = int(pathlib.Path(f"/proc/{server.pid}/status").read_text().split("VmRSS:")[1].split()[0])
