@@ -33,5 +33,16 @@ def test_a_shipped_model_runs_in_the_benchmark(name: str, backend: str) -> None:
     bench = run_benchmark([suite], [p], seed=3, backend=backend, progress=False)
     rows = bench.records_of("random", p.name)
     assert len(rows) == 8 and all(r["steps"] == round(30.0 / p.control_period) for r in rows)  # tau 30 s at its period
-    if name in ("sac", "residual-stc", "sac-her"):
+    if name in ("sac", "residual-stc", "sac-her", "residual-noise"):
         assert sum(r["success"] for r in rows) >= 6, [round(r["final_centre_error_m"] * 100, 1) for r in rows]
+
+
+def test_the_noise_model_is_precise_under_pose_noise(backend: str) -> None:
+    """residual-noise on the noise suite at 1 cm / 1 deg, where PI and STC on the measured pose
+    fall to about 60 % and 30 %."""
+    p = resolve("pretrained:residual-noise", seed=3)
+    assign_control_periods([p], None)
+    suite = build_suite("noise", episodes=8, seed=17, control_period=0.05)
+    bench = run_benchmark([suite], [p], seed=17, backend=backend, progress=False, tolerance_cm=1.0, tolerance_deg=1.0)
+    rows = bench.records_of("noise", p.name)
+    assert sum(r["success"] for r in rows) >= 7, [round(r["final_centre_error_m"] * 100, 2) for r in rows]
