@@ -147,7 +147,11 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
 
     def _start_seeds(self) -> NDArray[np.uint64]:
         """The seeds of the episodes a reset of every env starts, each env's next (the one
-        drawn ahead for its autoreset, if any), and the next ones drawn ahead."""
+        drawn ahead for its autoreset, if any), and the next ones drawn ahead. A NEXT_STEP env
+        whose episode ended at the last step has had its autoreset's seed: its episode is the
+        one after."""
+        self._drawn_ahead[self._pending] = False
+        self._pending = np.zeros(0, dtype=np.intp)
         seeds = self._next_seeds.copy()
         fresh = np.flatnonzero(~self._drawn_ahead)
         if fresh.size:
@@ -171,7 +175,6 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
                 if s is not None:
                     self._reseed(i, s)
         merged = {**self._default_options, **(options or {})} or None
-        self._pending = np.zeros(0, dtype=np.intp)
         obs, infos = self._session.reset(self._all, self._start_seeds(), [merged] * self.num_envs)
         if self.render_mode is not None:
             self._renderer_now().reset(infos[0], self._session.state()[0])
@@ -190,7 +193,6 @@ class PoseRegulationVectorEnv(RebuiltOnUnpickle, VectorEnv[NDArray[np.float32], 
             if s is not None:
                 self._reseed(i, s)
         merged = [{**self._default_options, **o} for o in options]
-        self._pending = np.zeros(0, dtype=np.intp)
         return self._session.reset(self._all, self._start_seeds(), merged)
 
     def state(self) -> NDArray[np.float64]:

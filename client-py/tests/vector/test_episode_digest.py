@@ -20,8 +20,8 @@ STEPS = 90
 
 #: sha256 prefixes of the runs below, recorded with the Python-side autoreset.
 DIGESTS = {
-    ("vector", "SameStep"): "c2074573a86236ae",
-    ("vector", "NextStep"): "e43bc7bedaafbd07",
+    ("vector", "SameStep"): "570e4a2f8564e377",
+    ("vector", "NextStep"): "7e42c4c6ed9fa1bb",
     ("sb3", None): "45b704f888ded8f7",
     ("single", None): "0dc094e76ca40bc4",
 }
@@ -44,7 +44,7 @@ def _vector(mode: str, backend: str, n: int = 5) -> str:
         _update(h, obs)
         rng = np.random.default_rng(7)
         for t in range(STEPS):
-            if t == 60:  # a reset without a seed, mid-run: the generators go on
+            if t == 30:  # a reset without a seed right after the ends (NEXT_STEP: while pending)
                 _update(h, env.reset()[0])
             if t == 75:  # a new seed for one env only
                 _update(h, env.reset(seed=[None, 11] + [None] * (n - 2))[0])
