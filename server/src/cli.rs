@@ -40,7 +40,12 @@ where
             return e.exit_code();
         }
     };
-    match crate::commands::run(cli) {
+    let ran = match cli.command {
+        Command::Baseline(args) => crate::commands::baseline::run(&args),
+        Command::Serve(args) => crate::commands::serve::run(&args),
+        Command::Bench(args) => crate::commands::bench::run(&args),
+    };
+    match ran {
         Ok(()) => 0,
         Err(e) => {
             crate::log_line!("error: {e:#}");

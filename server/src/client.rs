@@ -39,6 +39,10 @@ use std::time::{Duration, Instant};
 /// Service type of the client's ports (thread-safe, so the client is `Send`).
 pub type ClientService = iceoryx2::service::ipc_threadsafe::Service;
 
+/// A request on its way, and its answer.
+type Pending = iceoryx2::pending_response::PendingResponse<ClientService, [u8], RequestHeader, [u8], ResponseHeader>;
+type Answer = iceoryx2::response::Response<ClientService, [u8], ResponseHeader>;
+
 /// Called between wait slices; an `Err` aborts the wait with [`ClientError::Interrupted`].
 pub type WaitHook = Box<dyn FnMut() -> Result<(), String> + Send>;
 
@@ -239,44 +243,7 @@ impl Client {
         let start = Instant::now();
         let node =
             ipc::create_node::<ClientService>("wmr-client").map_err(|e| ClientError::Transport(format!("{e:#}")))?;
-        let (rpc, server_node) = loop {
-            match ipc::open_rpc(&node, &names) {
-                Ok(rpc) => {
-                    let mut server = None;
-                    rpc.dynamic_config().list_servers(|s| {
-                        server = Some(s.node_id.value());
-                        CallbackProgression::Stop
-                    });
-                    if let Some(s) = server {
-                        break (rpc, s);
-                    }
-                }
-                Err(RequestResponseOpenError::DoesNotExist)
-                | Err(RequestResponseOpenError::IsMarkedForDestruction)
-                | Err(RequestResponseOpenError::InsufficientPermissions)
-                | Err(RequestResponseOpenError::ServiceInCorruptedState)
-                | Err(RequestResponseOpenError::HangsInCreation) => {}
-                Err(RequestResponseOpenError::IncompatibleRequestOrResponseType)
-                | Err(RequestResponseOpenError::VersionMismatch)
-                | Err(RequestResponseOpenError::IncompatibleAttributes)
-                | Err(RequestResponseOpenError::IncompatibleMessagingPattern) => {
-                    return Err(ClientError::Server {
-                        status: Status::VersionMismatch,
-                        message: format!(
-                            "the server '{name}' uses wire types incompatible with this client (protocol {PROTOCOL_VERSION}); rebuild the client against the server"
-                        ),
-                    })
-                }
-                Err(e) => return Err(ClientError::Transport(format!("open {}: {e:?}", names.rpc))),
-            }
-            if start.elapsed() >= opts.connect_timeout {
-                return Err(ClientError::NoServer { name: name.to_string(), waited: opts.connect_timeout });
-            }
-            if let Some(h) = hook.as_mut() {
-                h().map_err(ClientError::Interrupted)?;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        };
+        let (rpc, server_node) = find_server(&node, &names, name, &opts, start, &mut hook)?;
         check_same_user(name, ipc::node_pid(server_node))?;
         let port = rpc
             .client_builder()
@@ -652,74 +619,131 @@ impl Client {
         }
         let resp = match first {
             Some(r) => r,
-            None => {
-                let start = Instant::now();
-                let mut last_liveness = Instant::now();
-                loop {
-                    // Consume stale wake-ups first, then look: an answer that arrives after
-                    // the look re-arms the event, so the wait below cannot miss it.
-                    let _ = self.done.try_wait(|_| {});
-                    if let Some(r) = pending.receive().map_err(transport("receive"))? {
-                        self.spin.blocked_for(start.elapsed());
-                        break r;
-                    }
-                    match self.done.timed_wait(|_| {}, self.opts.slice) {
-                        // A signal cut the wait short (EINTR, e.g. Ctrl-C): not a failure; the
-                        // wait hook below decides whether it ends the call.
-                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                        Err(e) => return Err(transport("wait for the answer")(e)),
-                    }
-                    if let Some(r) = pending.receive().map_err(transport("receive"))? {
-                        self.spin.blocked_for(start.elapsed());
-                        break r;
-                    }
-                    if let Some(h) = self.hook.as_mut() {
-                        h().map_err(ClientError::Interrupted)?;
-                    }
-                    if !pending.is_connected() {
-                        // The server also disconnects a request right after answering it: an
-                        // answer that came since the look above is not a dead server.
-                        if let Some(r) = pending.receive().map_err(transport("receive"))? {
-                            self.spin.blocked_for(start.elapsed());
-                            break r;
-                        }
-                        return Err(ClientError::ServerGone(self.name.clone()));
-                    }
-                    if last_liveness.elapsed() >= self.opts.liveness_every {
-                        last_liveness = Instant::now();
-                        // pid 0: unknown (not from the node id, hello not answered yet)
-                        let by_pid = match self.hello.pid {
-                            0 => Liveness::Unknown,
-                            pid => ipc::process_liveness(pid),
-                        };
-                        let alive = match by_pid {
-                            Liveness::Unknown => {
-                                ipc::node_liveness::<ClientService>(self.node.config(), self.server_node)
-                            }
-                            l => l,
-                        };
-                        if alive == Liveness::Gone {
-                            return Err(ClientError::ServerGone(self.name.clone()));
-                        }
-                    }
-                    if let Some(t) = self.opts.request_timeout {
-                        if start.elapsed() >= t {
-                            return Err(ClientError::Timeout {
-                                name: self.name.clone(),
-                                pid: self.hello.pid,
-                                after: t,
-                                why: silence_cause(self.hello.pid),
-                            });
-                        }
-                    }
-                }
-            }
+            None => self.wait_blocking(&pending)?,
         };
         let h = *resp.user_header();
         if h.seq != seq {
             return Err(ClientError::Protocol(format!("answer to request {} received for request {seq}", h.seq)));
         }
         read(&h, resp.payload())
+    }
+
+    /// Waits for the answer to `pending` in slices of the wait timeout, between which the
+    /// wait hook runs and the server's liveness and the request timeout are checked.
+    fn wait_blocking(&mut self, pending: &Pending) -> ClientResult<Answer> {
+        let start = Instant::now();
+        let mut last_liveness = Instant::now();
+        let answered = |spin: &mut AdaptiveSpin| -> ClientResult<Option<Answer>> {
+            let r = pending.receive().map_err(transport("receive"))?;
+            if r.is_some() {
+                spin.blocked_for(start.elapsed());
+            }
+            Ok(r)
+        };
+        loop {
+            // Consume stale wake-ups first, then look: an answer that arrives after the look
+            // re-arms the event, so the wait below cannot miss it.
+            let _ = self.done.try_wait(|_| {});
+            if let Some(r) = answered(&mut self.spin)? {
+                return Ok(r);
+            }
+            match self.done.timed_wait(|_| {}, self.opts.slice) {
+                // A signal cut the wait short (EINTR, e.g. Ctrl-C): not a failure; the wait
+                // hook below decides whether it ends the call.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(transport("wait for the answer")(e)),
+            }
+            if let Some(r) = answered(&mut self.spin)? {
+                return Ok(r);
+            }
+            if let Some(h) = self.hook.as_mut() {
+                h().map_err(ClientError::Interrupted)?;
+            }
+            if !pending.is_connected() {
+                // The server also disconnects a request right after answering it: an answer
+                // that came since the look above is not a dead server.
+                if let Some(r) = answered(&mut self.spin)? {
+                    return Ok(r);
+                }
+                return Err(ClientError::ServerGone(self.name.clone()));
+            }
+            if last_liveness.elapsed() >= self.opts.liveness_every {
+                last_liveness = Instant::now();
+                if self.server_gone() {
+                    return Err(ClientError::ServerGone(self.name.clone()));
+                }
+            }
+            if let Some(t) = self.opts.request_timeout {
+                if start.elapsed() >= t {
+                    let (name, pid) = (self.name.clone(), self.hello.pid);
+                    return Err(ClientError::Timeout { name, pid, after: t, why: silence_cause(pid) });
+                }
+            }
+        }
+    }
+
+    /// True when the server's process (or, before the hello named its pid, its node) is gone.
+    fn server_gone(&self) -> bool {
+        // pid 0: unknown (not from the node id, hello not answered yet)
+        let by_pid = match self.hello.pid {
+            0 => Liveness::Unknown,
+            pid => ipc::process_liveness(pid),
+        };
+        let alive = match by_pid {
+            Liveness::Unknown => ipc::node_liveness::<ClientService>(self.node.config(), self.server_node),
+            l => l,
+        };
+        alive == Liveness::Gone
+    }
+}
+
+/// Opens the server's request/response service `names.rpc` and the node id of the server on
+/// it, retrying every 10 ms (the wait hook between tries) until the connect timeout.
+fn find_server(
+    node: &Node<ClientService>,
+    names: &ServiceNames,
+    name: &str,
+    opts: &ConnectOptions,
+    start: Instant,
+    hook: &mut Option<WaitHook>,
+) -> ClientResult<(RpcService<ClientService>, u128)> {
+    loop {
+        match ipc::open_rpc(node, names) {
+            Ok(rpc) => {
+                let mut server = None;
+                rpc.dynamic_config().list_servers(|s| {
+                    server = Some(s.node_id.value());
+                    CallbackProgression::Stop
+                });
+                if let Some(s) = server {
+                    return Ok((rpc, s));
+                }
+            }
+            Err(RequestResponseOpenError::DoesNotExist)
+            | Err(RequestResponseOpenError::IsMarkedForDestruction)
+            | Err(RequestResponseOpenError::InsufficientPermissions)
+            | Err(RequestResponseOpenError::ServiceInCorruptedState)
+            | Err(RequestResponseOpenError::HangsInCreation) => {}
+            Err(RequestResponseOpenError::IncompatibleRequestOrResponseType)
+            | Err(RequestResponseOpenError::VersionMismatch)
+            | Err(RequestResponseOpenError::IncompatibleAttributes)
+            | Err(RequestResponseOpenError::IncompatibleMessagingPattern) => {
+                return Err(ClientError::Server {
+                    status: Status::VersionMismatch,
+                    message: format!(
+                        "the server '{name}' uses wire types incompatible with this client (protocol {PROTOCOL_VERSION}); rebuild the client against the server"
+                    ),
+                })
+            }
+            Err(e) => return Err(ClientError::Transport(format!("open {}: {e:?}", names.rpc))),
+        }
+        if start.elapsed() >= opts.connect_timeout {
+            return Err(ClientError::NoServer { name: name.to_string(), waited: opts.connect_timeout });
+        }
+        if let Some(h) = hook.as_mut() {
+            h().map_err(ClientError::Interrupted)?;
+        }
+        std::thread::sleep(Duration::from_millis(10));
     }
 }
 

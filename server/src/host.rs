@@ -296,20 +296,21 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         background_min_step: opts.background_min_step,
         step_cost: HashMap::default(),
     };
-    let mut spin = AdaptiveSpin::new(Duration::from_micros(5), opts.spin);
-    let mut last_liveness = Instant::now();
+    let mut pace = Pace {
+        spin: AdaptiveSpin::new(Duration::from_micros(5), opts.spin),
+        last_liveness: Instant::now(),
+        idle_since: None,
+    };
     // iceoryx2 installs its SIGINT/SIGTERM handlers on the first WaitSet call: make one before
     // announcing readiness, so a signal sent right after `ready` also shuts down cleanly.
-    let r = waitset
-        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
-        .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
+    let first = signalled(&waitset)?;
     termination::install();
-    if terminated(r) {
+    if first || termination::requested() {
         return Ok(Shutdown::Signal);
     }
     ready();
     // with an idle exit: idle since the start, so a server nobody connects to exits too
-    let mut idle_since = Some(Instant::now());
+    pace.idle_since = Some(Instant::now());
 
     loop {
         if termination::requested() {
@@ -320,12 +321,8 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
         let blocked = Instant::now();
         let r = waitset
             .wait_and_process_once(|id| {
-                if id.has_event_from(&wake_guard) {
-                    woke = true;
-                }
-                if id.has_event_from(&tick_guard) {
-                    tick = true;
-                }
+                woke |= id.has_event_from(&wake_guard);
+                tick |= id.has_event_from(&tick_guard);
                 CallbackProgression::Continue
             })
             .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
@@ -339,31 +336,58 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
             return Ok(Shutdown::Stopped);
         }
         if woke {
-            spin.blocked_for(blocked.elapsed());
+            pace.spin.blocked_for(blocked.elapsed());
         }
-        // Busy phase: serve rounds while requests keep coming within the spin window. Every
-        // millisecond go through the WaitSet with a zero timeout so signals are noticed.
+        if let Some(end) = host.serve_busy(&node, opts, &waitset, &listener, &mut pace, tick)? {
+            return Ok(end);
+        }
+    }
+}
+
+/// The request loop's timing state: its spin, the last liveness check and since when no
+/// client has been connected.
+struct Pace {
+    spin: AdaptiveSpin,
+    last_liveness: Instant,
+    idle_since: Option<Instant>,
+}
+
+/// One zero-timeout pass through the WaitSet: true when SIGINT or SIGTERM arrived.
+fn signalled(waitset: &WaitSet<ServerService>) -> anyhow::Result<bool> {
+    let r = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
+        .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
+    Ok(terminated(r))
+}
+
+impl Host {
+    /// The busy phase after a wake-up: serves rounds while requests keep coming within the
+    /// spin window, checks liveness on the tick (or when it is due), and every millisecond
+    /// goes through the WaitSet with a zero timeout so signals are noticed. Returns the
+    /// shutdown a signal or the idle grace asks for.
+    fn serve_busy(
+        &mut self,
+        node: &Node<ServerService>,
+        opts: &ServeOptions,
+        waitset: &WaitSet<ServerService>,
+        listener: &Listener<ServerService>,
+        pace: &mut Pace,
+        mut tick: bool,
+    ) -> anyhow::Result<Option<Shutdown>> {
         let mut since_signal_check = Instant::now();
         loop {
-            if tick || last_liveness.elapsed() >= opts.liveness {
-                let clients = host.reclaim(&node);
-                last_liveness = Instant::now();
+            if tick || pace.last_liveness.elapsed() >= opts.liveness {
                 tick = false;
-                if clients > 0 {
-                    idle_since = None;
-                } else {
-                    let since = *idle_since.get_or_insert(last_liveness);
-                    if opts.idle_exit.is_some_and(|grace| since.elapsed() >= grace) {
-                        return Ok(Shutdown::Idle);
-                    }
+                if self.check_liveness(node, opts, pace) {
+                    return Ok(Some(Shutdown::Idle));
                 }
             }
-            host.serve_round();
-            host.finish_jobs();
-            let more = if host.rounds.has_carried() {
+            self.serve_round();
+            self.finish_jobs();
+            let more = if self.rounds.has_carried() {
                 true
-            } else if host.jobs.pending.is_empty() {
-                spin.spin(|| host.server.has_requests().unwrap_or(false).then_some(())).is_some()
+            } else if self.jobs.pending.is_empty() {
+                pace.spin.spin(|| self.server.has_requests().unwrap_or(false).then_some(())).is_some()
             } else {
                 // a background step runs: poll for it and for requests, yielding the core to it
                 std::thread::yield_now();
@@ -373,20 +397,30 @@ fn serve_loop(opts: &ServeOptions, ready: impl FnOnce(), stop: &AtomicBool) -> a
                 // Consume the wake-ups, then look once more: a request sent after the last poll
                 // whose notification was coalesced would otherwise wait for the next one.
                 let _ = listener.try_wait(|_| {});
-                if !host.server.has_requests().unwrap_or(false) {
-                    break;
+                if !self.server.has_requests().unwrap_or(false) {
+                    return Ok(None);
                 }
             }
             if since_signal_check.elapsed() >= Duration::from_millis(1) {
                 since_signal_check = Instant::now();
-                let r = waitset
-                    .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
-                    .map_err(|e| anyhow!("WaitSet failed: {e:?}"))?;
-                if terminated(r) {
-                    return Ok(Shutdown::Signal);
+                if signalled(waitset)? {
+                    return Ok(Some(Shutdown::Signal));
                 }
             }
         }
+    }
+
+    /// Reclaims the sessions of vanished clients; true when no client has been connected for
+    /// the idle grace.
+    fn check_liveness(&mut self, node: &Node<ServerService>, opts: &ServeOptions, pace: &mut Pace) -> bool {
+        let clients = self.reclaim(node);
+        pace.last_liveness = Instant::now();
+        if clients > 0 {
+            pace.idle_since = None;
+            return false;
+        }
+        let since = *pace.idle_since.get_or_insert(pace.last_liveness);
+        opts.idle_exit.is_some_and(|grace| since.elapsed() >= grace)
     }
 }
 
@@ -655,139 +689,156 @@ impl Host {
         let Some(kind) = RequestKind::from_u32(h.kind) else {
             return Err(Failure::new(Status::BadRequest, format!("unknown request kind {}", h.kind)));
         };
-        let payload = req.payload();
         match kind {
-            RequestKind::Hello => {
-                if payload.len() > 4096 {
-                    return Err(Failure::new(Status::BadRequest, "hello request larger than 4096 bytes"));
-                }
-                let hello: HelloRequest = serde_json::from_slice(payload)
-                    .map_err(|e| Failure::new(Status::BadRequest, format!("invalid hello request: {e}")))?;
-                let id: u128 = hello
-                    .listener_id
-                    .parse()
-                    .map_err(|_| Failure::new(Status::BadRequest, "hello: listener_id is not a u128"))?;
-                let mut key = None;
-                self.done.for_each_listener(|m, d| {
-                    if d.listener_id.value() == id {
-                        key = Some(m.listener_key());
-                        CallbackProgression::Stop
-                    } else {
-                        CallbackProgression::Continue
-                    }
-                });
-                match key {
-                    Some(k) => {
-                        self.listeners.insert(origin, k);
-                    }
-                    None => {
-                        return Err(Failure::new(
-                            Status::BadRequest,
-                            "hello: no listener with that id on the answer event service",
-                        ))
-                    }
-                }
-                let reply = HelloReply {
-                    server_version: env!("CARGO_PKG_VERSION").to_string(),
-                    protocol: PROTOCOL_VERSION,
-                    max_envs: self.sessions.max_envs(),
-                    free_envs: self.sessions.free_envs(),
-                    pid: std::process::id(),
-                };
-                json_reply(&mut self.scratch, req, h, &reply, 0, 0)
-            }
-            RequestKind::Open => {
-                let open: OpenRequest = parse("open", payload, MAX_OPEN_REQUEST_BYTES)?;
-                let config: TaskConfig = if open.config.is_null() {
-                    TaskConfig::default()
-                } else {
-                    serde_json::from_value(open.config)
-                        .map_err(|e| Failure::new(Status::BadOption, format!("invalid task config: {e}")))?
-                };
-                let options: ResetOptions = if open.reset_options.is_null() {
-                    ResetOptions::default()
-                } else {
-                    serde_json::from_value(open.reset_options)
-                        .map_err(|e| Failure::new(Status::BadOption, format!("invalid reset options: {e}")))?
-                };
-                let o = self.sessions.open_with(origin, open.n_envs, config, options)?;
-                let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
-                json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
-            }
-            RequestKind::Spec => {
-                self.scratch.clear();
-                let spec = self.sessions.spec(origin, h.session)?;
-                crate::finite::to_writer(&mut self.scratch, spec)
-                    .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
-                send_bytes(req, h, &self.scratch, 0, 0)
-            }
-            RequestKind::Reset => {
-                let mut target = InTable { sessions: &mut self.sessions, owner: origin, id: h.session };
-                let (n, d) = run_reset(payload, &mut target, &mut self.scratch)?;
-                send_bytes(req, h, &self.scratch, n, d)
-            }
-            RequestKind::Step => {
-                let n = h.n_envs as usize;
-                let flags = StepFlags::from_u32(h.flags)
-                    .ok_or_else(|| Failure::new(Status::BadRequest, format!("unknown step flags {:#x}", h.flags)))?;
-                let input = StepLayout { n, obs_dim: 0, flags }
-                    .request(payload)
-                    .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
-                let mut resp = None;
-                let slot = &mut resp;
-                // a step's cost only matters while other sessions could wait behind it
-                // (`in_background`): a lone session's step is not timed
-                let started = (self.sessions.len() > 1).then(Instant::now);
-                let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
-                    let layout = StepLayout { n, obs_dim: d, flags };
-                    let r = slot.insert(
-                        req.loan_slice(layout.response_len())
-                            .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?,
-                    );
-                    *r.user_header_mut() = ok_header(h, n as u32, d as u32);
-                    layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
-                });
-                let took = started.map(|t| t.elapsed());
-                let sent = stepped.and_then(|()| {
-                    let resp = resp.expect("a step that succeeded loaned its response");
-                    resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
-                });
-                // bookkeeping after the answer is on its way
-                if let Some(took) = took {
-                    self.step_cost.insert(h.session, took);
-                }
-                sent.map(drop)
-            }
-            RequestKind::Metrics => {
-                let m: MetricsRequest = if payload.is_empty() {
-                    MetricsRequest { envs: None }
-                } else {
-                    parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
-                };
-                let metrics = self.sessions.metrics(origin, h.session, m.envs.as_deref())?;
-                json_reply(&mut self.scratch, req, h, &metrics, 0, 0)
-            }
-            RequestKind::State => {
-                let (n, _) = self.sessions.shape(origin, h.session)?;
-                let mut out = vec![0f64; n * crate::wire::STATE_COLUMNS.len()];
-                self.sessions.state(origin, h.session, &mut out)?;
-                send_bytes(req, h, bytemuck::cast_slice(&out), n as u32, 0)
-            }
-            RequestKind::Info => {
-                let i: InfoRequest = if payload.is_empty() {
-                    InfoRequest { envs: None }
-                } else {
-                    parse("info", payload, MAX_JSON_REQUEST_BYTES)?
-                };
-                let info = self.sessions.info(origin, h.session, i.envs.as_deref())?;
-                json_reply(&mut self.scratch, req, h, &info, 0, 0)
-            }
+            RequestKind::Hello => self.hello(origin, h, req),
+            RequestKind::Open => self.open(origin, h, req),
+            RequestKind::Spec => self.spec(origin, h, req),
+            RequestKind::Reset => self.reset(origin, h, req),
+            RequestKind::Step => self.step(origin, h, req),
+            RequestKind::Metrics => self.metrics(origin, h, req),
+            RequestKind::State => self.state(origin, h, req),
+            RequestKind::Info => self.info(origin, h, req),
             RequestKind::Close => {
                 self.sessions.close(origin, h.session)?;
                 send_bytes(req, h, &[], 0, 0)
             }
         }
     }
+
+    /// Hello: remembers the client's wake-up listener, answers with the server's figures.
+    fn hello(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let payload = req.payload();
+        if payload.len() > 4096 {
+            return Err(Failure::new(Status::BadRequest, "hello request larger than 4096 bytes"));
+        }
+        let hello: HelloRequest = serde_json::from_slice(payload)
+            .map_err(|e| Failure::new(Status::BadRequest, format!("invalid hello request: {e}")))?;
+        let id: u128 = hello
+            .listener_id
+            .parse()
+            .map_err(|_| Failure::new(Status::BadRequest, "hello: listener_id is not a u128"))?;
+        let mut key = None;
+        self.done.for_each_listener(|m, d| {
+            if d.listener_id.value() == id {
+                key = Some(m.listener_key());
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        });
+        let Some(k) = key else {
+            return Err(Failure::new(
+                Status::BadRequest,
+                "hello: no listener with that id on the answer event service",
+            ));
+        };
+        self.listeners.insert(origin, k);
+        let reply = HelloReply {
+            server_version: env!("CARGO_PKG_VERSION").to_string(),
+            protocol: PROTOCOL_VERSION,
+            max_envs: self.sessions.max_envs(),
+            free_envs: self.sessions.free_envs(),
+            pid: std::process::id(),
+        };
+        json_reply(&mut self.scratch, req, h, &reply, 0, 0)
+    }
+
+    /// Open: a session of the request's config, its autoresets starting episodes with the
+    /// request's reset options.
+    fn open(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let open: OpenRequest = parse("open", req.payload(), MAX_OPEN_REQUEST_BYTES)?;
+        let config: TaskConfig = typed_or_default(open.config, "task config")?;
+        let options: ResetOptions = typed_or_default(open.reset_options, "reset options")?;
+        let o = self.sessions.open_with(origin, open.n_envs, config, options)?;
+        let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
+        json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
+    }
+
+    fn spec(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        self.scratch.clear();
+        let spec = self.sessions.spec(origin, h.session)?;
+        crate::finite::to_writer(&mut self.scratch, spec)
+            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
+        send_bytes(req, h, &self.scratch, 0, 0)
+    }
+
+    fn reset(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let mut target = InTable { sessions: &mut self.sessions, owner: origin, id: h.session };
+        let (n, d) = run_reset(req.payload(), &mut target, &mut self.scratch)?;
+        send_bytes(req, h, &self.scratch, n, d)
+    }
+
+    /// Step: the engine writes its results straight into the loaned response.
+    fn step(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let n = h.n_envs as usize;
+        let flags = StepFlags::from_u32(h.flags)
+            .ok_or_else(|| Failure::new(Status::BadRequest, format!("unknown step flags {:#x}", h.flags)))?;
+        let input = StepLayout { n, obs_dim: 0, flags }
+            .request(req.payload())
+            .map_err(|e| Failure::new(Status::BadRequest, e.to_string()))?;
+        let mut resp = None;
+        let slot = &mut resp;
+        // a step's cost only matters while other sessions could wait behind it
+        // (`in_background`): a lone session's step is not timed
+        let started = (self.sessions.len() > 1).then(Instant::now);
+        let stepped = self.sessions.step(origin, h.session, input, move |n, d| {
+            let layout = StepLayout { n, obs_dim: d, flags };
+            let r = slot.insert(
+                req.loan_slice(layout.response_len())
+                    .map_err(|e| Failure::new(Status::Internal, format!("cannot loan the response: {e:?}")))?,
+            );
+            *r.user_header_mut() = ok_header(h, n as u32, d as u32);
+            layout.step_out(r.payload_mut()).map_err(|e| Failure::new(Status::Internal, e.to_string()))
+        });
+        let took = started.map(|t| t.elapsed());
+        let sent = stepped.and_then(|()| {
+            let resp = resp.expect("a step that succeeded loaned its response");
+            resp.send().map_err(|e| Failure::new(Status::Internal, format!("cannot send the response: {e:?}")))
+        });
+        // bookkeeping after the answer is on its way
+        if let Some(took) = took {
+            self.step_cost.insert(h.session, took);
+        }
+        sent.map(drop)
+    }
+
+    fn metrics(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let payload = req.payload();
+        let m: MetricsRequest = if payload.is_empty() {
+            MetricsRequest { envs: None }
+        } else {
+            parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
+        };
+        let metrics = self.sessions.metrics(origin, h.session, m.envs.as_deref())?;
+        json_reply(&mut self.scratch, req, h, &metrics, 0, 0)
+    }
+
+    fn state(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let (n, _) = self.sessions.shape(origin, h.session)?;
+        let mut out = vec![0f64; n * crate::wire::STATE_COLUMNS.len()];
+        self.sessions.state(origin, h.session, &mut out)?;
+        send_bytes(req, h, bytemuck::cast_slice(&out), n as u32, 0)
+    }
+
+    fn info(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
+        let payload = req.payload();
+        let i: InfoRequest = if payload.is_empty() {
+            InfoRequest { envs: None }
+        } else {
+            parse("info", payload, MAX_JSON_REQUEST_BYTES)?
+        };
+        let info = self.sessions.info(origin, h.session, i.envs.as_deref())?;
+        json_reply(&mut self.scratch, req, h, &info, 0, 0)
+    }
+}
+
+/// A typed value from the JSON data model (`null`: its default), refused as a bad option
+/// naming `what`.
+fn typed_or_default<T: serde::de::DeserializeOwned + Default>(v: serde_json::Value, what: &str) -> Result<T, Failure> {
+    if v.is_null() {
+        return Ok(T::default());
+    }
+    serde_json::from_value(v).map_err(|e| Failure::new(Status::BadOption, format!("invalid {what}: {e}")))
 }
 
 /// What a reset request resets: a session in the table, or one taken out of it to run on the

@@ -16,6 +16,7 @@ pub mod finite;
 pub mod host;
 pub mod ipc;
 pub mod session;
+pub mod status;
 pub mod wire;
 
 /// The hosted task (re-exported so clients name the same types as the server).

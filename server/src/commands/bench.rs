@@ -325,35 +325,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let eb = echoed[1];
 
     // 2./3. through the server
-    let name = format!("bench-server-{pid}");
-    let stop = Arc::new(AtomicBool::new(false));
-    let (tx, rx) = std::sync::mpsc::channel();
-    let srv = {
-        let opts = ServeOptions { spin, max_envs: a.batch + 16, threads: a.threads, ..ServeOptions::new(&name) };
-        let st = stop.clone();
-        std::thread::spawn(move || {
-            host::serve_until(
-                &opts,
-                || {
-                    let _ = tx.send(());
-                },
-                &st,
-            )
-        })
-    };
-    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("server did not start"))?;
-    let mut c = Client::connect_with(&name, ConnectOptions { spin, ..ConnectOptions::default() })?;
-    let s1 = c.open(1, serde_json::Value::Null)?;
-    let _ = step_rate(&mut c, &s1, a.iters / 10)?;
-    let (_, lat1) = step_rate(&mut c, &s1, a.iters)?;
-    let l1 = latency(lat1);
-    let sb = c.open(a.batch, serde_json::Value::Null)?;
-    let _ = step_rate(&mut c, &sb, a.batch_iters / 10)?;
-    let (ipc_rate, latb) = step_rate(&mut c, &sb, a.batch_iters)?;
-    let lb = latency(latb);
-    drop(c);
-    stop.store(true, Ordering::Relaxed);
-    srv.join().map_err(|_| anyhow!("server thread panicked"))??;
+    let (l1, lb, ipc_rate) = through_server(a, spin, pid)?;
     let inproc = in_process_rate(a.batch, a.batch_iters, a.threads)?;
     let inproc1 = in_process_latency_1(a.iters)?;
 
@@ -397,6 +369,39 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     println!("in-process step, 1 env (no IPC): p50 {:.0} ns  p99 {:.0} ns", l1_ns(inproc1.p50), l1_ns(inproc1.p99));
     print_echo_4_slots(slots, few, &format!(" (server step = {:.2}x that)", us(l1.p50) / us(few.p50)));
     Ok(())
+}
+
+/// Steps a 1-env and an `a.batch`-env session on a server of this process: the 1-env and
+/// batch latencies and the batch's env-steps/s.
+fn through_server(a: &BenchArgs, spin: Duration, pid: u32) -> anyhow::Result<(Lat, Lat, f64)> {
+    let name = format!("bench-server-{pid}");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let srv = {
+        let opts = ServeOptions { spin, max_envs: a.batch + 16, threads: a.threads, ..ServeOptions::new(&name) };
+        let st = stop.clone();
+        std::thread::spawn(move || {
+            host::serve_until(
+                &opts,
+                || {
+                    let _ = tx.send(());
+                },
+                &st,
+            )
+        })
+    };
+    rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("server did not start"))?;
+    let mut c = Client::connect_with(&name, ConnectOptions { spin, ..ConnectOptions::default() })?;
+    let s1 = c.open(1, serde_json::Value::Null)?;
+    let _ = step_rate(&mut c, &s1, a.iters / 10)?;
+    let (_, lat1) = step_rate(&mut c, &s1, a.iters)?;
+    let sb = c.open(a.batch, serde_json::Value::Null)?;
+    let _ = step_rate(&mut c, &sb, a.batch_iters / 10)?;
+    let (ipc_rate, latb) = step_rate(&mut c, &sb, a.batch_iters)?;
+    drop(c);
+    stop.store(true, Ordering::Relaxed);
+    srv.join().map_err(|_| anyhow!("server thread panicked"))??;
+    Ok((latency(lat1), latency(latb), ipc_rate))
 }
 
 /// The 1-env bare echo line (`perf/floors.py` reads its p50 as the round-trip floor).

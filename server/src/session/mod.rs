@@ -16,9 +16,9 @@ mod batch;
 
 pub use batch::{Autoreset, StepBuffers, StepIn, StepOut};
 
+pub use crate::status::Status;
 use crate::task::STATE_COLUMNS;
 use crate::task::{space_spec, EpisodeInfo, EpisodeMetrics, PoseEnv, ResetOptions, SpaceSpec, TaskConfig};
-pub use crate::wire::Status;
 use batch::Part;
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
