@@ -92,16 +92,8 @@ pub fn open(
         })
     })?;
     client.set_slow_hook(Some(Box::new(crate::gil::release_if_armed)));
-    let session = client.open_with(num_envs, config, reset_options).map_err(|e| take(map(e)))?;
-    let spec = client.spec_json(&session).map_err(|e| take(map(e)))?;
-    let spec = parse("spec", &spec).map_err(|e| (e, None))?;
+    let (session, spec) = client.open_with(num_envs, config, reset_options).map_err(|e| take(map(e)))?;
     Ok(Box::new(Remote { client, session: Some(session), spec, signal, dead: false }))
-}
-
-/// A JSON reply of the server in the JSON data model (a reply that does not parse means a
-/// server of another build: the session ends).
-fn parse<T: serde::de::DeserializeOwned>(what: &str, bytes: &[u8]) -> Result<T, Error> {
-    serde_json::from_slice(bytes).map_err(|e| Error::Died(format!("bad {what} reply from the server: {e}")))
 }
 
 impl Remote {

@@ -324,21 +324,22 @@ impl Client {
 
     /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
     pub fn open(&mut self, n_envs: usize, config: serde_json::Value) -> ClientResult<SessionInfo> {
-        self.open_with(n_envs, config, serde_json::Value::Null)
+        Ok(self.open_with(n_envs, config, serde_json::Value::Null)?.0)
     }
 
     /// [`Self::open`], the episodes the session's autoresets start having `reset_options`
-    /// (`ResetOptions` as JSON, `null` = none).
+    /// (`ResetOptions` as JSON, `null` = none); also returns the session's spec (as JSON, from
+    /// the same reply).
     pub fn open_with(
         &mut self,
         n_envs: usize,
         config: serde_json::Value,
         reset_options: serde_json::Value,
-    ) -> ClientResult<SessionInfo> {
+    ) -> ClientResult<(SessionInfo, serde_json::Value)> {
         let req = serde_json::to_vec(&OpenRequest { n_envs, config, reset_options })
             .map_err(|e| ClientError::Protocol(e.to_string()))?;
         let r: OpenReply = self.json_call(RequestKind::Open, 0, 0, &req)?;
-        Ok(SessionInfo { id: r.session, n_envs: r.n_envs, obs_dim: r.obs_dim })
+        Ok((SessionInfo { id: r.session, n_envs: r.n_envs, obs_dim: r.obs_dim }, r.spec))
     }
 
     /// The observation and action spaces of a session.

@@ -750,7 +750,9 @@ impl Host {
         let config: TaskConfig = typed_or_default(open.config, "task config")?;
         let options: ResetOptions = typed_or_default(open.reset_options, "reset options")?;
         let o = self.sessions.open_with(origin, open.n_envs, config, options)?;
-        let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim };
+        let spec = serde_json::to_value(self.sessions.spec(origin, o.session)?)
+            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
+        let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim, spec };
         json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
     }
 

@@ -34,7 +34,8 @@ use serde::{Deserialize, Serialize};
 ///
 /// 7: a step may autoreset the envs whose episode ends (seeds in the request, final
 /// observations in the response) and answer with their metrics as fixed rows
-/// ([`StepFlags`]); the open request may carry the autoreset's reset options.
+/// ([`StepFlags`]); the open request may carry the autoreset's reset options, and its reply
+/// carries the spec.
 /// 6: the task config has the estimator entries (`estimator`, `estimator_params`,
 /// `feedforward`, `observe_estimate`) and the metrics the estimate's errors (`estimate_*`,
 /// `null` without an estimator); a version-5 server would refuse such a config as unknown keys.
@@ -508,6 +509,9 @@ pub struct OpenReply {
     pub n_envs: usize,
     /// Observation length per env.
     pub obs_dim: usize,
+    /// The session's `SpaceSpec` (what a [`RequestKind::Spec`] request answers), so that a
+    /// client has it from the open.
+    pub spec: serde_json::Value,
 }
 
 /// Reset request: which envs, their seeds and their options.
