@@ -6,9 +6,9 @@ Run from the repo root after ``bash scripts/venv.sh``::
     .venv/bin/python scripts/results.py [--episodes 200] [--seed 2026]
 
 For each suite (``random``, ``random-constant``, ``sinusoids``, ``noise``) every policy runs
-the same seeded episodes; the models at the control period of their training record and the
-baselines at that period too (so the comparison is one of policies, not of discretisations).
-The seed differs from the training seed (0) and the model-selection seed (1) of
+the same seeded episodes (so the comparison is one of policies, not of discretisations). A
+model runs at the control period of its training record, PI and STC at each of the models'
+periods. The seed differs from the training seed (0) and the model-selection seed (1) of
 ``scripts/pretrain.sh``. Success is counted at 5 cm / 5 deg and at 1 cm / 1 deg from the same
 episodes. Writes ``docs/results.md``, ``docs/figures/learning-<name>.png`` and the benchmark's
 ``episodes.csv`` per suite under ``out/results/``.
@@ -124,13 +124,12 @@ def main(argv: list[str] | None = None) -> int:
     figures = ROOT / "docs" / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     records = {n: pretrained.record(n) for n in names}
-    periods = {float(r["config"]["control_period"]) for r in records.values()}
-    if len(periods) != 1:
-        print(f"results: the models were trained at different control periods {sorted(periods)}", file=sys.stderr)
-        return 1
-    period = periods.pop()
+    periods = sorted({float(r["config"]["control_period"]) for r in records.values()})
+    period = periods[0]
     policies = [resolve(f"pretrained:{n}", seed=args.seed) for n in names] + [resolve("pi"), resolve("stc")]
-    assign_control_periods(policies, period)
+    # each model at its record's period; PI and STC once at each of those periods
+    policies = assign_control_periods(policies, None)
+    shown = " and ".join(f"{p * 1000:g}" for p in periods)
     lines = [
         "# Results: learned policies beside PI and STC",
         "",
@@ -138,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         f"(`--episodes {args.episodes} --seed {args.seed}`); the models by `bash scripts/pretrain.sh`.",
         "",
         f"Every policy runs the same {args.episodes} seeded episodes of each suite (seed {args.seed}: neither the",
-        "training seed 0 nor the model-selection seed 1), at the models' control period of "
-        f"{period * 1000:g} ms, tau 30 s,",
+        "training seed 0 nor the model-selection seed 1), each model at the control period it was trained at",
+        f"({shown} ms; PI and STC at each of them, `pi@50ms` ...), tau 30 s,",
         "starts uniform in [-5, 5]^2 m with any heading, goal at the origin with any heading. Success: final",
         "centre error and |orientation error| below the tolerance at t = tau. Effort: integral of v^2 + w^2",
         "over [0, tau]. Return: the sum of the rewards the env served (each policy in its own session",
