@@ -196,7 +196,7 @@ struct Outputs<'py> {
 
 impl<'py> Outputs<'py> {
     /// Arrays for `k` envs of `d` observations, with room for final observations and metrics
-    /// when asked (else 0 rows); metrics start as NaN.
+    /// when asked (else 0 rows), all zeros (so the rows of envs that did not end are 0).
     fn new(py: Python<'py>, k: usize, d: usize, final_obs: bool, metrics: bool) -> Self {
         Self {
             obs: PyArray2::zeros(py, [k, d], false),
@@ -206,10 +206,7 @@ impl<'py> Outputs<'py> {
             applied: PyArray2::zeros(py, [k, 2], false),
             success: PyArray1::zeros(py, k, false),
             final_obs: PyArray2::zeros(py, [if final_obs { k } else { 0 }, d], false),
-            metrics: PyArray2::from_owned_array(
-                py,
-                Array2::from_elem((if metrics { k } else { 0 }, N_METRIC_COLUMNS), f64::NAN),
-            ),
+            metrics: PyArray2::zeros(py, [if metrics { k } else { 0 }, N_METRIC_COLUMNS], false),
         }
     }
 
@@ -393,7 +390,7 @@ impl Session {
     /// 1 same-step or 2 next-step. Returns the six arrays of `step`, then the last observations
     /// of the envs reset in the step (K, D) (same-step; else None) and the metrics of the
     /// episodes that ended (K, len(METRIC_COLUMNS)) float64, each meaningful only in the rows
-    /// of those envs.
+    /// of those envs (the others are 0).
     #[allow(clippy::type_complexity)]
     fn step_autoreset<'py>(
         &self,

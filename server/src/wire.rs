@@ -421,7 +421,8 @@ impl StepLayout {
     }
 
     /// Copies a step response payload into the engine's output type (on the client); the
-    /// final observations and metrics only where `out` has room for them.
+    /// final observations and metrics rows of the envs whose episode ended, where `out` has
+    /// room for them (the other rows are left as they are).
     pub fn copy_response(&self, bytes: &[u8], out: StepOut<'_>) -> Result<(), LayoutError> {
         let v = self.response(bytes)?;
         if out.envs(self.obs_dim) != Some(self.n) {
@@ -433,11 +434,16 @@ impl StepLayout {
         for (flags, bytes) in [(out.terminated, v.terminated), (out.truncated, v.truncated), (out.success, v.success)] {
             flags.iter_mut().zip(bytes).for_each(|(f, &b)| *f = b != 0);
         }
-        if out.final_obs.len() == v.final_obs.len() {
-            out.final_obs.copy_from_slice(v.final_obs);
-        }
-        if out.metrics.len() == v.metrics.len() {
-            out.metrics.copy_from_slice(v.metrics);
+        let (d, c) = (self.obs_dim, N_METRIC_COLUMNS);
+        let final_obs = !v.final_obs.is_empty() && out.final_obs.len() == v.final_obs.len();
+        let metrics = !v.metrics.is_empty() && out.metrics.len() == v.metrics.len();
+        for i in (0..self.n).filter(|&i| v.terminated[i] != 0 || v.truncated[i] != 0) {
+            if final_obs {
+                out.final_obs[i * d..(i + 1) * d].copy_from_slice(&v.final_obs[i * d..(i + 1) * d]);
+            }
+            if metrics {
+                out.metrics[i * c..(i + 1) * c].copy_from_slice(&v.metrics[i * c..(i + 1) * c]);
+            }
         }
         Ok(())
     }

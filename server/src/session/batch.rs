@@ -281,7 +281,7 @@ impl StepBuffers {
             truncated: vec![false; n],
             success: vec![false; n],
             final_obs: vec![0.0; if final_obs { n * obs_dim } else { 0 }],
-            metrics: vec![f64::NAN; if metrics { n * N_METRIC_COLUMNS } else { 0 }],
+            metrics: vec![0.0; if metrics { n * N_METRIC_COLUMNS } else { 0 }],
         }
     }
 
