@@ -20,6 +20,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
+from ipc_helpers import remove_shm
 
 import wmr_gym
 from wmr_gym import _launcher
@@ -178,7 +179,8 @@ def test_a_server_in_another_iceoryx2_namespace_is_invisible(tmp_path) -> None:
         except wmr_gym.ServerUnavailable:
             print("unavailable")
     """)
-    other = {**os.environ, "WMR_GYM_IPC_ROOT": str(tmp_path / "iceoryx2"), "WMR_GYM_IPC_PREFIX": f"other{os.getpid()}_"}
+    prefix = f"other{os.getpid()}_"
+    other = {**os.environ, "WMR_GYM_IPC_ROOT": str(tmp_path / "iceoryx2"), "WMR_GYM_IPC_PREFIX": prefix}
     try:
         out = subprocess.run([sys.executable, "-c", code], env=other, capture_output=True, text=True, timeout=60)
         assert out.stdout.strip() == "unavailable", out.stderr
@@ -189,6 +191,7 @@ def test_a_server_in_another_iceoryx2_namespace_is_invisible(tmp_path) -> None:
         env.close()
     finally:
         code_, err = _finish(proc, signal.SIGTERM)
+        remove_shm(prefix)  # the other namespace's files (iceoryx2 keeps its global one)
     assert code_ == 0, err
 
 
