@@ -64,15 +64,22 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     | 9, 10 | baseline reference z^d(t) - z, goal frame (with ``include_reference``) | m |
     | 11, 12 | dz^d/dt, goal frame (with ``include_reference``) | m/s |
     | next 4 | estimated pose as entries 0-3 (with ``observe_estimate="beside"``) | m, 1 |
-    | last 2 | estimated d1 / v_max, d2 / w_max, in [-2, 2] (with ``observe_estimate``) | 1 |
+    | next 2 | estimated d1 / v_max, d2 / w_max, in [-2, 2] (with ``observe_estimate``) | 1 |
+    | last 3 | the goal seen from the robot: its x ahead, y to the left, distance (with ``include_body_goal``) | m |
 
     The entries are numbered without gaps: without the reference the estimate entries follow
-    entry 8. With ``observe_estimate="instead"`` entries 0-3 (and the reference entries' z) read
-    the estimated pose instead of the measured one.
+    entry 8. With ``observe_estimate="instead"`` entries 0-3, the body-frame goal and the
+    reference entries' z read the estimated pose instead of the measured one.
 
     The measured velocity is the arc that joins the last two measured poses, so the difference
     of entries 7/8 and 5/6 is the disturbance acting now: a memoryless policy can reject an
     unknown constant d.
+
+    ``include_body_goal=True`` (off by default, so the shipped models keep their observation)
+    adds the goal in the robot's own frame. Driving toward the goal is then a linear function
+    of the observation, where from entries 0-3 alone a network must learn a product of
+    position and heading: it is what makes PPO learn this task in minutes (the ``ppo`` recipe
+    sets it; ``docs/results.md`` has the curves).
 
     ## Rewards
     Potential-based shaping of the pose error (Ng, Harada and Russell 1999) plus a success
@@ -137,7 +144,7 @@ class PoseRegulationEnv(RebuiltOnUnpickle, gym.Env[NDArray[np.float32], NDArray[
     where `config` is the
     session's task config (``tau``, ``control_period``, ``v_max``, ``w_max``,
     ``start_half_width``, ``goal_half_width``, ``arena_radius``, ``disturbance``, ``noise``,
-    ``reference``, ``include_reference``, ``reward``, ``success``, ``residual``,
+    ``reference``, ``include_reference``, ``include_body_goal``, ``reward``, ``success``, ``residual``,
     ``residual_scale``, ``estimator``, ``estimator_params``, ``feedforward``,
     ``observe_estimate``) and `reset_options` are merged under the
     options of every reset. The env runs on a wmr-gym server (`server_name`, default the

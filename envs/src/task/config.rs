@@ -110,6 +110,10 @@ pub struct TaskConfig {
     pub reference: ReferenceMode,
     /// Append the baseline reference (z^d - z and dz^d, goal frame) to the observation.
     pub include_reference: bool,
+    /// Append the goal seen from the robot: its position in the body frame (x ahead, y to the
+    /// left) and its distance, so a drive-to-goal command is a linear function of the
+    /// observation.
+    pub include_body_goal: bool,
     pub reward: RewardWeights,
     /// Tolerance of `is_success` and of the reward's success bonus.
     pub success: SuccessTolerance,
@@ -148,6 +152,7 @@ impl Default for TaskConfig {
             noise: PoseNoise::default(),
             reference: ReferenceMode::Centre,
             include_reference: true,
+            include_body_goal: false,
             reward: RewardWeights::default(),
             success: SuccessTolerance::default(),
             residual: None,

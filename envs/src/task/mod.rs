@@ -619,6 +619,23 @@ impl PoseEnv {
         if self.cfg.include_reference {
             obs[ix::REFERENCE..ix::REFERENCE + 4].fill(0.0);
         }
+        self.write_body_goal(obs, &pose);
+    }
+
+    /// Writes the body-frame goal entries ([`spec::body_goal_index`]) of a config with
+    /// `include_body_goal`, from the pose entries `pose` (goal frame).
+    fn write_body_goal(&self, obs: &mut [f32], pose: &GoalPose) {
+        if !self.cfg.include_body_goal {
+            return;
+        }
+        let [x, y, c, s] = pose.map(f64::from);
+        // the goal is at -(x, y) from the centre in the goal frame; rotate by -e into the body
+        let (bx, by) = (-(c * x + s * y), s * x - c * y);
+        let pb = f64::from(spec::position_bound(&self.cfg));
+        let b = spec::body_goal_index(&self.cfg);
+        obs[b] = bx.clamp(-pb, pb) as f32;
+        obs[b + 1] = by.clamp(-pb, pb) as f32;
+        obs[b + 2] = x.hypot(y).min(pb) as f32;
     }
 
     /// The pose the observation's pose entries report, in the goal frame: the measured one,
@@ -680,6 +697,7 @@ impl PoseEnv {
             obs[r + 3] = vy.clamp(-vb, vb) as f32;
         }
         self.write_estimate(obs);
+        self.write_body_goal(obs, &pose);
     }
 }
 

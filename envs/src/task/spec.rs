@@ -51,6 +51,21 @@ pub fn estimate_index(cfg: &TaskConfig) -> usize {
     index::BASE_LEN + if cfg.include_reference { 4 } else { 0 }
 }
 
+/// Number of estimate entries of `cfg.observe_estimate`.
+fn estimate_len(cfg: &TaskConfig) -> usize {
+    match cfg.observe_estimate {
+        ObserveEstimate::None => 0,
+        ObserveEstimate::Instead => 2,
+        ObserveEstimate::Beside => 6,
+    }
+}
+
+/// Index of the first body-frame goal entry (after the estimate entries), for a config with
+/// `include_body_goal`.
+pub fn body_goal_index(cfg: &TaskConfig) -> usize {
+    estimate_index(cfg) + estimate_len(cfg)
+}
+
 /// Indices of the observation entries (the names are those of [`space_spec`]).
 pub mod index {
     /// Robot centre in the goal frame, m.
@@ -149,6 +164,14 @@ pub fn space_spec(cfg: &TaskConfig) -> SpaceSpec {
         at(r + 3, entry("ref_vy_goal", "m/s", -vb, vb, "dz^d/dt, goal frame y"));
     }
     estimate_entries(cfg, &mut observation);
+    if cfg.include_body_goal {
+        let b = body_goal_index(cfg);
+        let mut at = |i: usize, e: SpaceEntry| place(&mut observation, i, e);
+        let seen = if which.is_empty() { "" } else { " (estimated pose)" };
+        at(b, entry("goal_x_body", "m", -p, p, &format!("goal position ahead of the robot, body frame{seen}")));
+        at(b + 1, entry("goal_y_body", "m", -p, p, &format!("goal position to the robot's left, body frame{seen}")));
+        at(b + 2, entry("goal_distance", "m", 0.0, p, &format!("distance of the robot centre to the goal{seen}")));
+    }
     let action = vec![
         entry("v", "v_max", -1.0, 1.0, "translational velocity command, scaled by v_max (m/s)"),
         entry("w", "w_max", -1.0, 1.0, "rotational velocity command, scaled by w_max (rad/s)"),

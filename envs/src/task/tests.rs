@@ -621,3 +621,40 @@ fn baselines_on_the_estimate_end_closer_under_noise_and_none_is_unchanged() {
     // an estimator with nothing set is "none"'s default: the default config has none
     assert_eq!(TaskConfig::default().estimator, crate::estimator::EstimatorKind::None);
 }
+
+#[test]
+fn the_body_frame_goal_is_the_goal_seen_from_the_robot_and_comes_last() {
+    let cfg = TaskConfig { include_body_goal: true, ..TaskConfig::default() };
+    let spec = space_spec(&cfg);
+    let names: Vec<&str> = spec.observation.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(&names[spec::body_goal_index(&cfg)..], ["goal_x_body", "goal_y_body", "goal_distance"]);
+    assert_eq!(names.len(), space_spec(&TaskConfig::default()).observation.len() + 3);
+    // goal at (1, 2) heading 90 deg; robot at (1, 0) facing +y: the goal is 2 m straight ahead
+    let (mut e, mut obs) = env(cfg.clone());
+    let opts = ResetOptions {
+        start: Some([1.0, 0.0, 90.0]),
+        goal: Some([1.0, 2.0, 90.0]),
+        disturbance: Some(DisturbanceOption::Constant([0.0, 0.0])),
+        ..Default::default()
+    };
+    e.reset(0, &opts, &mut obs).unwrap();
+    let b = spec::body_goal_index(&cfg);
+    let near = |got: &[f32], want: [f32; 3]| got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-5);
+    assert!(near(&obs[b..], [2.0, 0.0, 2.0]), "{:?}", &obs[b..]);
+    // a quarter turn to the left in place puts the goal on the robot's right
+    let opts = ResetOptions { start: Some([1.0, 0.0, 180.0]), ..opts };
+    e.reset(0, &opts, &mut obs).unwrap();
+    assert!(near(&obs[b..], [0.0, -2.0, 2.0]), "{:?}", &obs[b..]);
+    // after steps, the entries follow the pose entries and the other entries are unchanged
+    let (mut plain, mut plain_obs) = env(TaskConfig::default());
+    plain.reset(3, &ResetOptions::default(), &mut plain_obs).unwrap();
+    e.reset(3, &ResetOptions::default(), &mut obs).unwrap();
+    for k in 0..50 {
+        plain.step(agent(k), &mut plain_obs).unwrap();
+        e.step(agent(k), &mut obs).unwrap();
+    }
+    assert_eq!(&obs[..b], &plain_obs[..]);
+    let [x, y, c, s] = [obs[0], obs[1], obs[2], obs[3]].map(f64::from);
+    let want = [-(c * x + s * y), s * x - c * y, x.hypot(y)].map(|v| v as f32);
+    assert!(near(&obs[b..], want), "{:?} vs {want:?}", &obs[b..]);
+}
