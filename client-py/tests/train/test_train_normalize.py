@@ -104,3 +104,23 @@ def test_a_bad_normalize_key_names_the_recipe(tmp_path: Path) -> None:
     bad.write_text("description: x\nalgo: ppo\nenv: WMR/PoseRegulation-v0\nnormalize: {norm_obs: true, clip: 5}\n")
     with pytest.raises(recipes.RecipeError, match=r"mine.yml: unknown normalize keys clip \(known: norm_obs"):
         recipes.parse(bad)
+
+
+def test_the_closing_benchmark_normalises_once_as_the_benchmark_does(tmp_path: Path) -> None:
+    """The table that ends a run is the standalone benchmark's for the same models and suite."""
+    from wmr_gym.benchmark import build_suite, resolve_all, run_benchmark
+
+    printed = io.StringIO()
+    args = [a for a in TASK if a != "--no-benchmark"]
+    with contextlib.redirect_stdout(printed):
+        code = train.main(["--recipe", "ppo", "--timesteps", "1024", "--benchmark-episodes", "6",
+                           "--no-plots", "--out", str(tmp_path), *args])
+    assert code == 0
+    rows = json.loads((tmp_path / "benchmark" / "episodes.json").read_text())
+    rows = rows["episodes"] if isinstance(rows, dict) else rows
+    closing = [r["final_centre_error_m"] for r in rows if r["policy"] == "ppo-final"]
+    suite = build_suite("random", episodes=6, seed=0, control_period=0.1, tau=2.0, reference="centre", start_half_width=1.5)
+    policies = resolve_all([str(tmp_path / "model.zip")], seed=0)
+    alone = run_benchmark([suite], policies, seed=0, backend=BACKEND, progress=False)
+    expected = [r["final_centre_error_m"] for r in alone.records]
+    assert len(closing) == 6 and closing == expected

@@ -220,21 +220,15 @@ def _train(args: argparse.Namespace, st: Settings, env: Any, eval_env: EpisodeVe
     return None
 
 
-def _is_model(predictor: Any) -> bool:
-    from stable_baselines3.common.base_class import BaseAlgorithm
-
-    return isinstance(predictor, BaseAlgorithm)
-
 
 def _closing_benchmark(args: argparse.Namespace, st: Settings, out: Path, config: dict[str, Any]) -> int:
     """The benchmark table of the trained (and best) model beside PI and STC on ``random``."""
     policies = []
     for name, tag in (("model", "final"), ("best_model", "best")):
         if (out / f"{name}.zip").exists():
+            # a model trained with normalize is resolved with its saved statistics applied
             p = resolve(str(out / f"{name}.zip"), seed=args.seed)
             p.name = f"{st.algo}-{tag}"
-            if st.normalize is not None and _is_model(p.predictor):  # unless the benchmark normalised it
-                p.predictor = normalize.for_saved(p.predictor, out / f"{name}.zip")
             policies.append(p)
     policies += [resolve("pi"), resolve("stc")]
     bench_kw = {k: config[k] for k in ("control_period", "tau", "reference", "start_half_width")}
