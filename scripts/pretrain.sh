@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Produces the pretrained models shipped in client-py/python/wmr_gym/pretrained/ from their
-# recipes: `bash scripts/pretrain.sh [RECIPE ...]` (default: sac residual-stc residual-noise ppo sac-her, every shipped model).
+# recipes: `bash scripts/pretrain.sh [RECIPE ...]` (default: sac sac-jax residual-stc residual-noise ppo sac-her, every shipped model).
 # Each run is `wmr-train --recipe NAME --seed 0` (its time budget from the recipe); the model
 # kept is the run's best on the evaluation suite (seed 1), with its training record (and its
 # VecNormalize statistics, NAME.vecnormalize.pkl, for a recipe with normalize). The
@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 bash scripts/venv.sh >/dev/null
 dest=client-py/python/wmr_gym/pretrained
 recipes=("$@")
-[ ${#recipes[@]} -gt 0 ] || recipes=(sac residual-stc residual-noise ppo sac-her)
+[ ${#recipes[@]} -gt 0 ] || recipes=(sac sac-jax residual-stc residual-noise ppo sac-her)
 for r in "${recipes[@]}"; do
   out="out/pretrain/$r"
   rm -rf "$out"

@@ -75,6 +75,23 @@ def _evaluations(name: str, record: dict[str, Any]) -> list[dict[str, Any]]:
         return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
+def _time_to(rows: list[dict[str, Any]], rate: float) -> str:
+    """Wall time of the first evaluation at `rate` or more, else "not reached"."""
+    hit = next((r for r in rows if r["success_rate"] >= rate), None)
+    return "not reached" if hit is None else f"{hit['wall_s'] / 60:.1f} min ({hit['timesteps'] / 1000:.0f}k steps)"
+
+
+def _cpu() -> str:
+    """The CPU model of this machine, and its core count."""
+    import os
+
+    try:
+        names = [ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("model name")]
+    except OSError:
+        names = []
+    return f"{names[0] if names else 'unknown CPU'}, {os.cpu_count()} cores"
+
+
 def _learning_curve(name: str, record: dict[str, Any], out: Path) -> Path:
     import matplotlib
 
@@ -149,13 +166,21 @@ def main(argv: list[str] | None = None) -> int:
         "The shipped model of each run is its best evaluation (on the recipe's evaluation suite, seed 1);",
         "the run itself went on to the recipe's 20-minute budget (the learning curves show all of it).",
         "",
-        "| model | recipe | algorithm | env steps of the model | its wall time (2 cores) | seed | run: evaluations |",
-        "|---|---|---|---|---|---|---|",
+        "Time to 50 % and to 90 %: the first evaluation at that success (at the recipe's evaluation",
+        "tolerance) and its wall time; steps/s: the whole run's env steps over its wall time. The runs were",
+        "timed on the machine that made `results.md`: " + _cpu() + ".",
+        "",
+        "| model | recipe | algorithm | env steps of the model | its wall time | seed | run: evaluations "
+        "| time to 50 % | time to 90 % | steps/s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n, r in records.items():
+        rows = _evaluations(n, r)
+        rate = rows[-1]["timesteps"] / max(rows[-1]["wall_s"], 1e-9) if rows else math.nan
         lines.append(
             f"| pretrained:{n} | {r.get('recipe')} | {str(r.get('algo')).upper()} | {r.get('timesteps')} "
-            f"| {r.get('wall_time_s', 0) / 60:.1f} min | {r.get('seed')} | {len(_evaluations(n, r))} |"
+            f"| {r.get('wall_time_s', 0) / 60:.1f} min | {r.get('seed')} | {len(rows)} "
+            f"| {_time_to(rows, 0.5)} | {_time_to(rows, 0.9)} | {rate:.0f} |"
         )
     lines.append("")
     for n, r in records.items():

@@ -16,11 +16,11 @@ SHIPPED = pretrained.list()
 
 
 def test_the_issue_models_are_shipped_with_their_records() -> None:
-    assert {"sac", "residual-stc"} <= set(SHIPPED)
+    assert {"sac", "sac-jax", "ppo", "residual-stc"} <= set(SHIPPED)
     for name in SHIPPED:
         r = pretrained.record(name)
         assert r["recipe"] == name and r["seed"] in (0, 5) and r["timesteps"] > 0 and r["wall_time_s"] > 0
-        # trained at its recipe's control period (sac-her's is 100 ms, the others' 50 ms)
+        # trained at its recipe's control period (50 or 100 ms)
         assert r["config"]["control_period"] == recipes.load(name).config["control_period"] and r["evaluations"]
 
 
@@ -33,7 +33,7 @@ def test_a_shipped_model_runs_in_the_benchmark(name: str, backend: str) -> None:
     bench = run_benchmark([suite], [p], seed=3, backend=backend, progress=False)
     rows = bench.records_of("random", p.name)
     assert len(rows) == 8 and all(r["steps"] == round(30.0 / p.control_period) for r in rows)  # tau 30 s at its period
-    if name in ("sac", "residual-stc", "sac-her", "residual-noise"):
+    if name in ("sac", "sac-jax", "ppo", "residual-stc", "sac-her", "residual-noise"):
         assert sum(r["success"] for r in rows) >= 6, [round(r["final_centre_error_m"] * 100, 1) for r in rows]
 
 

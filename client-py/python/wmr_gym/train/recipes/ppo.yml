@@ -1,25 +1,29 @@
 # PPO on the flat task, from RL Zoo's tuned continuous-control PPO (its PyBullet/MuJoCo
-# settings): normalised observations and rewards, many envs and long rollouts (16 x 512 steps,
-# nearly a 600-step episode per env per rollout), 10 epochs of minibatches of 256, GAE 0.95,
+# settings): normalised observations and rewards, many envs and long rollouts (16 x 256 steps,
+# nearly a 300-step episode per env per rollout), 10 epochs of minibatches of 256, GAE 0.95,
 # separate 256x256 actor and critic without orthogonal init, and a small initial action
 # std (log_std_init -1: std 0.37 of the limits), so early episodes are not pure noise.
-description: PPO + VecNormalize, 256x256, 16 envs x 512-step rollouts at 50 ms, log_std_init -1, 20 min
+# Two task settings make it learn in minutes: the goal in the robot's frame in the
+# observation (include_body_goal), and a 100 ms period, which halves the steps an episode's
+# credit must travel (at 50 ms the same PPO stays under 20 % for 7 minutes).
+description: PPO + VecNormalize, 256x256, 16 envs x 256-step rollouts at 100 ms, body-frame goal, 20 min
 algo: ppo
 env: WMR/PoseRegulation-v0
 num_envs: 16
 n_timesteps: 20000000
 time_budget_min: 20
 config:
-  control_period: 0.05
+  control_period: 0.1
   tau: 30.0
   reference: centre
   start_half_width: 5.0
+  include_body_goal: true
 normalize:
   norm_obs: true
   norm_reward: true
 hyper:
   policy: MlpPolicy
-  n_steps: 512
+  n_steps: 256
   batch_size: 256
   n_epochs: 10
   gamma: 0.99
@@ -35,5 +39,7 @@ hyper:
     net_arch: {pi: [256, 256], vf: [256, 256]}
 eval:
   every: 100000
-  episodes: 32
+  # PPO's evaluations swing by 10-20 points from one to the next: the best model is picked on
+  # a suite large enough to rank them
+  episodes: 128
   benchmark_episodes: 100

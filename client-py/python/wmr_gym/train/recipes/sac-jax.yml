@@ -1,16 +1,19 @@
 # The sac recipe on SBX's JAX SAC: the same values, a cheaper gradient step on a CPU
 # (perf/learner_cost.py measures it against SB3's).
-description: SBX (JAX) SAC, 128x128 MLP, 4 envs at 50 ms, 20 min; the sac recipe on SBX
+description: SBX (JAX) SAC, 128x128 MLP, 4 envs at 100 ms, body-frame goal, 10 min; the sac recipe on SBX
 algo: sbx-sac
 env: WMR/PoseRegulation-v0
 num_envs: 4
 n_timesteps: 2000000
-time_budget_min: 20
+time_budget_min: 10
 config:
-  control_period: 0.05
+  # a 100 ms period halves the steps over which an episode's credit travels, and the goal in
+  # the robot's frame makes driving to it a linear function of the observation
+  control_period: 0.1
   tau: 30.0
   reference: centre
   start_half_width: 5.0
+  include_body_goal: true
 hyper:
   policy: MlpPolicy
   gamma: 0.99

@@ -1,6 +1,6 @@
 # SAC on the flat task (WMR/PoseRegulation-v0), RL Zoo-like values for continuous control.
 # Every key can be overridden: `--hyper KEY=VALUE`, `--config KEY=JSON`, `--timesteps`, ...
-description: SAC, 128x128 MLP, 4 envs at 50 ms, 20 min; the recipe of pretrained:sac
+description: SAC, 128x128 MLP, 4 envs at 100 ms, body-frame goal, 20 min; the recipe of pretrained:sac
 algo: sac
 env: WMR/PoseRegulation-v0
 num_envs: 4
@@ -8,10 +8,13 @@ n_timesteps: 2000000
 time_budget_min: 20
 # task config of the training env (session config keys, validated by the server)
 config:
-  control_period: 0.05
+  # a 100 ms period halves the steps over which an episode's credit travels, and the goal in
+  # the robot's frame makes driving to it a linear function of the observation
+  control_period: 0.1
   tau: 30.0
   reference: centre
   start_half_width: 5.0
+  include_body_goal: true
 # keyword arguments of the SB3 algorithm (policy is its first argument)
 hyper:
   policy: MlpPolicy
