@@ -1,6 +1,6 @@
 """Train PPO with Ray RLlib on WMR/PoseRegulation-v0, then benchmark it beside PI and STC.
 
-    .venv-rllib/bin/python examples/rllib_ppo.py                    # ~40 iterations, local Ray
+    .venv-rllib/bin/python examples/rllib_ppo.py                    # 20 minutes, local Ray
     .venv-rllib/bin/python examples/rllib_ppo.py --quick            # 2 small iterations, 8 episodes
     .venv-rllib/bin/python examples/rllib_ppo.py --address auto     # on a running cluster (docs/scale.md)
 
@@ -31,15 +31,23 @@ import wmr_gym.rllib
 from wmr_gym.benchmark import build_suite, resolve_all, run_benchmark, write_outputs
 from wmr_gym.benchmark.policies import assign_control_periods
 
-#: The task as the ``ppo`` recipe of ``wmr-train`` trains it (``train/recipes/ppo.yml``).
-ENV_CONFIG = {"control_period": 0.05, "tau": 30.0, "reference": "centre", "start_half_width": 5.0}
+#: The task as the ``ppo`` recipe of ``wmr-train`` trains it (``train/recipes/ppo.yml``): the
+#: goal in the robot's frame in the observation, and a 100 ms period.
+ENV_CONFIG = {
+    "control_period": 0.1,
+    "tau": 30.0,
+    "reference": "centre",
+    "start_half_width": 5.0,
+    "include_body_goal": True,
+}
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--iterations", type=int, default=40, help="PPO training iterations")
+    p.add_argument("--iterations", type=int, default=10_000, help="PPO training iterations, at most")
+    p.add_argument("--time-budget-min", type=float, default=20.0, help="stop after the iteration that passes it")
     p.add_argument("--env-runners", type=int, default=2, help="env runners (Ray actors)")
-    p.add_argument("--envs-per-runner", type=int, default=16, help="envs in each env runner's batch")
+    p.add_argument("--envs-per-runner", type=int, default=64, help="envs in each env runner's batch")
     p.add_argument("--train-batch", type=int, default=4096, help="env steps per iteration")
     p.add_argument("--episodes", type=int, default=100, help="benchmark episodes (random suite)")
     p.add_argument("--seed", type=int, default=0)
@@ -70,6 +78,8 @@ def config(args: argparse.Namespace) -> PPOConfig:
             gamma=0.99,
             lambda_=0.95,
             clip_param=0.2,
+            # RLlib clips the value loss at 10 by default; returns here reach hundreds
+            vf_clip_param=1e4,
         )
         .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=hidden))
         .debugging(seed=args.seed)
@@ -80,9 +90,12 @@ def main(argv: list[str] | None = None) -> None:
     args = parser().parse_args(argv)
     if args.quick:
         args.iterations, args.train_batch, args.episodes = 2, 512, 8
+        args.time_budget_min = float("inf")
         args.envs_per_runner = min(args.envs_per_runner, 4)
     if min(args.iterations, args.env_runners, args.envs_per_runner, args.train_batch, args.episodes) < 1:
         raise SystemExit("--iterations, --env-runners, --envs-per-runner, --train-batch and --episodes must be positive")
+    if not args.time_budget_min > 0:
+        raise SystemExit("--time-budget-min must be positive")
 
     ray.init(address=args.address, include_dashboard=False)
     wmr_gym.rllib.register()
@@ -91,12 +104,16 @@ def main(argv: list[str] | None = None) -> None:
     try:
         for i in range(1, args.iterations + 1):
             r = algo.train()["env_runners"]
+            ret = r.get("episode_return_mean", float("nan"))
+            # an iteration of fewer env steps than an episode may end none
+            ended = f"episode return {ret:.2f}" if ret == ret else "no episode ended"
             print(
-                f"iteration {i}: {r['num_env_steps_sampled_lifetime']:.0f} env steps, "
-                f"episode return {r.get('episode_return_mean', float('nan')):.2f}, "
+                f"iteration {i}: {r['num_env_steps_sampled_lifetime']:.0f} env steps, {ended}, "
                 f"{time.perf_counter() - started:.0f} s",
                 flush=True,
             )
+            if time.perf_counter() - started > 60 * args.time_budget_min:
+                break
         placed = algo.env_runner_group.foreach_env_runner(
             wmr_gym.rllib.describe_env_runner, local_env_runner=False
         )

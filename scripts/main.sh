@@ -2,7 +2,7 @@
 # The main job of wmr-gym from a fresh clone: build everything, install the Python client into
 # .venv, and run the paper's baseline benchmark (Sec. V: eight cases, PI and STC) through
 # gymnasium and the server at the paper's 5 ms, with the shipped learned policy pretrained:sac
-# beside PI and STC at its training period, 50 ms (the baselines run at both, so each row has
+# beside PI and STC at its training period, 100 ms (the baselines run at both, so each row has
 # one to compare with); then the same cases offline in both reference modes. Writes out/benchmark (table, episodes.csv/json, plots/*.png) and out/paper-suite.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."

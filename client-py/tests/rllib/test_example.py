@@ -37,7 +37,7 @@ def test_the_example_trains_saves_and_benchmarks_beside_pi_and_stc(trained: tupl
     out, stdout = trained
     assert "iteration 2: 1024 env steps" in stdout
     record = json.loads((out / "policy" / "wmr-gym.json").read_text())
-    assert record["algorithm"] == "PPO" and record["config"]["control_period"] == 0.05
+    assert record["algorithm"] == "PPO" and record["config"]["control_period"] == 0.1 and record["config"]["include_body_goal"]
     table = (out / "benchmark" / "table.txt").read_text()
     for name in ("rllib-policy", "pi", "stc"):
         assert f"\n{name} " in table, name
