@@ -32,13 +32,16 @@ from wmr_gym.benchmark import build_suite, resolve_all, run_benchmark, write_out
 from wmr_gym.benchmark.policies import assign_control_periods
 
 #: The task as the ``ppo`` recipe of ``wmr-train`` trains it (``train/recipes/ppo.yml``): the
-#: goal in the robot's frame in the observation, and a 100 ms period.
+#: goal in the robot's frame in the observation, and a 100 ms period. RLlib has no reward
+#: normalisation (the recipe's VecNormalize), so the reward weights are a tenth of the
+#: defaults: returns of tens, not hundreds, for the value function to fit.
 ENV_CONFIG = {
     "control_period": 0.1,
     "tau": 30.0,
     "reference": "centre",
     "start_half_width": 5.0,
     "include_body_goal": True,
+    "reward": {"shaping": 1.0, "success": 0.1, "effort": 0.001, "exit": 1.0},
 }
 
 
