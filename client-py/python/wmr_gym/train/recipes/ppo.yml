@@ -5,7 +5,7 @@
 # std (log_std_init -1: std 0.37 of the limits), so early episodes are not pure noise.
 # Two task settings make it learn in minutes: the goal in the robot's frame in the
 # observation (include_body_goal), and a 100 ms period, which halves the steps an episode's
-# credit must travel (at 50 ms the same PPO stays under 20 % for 7 minutes).
+# credit must travel.
 description: PPO + VecNormalize, 256x256, 16 envs x 256-step rollouts at 100 ms, body-frame goal, 20 min
 algo: ppo
 env: WMR/PoseRegulation-v0
