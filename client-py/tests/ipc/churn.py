@@ -3,7 +3,9 @@
 Forks PARALLEL workers that each connect to server NAME, reset and step a ``make_vec(K)`` and
 close it, over and over (one *cycle* each), and kills every worker with SIGKILL at a random
 moment 0.05-1.5 s into its life, mid-cycle: during its connect, reset, step or close. Killed
-workers are replaced until CYCLES cycles were completed. Every SAMPLE cycles it samples the
+workers are replaced until CYCLES cycles were completed and at least one worker was killed per
+ten cycles (on a fast machine a worker completes more cycles in its life, so the kills are
+counted, not left to chance). Every SAMPLE cycles it samples the
 server's resident set (``/proc/<pid>/status``) and the namespace's files in ``/dev/shm``.
 Prints one line, ``cycles=N kills=K seconds=S``, then one ``sample cycles=N rss_kib=R shm=F``
 line per sample.
@@ -65,7 +67,8 @@ def main(argv: list[str]) -> int:
     samples: list[str] = []
     next_sample = 0
     t0 = time.monotonic()
-    while done < cycles:
+    min_kills = cycles // 10
+    while done < cycles or kills < min_kills:
         while len(live) < parallel:
             pid = os.fork()
             if pid == 0:
