@@ -17,6 +17,12 @@
 //! own cleanup, retried every liveness tick, has had some 40 tries. A node whose process runs
 //! is never touched, however old its files: it may be in creation still, in a process that was
 //! stopped (SIGSTOP, a debugger) between its folder and its monitor.
+//!
+//! A kill storm also leaves, now and then, a listener's event file in the shared-memory folder
+//! (`<prefix><service>_<listener id>.event_mgmt`) that no cleanup removes: about one per
+//! hundred kills of clients during connect. The listener id, like a node id, holds its process's pid
+//! and creation time, so the same rule removes it: process gone, file unchanged for
+//! [`MIN_AGE`], and owned by this user.
 
 use iceoryx2::prelude::*;
 use std::path::Path;
@@ -47,7 +53,38 @@ pub fn sweep<S: Service>(config: &Config) -> usize {
     if listed.is_err() {
         return 0; // without the list nothing is known to be dead
     }
-    sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep, &super::node_process_alive)
+    let alive = super::node_process_alive;
+    let uid = super::diagnose::effective_uid();
+    sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep, &alive)
+        + sweep_events_in(Path::new(super::diagnose::SHM_DIR), &prefix, MIN_AGE, uid, &alive)
+}
+
+/// Removes, in the shared-memory folder `shm`, every listener event file
+/// `<prefix><service>_<listener id>.event_mgmt` owned by `uid` whose listener's process is not
+/// `alive` and which did not change for `min_age`; returns how many went.
+pub fn sweep_events_in(
+    shm: &Path,
+    prefix: &str,
+    min_age: Duration,
+    uid: Option<u32>,
+    alive: &dyn Fn(u128) -> bool,
+) -> usize {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(entries) = std::fs::read_dir(shm) else { return 0 };
+    let now = SystemTime::now();
+    let mut removed = 0;
+    for e in entries.filter_map(Result::ok) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_prefix(prefix).and_then(|r| r.strip_suffix(".event_mgmt")) else { continue };
+        let Some(id) = stem.rsplit('_').next().and_then(|id| id.parse::<u128>().ok()) else { continue };
+        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
+        let age = meta.modified().ok().and_then(|m| now.duration_since(m).ok());
+        let mine = uid.is_some_and(|u| u == meta.uid());
+        if mine && meta.is_file() && age.is_some_and(|a| a >= min_age) && !alive(id) {
+            removed += usize::from(std::fs::remove_file(e.path()).is_ok());
+        }
+    }
+    removed
 }
 
 /// Removes, in the nodes folder `nodes`, the folder `<id>/` and the monitor files
@@ -146,6 +183,33 @@ mod tests {
             nodes.join("333").exists() && nodes.join("not-an-id").exists() && nodes.join("q_666.node_monitor").exists()
         );
         std::fs::remove_dir_all(&nodes).unwrap();
+    }
+
+    #[test]
+    fn only_old_event_files_of_this_user_whose_listener_process_is_gone_go() {
+        let shm = std::env::temp_dir().join(format!("wmr-janitor-shm-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&shm);
+        std::fs::create_dir_all(&shm).unwrap();
+        let live = node_id(std::process::id());
+        let dead = node_id(u32::MAX - 1);
+        let files = [
+            format!("p_abc_{dead}.event_mgmt"),    // goes
+            format!("p_abc_{live}.event_mgmt"),    // a live process's listener
+            format!("p_abc_{dead}.connection"),    // another kind of file
+            format!("q_abc_{dead}.event_mgmt"),    // another prefix
+            "p_abc_notanid.event_mgmt".to_owned(), // no id
+        ];
+        for f in &files {
+            std::fs::write(shm.join(f), b"").unwrap();
+        }
+        let by_pid = crate::ipc::node_process_alive;
+        let me = crate::ipc::diagnose::effective_uid();
+        assert_eq!(sweep_events_in(&shm, "p_", Duration::from_secs(3600), me, &by_pid), 0, "young files stay");
+        assert_eq!(sweep_events_in(&shm, "p_", Duration::ZERO, me.map(|u| u + 1), &by_pid), 0, "another user's stay");
+        assert_eq!(sweep_events_in(&shm, "p_", Duration::ZERO, me, &by_pid), 1);
+        assert!(!shm.join(&files[0]).exists());
+        assert!(files[1..].iter().all(|f| shm.join(f).exists()));
+        std::fs::remove_dir_all(&shm).unwrap();
     }
 
     /// A node id as iceoryx2 lays it out: creation seconds and nanoseconds (monotonic), pid,
