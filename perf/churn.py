@@ -23,8 +23,12 @@ import time
 CHURN = pathlib.Path(__file__).resolve().parents[1] / "client-py" / "tests" / "ipc" / "churn.py"
 
 
+def _shm_names(prefix: str) -> set[str]:
+    return {f.name for f in pathlib.Path("/dev/shm").glob(f"{prefix}*")}
+
+
 def _shm(prefix: str) -> int:
-    return sum(1 for _ in pathlib.Path("/dev/shm").glob(f"{prefix}*"))
+    return len(_shm_names(prefix))
 
 
 def _rss_kib(pid: int) -> int:
@@ -50,7 +54,8 @@ def main() -> int:
     )
     try:
         assert server.stdout is not None and server.stdout.readline().startswith("ready")
-        before, rss0 = _shm(prefix), _rss_kib(server.pid)
+        before_names, rss0 = _shm_names(prefix), _rss_kib(server.pid)
+        before = len(before_names)
         print(f"before: {before} files, server RSS {rss0} KiB", flush=True)
         cmd = [sys.executable, str(CHURN), name, str(server.pid), prefix, str(a.cycles), str(a.parallel), str(a.num_envs)]
         out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
@@ -63,6 +68,8 @@ def main() -> int:
             f"after {time.monotonic() - t0:.1f} s of settling: {after} files ({before} before), "
             f"server RSS {rss} KiB ({rss / rss0:.3f}x the start); server alive: {server.poll() is None}"
         )
+        for f in sorted(_shm_names(prefix) - before_names):
+            print(f"new: {f}")
     finally:
         server.terminate()
         server.wait(30)

@@ -1,5 +1,6 @@
 """Clients killed with SIGKILL at every moment of their life (1500 of them, 0-40 ms after they
-start) neither wedge nor take down the server, and leave no node folders behind.
+start) neither wedge nor take down the server, and leave no node folders and no shared-memory
+files behind.
 
 Without the fixes this wedges a namespace after a few hundred kills (iceoryx2-cal retried opening a
 zero-byte connection file for ever: ``server/vendor/README.md``), or crashes the server when
@@ -16,19 +17,20 @@ import time
 from collections.abc import Callable
 
 import pytest
-from ipc_helpers import node_folders
+from ipc_helpers import node_folders, shm_files
 
 
 KILLS = 1500
 STORM = pathlib.Path(__file__).with_name("kill_storm.py")
 
 
-def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_nonode_folders(
+def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_nothing_behind(
     namespace: dict[str, str], start_server: Callable[..., subprocess.Popen[str]]
 ) -> None:
     name = f"pytest-storm-{os.getpid()}"
     server = start_server(name, env=namespace)
     try:
+        before = {f.name for f in shm_files(namespace["WMR_GYM_IPC_PREFIX"])}
         storm = subprocess.run(
             [sys.executable, str(STORM), name, str(KILLS), "8"],
             env=namespace,
@@ -53,12 +55,15 @@ def test_a_kill_storm_neither_wedges_nor_kills_the_server_and_leaves_nonode_fold
         assert out.returncode == 0 and "stepped" in out.stdout, out.stderr[-2000:]
         assert took < 10.0 + 5.0, f"the probe took {took:.1f} s"  # 10 s, plus an interpreter start
 
-        # dead clients' node folders are removed (iceoryx2's cleanup, and the server's janitor
-        # for folders of clients killed before their node existed): only the server's remains
+        # dead clients' node folders and port files are removed (iceoryx2's cleanup, and the
+        # server's janitor for what that cleanup misses): only the server's remain
+        prefix = namespace["WMR_GYM_IPC_PREFIX"]
         deadline = time.monotonic() + 60
-        while node_folders(namespace) > 1 and time.monotonic() < deadline:
+        while (node_folders(namespace) > 1 or len(shm_files(prefix)) > len(before)) and time.monotonic() < deadline:
             time.sleep(0.5)
         assert node_folders(namespace) <= 1, f"{node_folders(namespace)} node folders left after {KILLS} kills"
+        new = sorted({f.name for f in shm_files(prefix)} - before)
+        assert len(shm_files(prefix)) <= len(before), f"files in /dev/shm 60 s after {KILLS} kills; new: {new}"
     finally:
         server.terminate()
         _, err = server.communicate(timeout=30)

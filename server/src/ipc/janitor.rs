@@ -1,4 +1,5 @@
-//! Removes the node folders that iceoryx2's dead-node cleanup never sees or cannot finish.
+//! Removes what dead processes leave in the namespace (node folders, port files) that
+//! iceoryx2's dead-node cleanup never sees or cannot finish.
 //!
 //! iceoryx2 0.10 creates a node's folder (`<root>/nodes/<id>/`, with its details file) before
 //! the node's monitor token (`<root>/nodes/<prefix><id>.node_monitor`), and finds nodes, alive
@@ -18,11 +19,15 @@
 //! is never touched, however old its files: it may be in creation still, in a process that was
 //! stopped (SIGSTOP, a debugger) between its folder and its monitor.
 //!
-//! A kill storm also leaves, now and then, a listener's event file in the shared-memory folder
-//! (`<prefix><service>_<listener id>.event_mgmt`) that no cleanup removes: about one per
-//! hundred kills of clients during connect. The listener id, like a node id, holds its process's pid
-//! and creation time, so the same rule removes it: process gone, file unchanged for
-//! [`MIN_AGE`], and owned by this user.
+//! A kill storm also leaves, now and then, shared-memory files of a dead client's ports that
+//! no cleanup removes: its listener's event file (`<prefix><service>_<listener id>.event_mgmt`,
+//! about once per hundred kills), and a connection to it
+//! (`<prefix><service>_<sender port>_<receiver port>.connection`, about once per thousand)
+//! that the server's port made just after iceoryx2's cleanup of the client had removed the
+//! client's connections. Port and listener ids, like node ids, hold their process's pid and
+//! creation time, so the same rule removes them: a process of the file's ids is gone, the file
+//! is unchanged for [`MIN_AGE`], and it is this user's. A live port that still maps a removed
+//! file keeps its mapping.
 
 use iceoryx2::prelude::*;
 use std::path::Path;
@@ -56,35 +61,7 @@ pub fn sweep<S: Service>(config: &Config) -> usize {
     let alive = super::node_process_alive;
     let uid = super::diagnose::effective_uid();
     sweep_in(&Path::new(&root).join("nodes"), &prefix, MIN_AGE, &keep, &alive)
-        + sweep_events_in(Path::new(super::diagnose::SHM_DIR), &prefix, MIN_AGE, uid, &alive)
-}
-
-/// Removes, in the shared-memory folder `shm`, every listener event file
-/// `<prefix><service>_<listener id>.event_mgmt` owned by `uid` whose listener's process is not
-/// `alive` and which did not change for `min_age`; returns how many went.
-pub fn sweep_events_in(
-    shm: &Path,
-    prefix: &str,
-    min_age: Duration,
-    uid: Option<u32>,
-    alive: &dyn Fn(u128) -> bool,
-) -> usize {
-    use std::os::unix::fs::MetadataExt;
-    let Ok(entries) = std::fs::read_dir(shm) else { return 0 };
-    let now = SystemTime::now();
-    let mut removed = 0;
-    for e in entries.filter_map(Result::ok) {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let Some(stem) = name.strip_prefix(prefix).and_then(|r| r.strip_suffix(".event_mgmt")) else { continue };
-        let Some(id) = stem.rsplit('_').next().and_then(|id| id.parse::<u128>().ok()) else { continue };
-        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
-        let age = meta.modified().ok().and_then(|m| now.duration_since(m).ok());
-        let mine = uid.is_some_and(|u| u == meta.uid());
-        if mine && meta.is_file() && age.is_some_and(|a| a >= min_age) && !alive(id) {
-            removed += usize::from(std::fs::remove_file(e.path()).is_ok());
-        }
-    }
-    removed
+        + sweep_port_files_in(Path::new(super::diagnose::SHM_DIR), &prefix, MIN_AGE, uid, &alive)
 }
 
 /// Removes, in the nodes folder `nodes`, the folder `<id>/` and the monitor files
@@ -132,6 +109,45 @@ pub fn sweep_in(
         removed += 1;
     }
     removed
+}
+
+/// The shared-memory files of ports that [`sweep_port_files_in`] looks at, by suffix, with the
+/// number of port ids in their names.
+const PORT_FILES: [(&str, usize); 2] = [(".event_mgmt", 1), (".connection", 2)];
+
+/// Removes, in the shared-memory folder `shm`, every file `<prefix><service>_<ids>` of
+/// [`PORT_FILES`] owned by `uid` of which a port's process is not `alive` and which did not
+/// change for `min_age`; returns how many went.
+pub fn sweep_port_files_in(
+    shm: &Path,
+    prefix: &str,
+    min_age: Duration,
+    uid: Option<u32>,
+    alive: &dyn Fn(u128) -> bool,
+) -> usize {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(entries) = std::fs::read_dir(shm) else { return 0 };
+    let now = SystemTime::now();
+    let mut removed = 0;
+    for e in entries.filter_map(Result::ok) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(ids) = name.strip_prefix(prefix).and_then(port_ids) else { continue };
+        let Ok(meta) = std::fs::symlink_metadata(e.path()) else { continue };
+        let age = meta.modified().ok().and_then(|m| now.duration_since(m).ok());
+        let mine = uid.is_some_and(|u| u == meta.uid());
+        if mine && meta.is_file() && age.is_some_and(|a| a >= min_age) && !ids.iter().all(|id| alive(*id)) {
+            removed += usize::from(std::fs::remove_file(e.path()).is_ok());
+        }
+    }
+    removed
+}
+
+/// The port ids in the name `<service>_<id>[_<id>]<suffix>` of a file of [`PORT_FILES`].
+fn port_ids(name: &str) -> Option<Vec<u128>> {
+    let (stem, n) = PORT_FILES.iter().find_map(|(suffix, n)| Some((name.strip_suffix(suffix)?, *n)))?;
+    let parts: Vec<&str> = stem.split('_').collect();
+    let ids = parts.get(1..).filter(|ids| ids.len() == n)?;
+    ids.iter().map(|id| id.parse::<u128>().ok()).collect()
 }
 
 fn only_prefixed_files(dir: &Path, prefix: &str) -> bool {
@@ -186,29 +202,35 @@ mod tests {
     }
 
     #[test]
-    fn only_old_event_files_of_this_user_whose_listener_process_is_gone_go() {
+    fn only_old_port_files_of_this_user_with_a_gone_process_go() {
         let shm = std::env::temp_dir().join(format!("wmr-janitor-shm-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&shm);
         std::fs::create_dir_all(&shm).unwrap();
         let live = node_id(std::process::id());
         let dead = node_id(u32::MAX - 1);
-        let files = [
-            format!("p_abc_{dead}.event_mgmt"),    // goes
-            format!("p_abc_{live}.event_mgmt"),    // a live process's listener
-            format!("p_abc_{dead}.connection"),    // another kind of file
+        let gone = [
+            format!("p_abc_{dead}.event_mgmt"),
+            format!("p_abc_{live}_{dead}.connection"), // from a live server to a dead client
+            format!("p_abc_{dead}_{live}.connection"),
+        ];
+        let stay = [
+            format!("p_abc_{live}.event_mgmt"), // a live process's listener
+            format!("p_abc_{live}_{live}.connection"),
+            format!("p_abc_{dead}__0.data"),       // not a kind swept
+            format!("p_abc_{dead}.connection"),    // not a connection's name
             format!("q_abc_{dead}.event_mgmt"),    // another prefix
             "p_abc_notanid.event_mgmt".to_owned(), // no id
         ];
-        for f in &files {
+        for f in gone.iter().chain(&stay) {
             std::fs::write(shm.join(f), b"").unwrap();
         }
         let by_pid = crate::ipc::node_process_alive;
         let me = crate::ipc::diagnose::effective_uid();
-        assert_eq!(sweep_events_in(&shm, "p_", Duration::from_secs(3600), me, &by_pid), 0, "young files stay");
-        assert_eq!(sweep_events_in(&shm, "p_", Duration::ZERO, me.map(|u| u + 1), &by_pid), 0, "another user's stay");
-        assert_eq!(sweep_events_in(&shm, "p_", Duration::ZERO, me, &by_pid), 1);
-        assert!(!shm.join(&files[0]).exists());
-        assert!(files[1..].iter().all(|f| shm.join(f).exists()));
+        assert_eq!(sweep_port_files_in(&shm, "p_", Duration::from_secs(3600), me, &by_pid), 0, "young files stay");
+        assert_eq!(sweep_port_files_in(&shm, "p_", Duration::ZERO, me.map(|u| u + 1), &by_pid), 0, "others' stay");
+        assert_eq!(sweep_port_files_in(&shm, "p_", Duration::ZERO, me, &by_pid), gone.len());
+        assert!(gone.iter().all(|f| !shm.join(f).exists()));
+        assert!(stay.iter().all(|f| shm.join(f).exists()));
         std::fs::remove_dir_all(&shm).unwrap();
     }
 
