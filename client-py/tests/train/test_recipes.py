@@ -93,3 +93,13 @@ def test_every_recipe_builds_its_model(name: str, backend: str) -> None:
     finally:
         env.close()
     assert type(model) is algo_class(r.algo) and model.gamma == r.hyper["gamma"]
+
+
+def test_lin_values_are_linear_schedules_to_zero_and_a_bad_one_is_named() -> None:
+    _, kw = model_kwargs({"learning_rate": "lin_0.001", "clip_range": "lin_0.2", "gamma": 0.99})
+    lr, clip = kw["learning_rate"], kw["clip_range"]
+    assert lr(1.0) == pytest.approx(1e-3) and lr(0.25) == pytest.approx(2.5e-4) and lr(0.0) == 0.0
+    assert clip(0.5) == pytest.approx(0.1) and kw["gamma"] == 0.99
+    assert model_kwargs({"learning_rate": 3e-4})[1]["learning_rate"] == 3e-4
+    with pytest.raises(ValueError, match="learning_rate 'lin_fast'.*lin_<number>"):
+        model_kwargs({"learning_rate": "lin_fast"})

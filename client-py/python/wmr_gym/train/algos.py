@@ -6,7 +6,8 @@ jitted updates cost less per gradient step on a CPU; the ``sbx`` extra installs 
 themselves live in the recipes (``recipes/*.yml``); this module only turns them into a model, as
 RL Zoo does: ``policy`` is the first argument (default ``MlpPolicy``),
 ``replay_buffer_class`` is given by name (``HerReplayBuffer``), ``noise_type``/``noise_std``
-build the action noise of TD3. Our own defaults (``seed``, ``device="cpu"``, ``verbose=0``)
+build the action noise of TD3, and ``lin_<v>`` (``learning_rate``, ``clip_range``) is RL Zoo's
+linear schedule from ``v`` down to 0 over the run's timesteps. Our own defaults (``seed``, ``device="cpu"``, ``verbose=0``)
 sit under the recipe and ``--hyper``, so any of them can be overridden.
 """
 
@@ -89,12 +90,39 @@ def _replay_buffer_class(name: Any) -> Any:
     raise ValueError(f"replay_buffer_class {name!r}: not a class of stable_baselines3 (e.g. HerReplayBuffer)")
 
 
+#: Keyword arguments that may be RL Zoo's linear schedules, ``lin_<initial value>``.
+SCHEDULED = ("learning_rate", "clip_range")
+
+
+class LinearSchedule:
+    """RL Zoo's ``lin_<v>``: `v` times SB3's progress remaining (1 at the start, 0 at the end);
+    a class, not a closure, so a saved model loads without this module's source."""
+
+    def __init__(self, initial: float) -> None:
+        self.initial = initial
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+
+def _schedule(key: str, value: Any) -> Any:
+    if not (isinstance(value, str) and value.startswith("lin_")):
+        return value
+    try:
+        return LinearSchedule(float(value.removeprefix("lin_")))
+    except ValueError:
+        raise ValueError(f"{key} {value!r}: a linear schedule is lin_<number>, e.g. lin_0.0003") from None
+
+
 def model_kwargs(hyper: dict[str, Any], num_actions: int = 2) -> tuple[str, dict[str, Any]]:
     """The policy name and the keyword arguments of the SB3 constructor for `hyper`."""
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     kw = copy.deepcopy(hyper)  # SB3 adds keys to policy_kwargs in place; the record keeps ours
     policy = str(kw.pop("policy", "MlpPolicy"))
+    for key in SCHEDULED:
+        if key in kw:
+            kw[key] = _schedule(key, kw[key])
     if "replay_buffer_class" in kw:
         kw["replay_buffer_class"] = _replay_buffer_class(kw["replay_buffer_class"])
     noise_type, noise_std = kw.pop("noise_type", None), float(kw.pop("noise_std", 0.1))
