@@ -28,7 +28,8 @@ def test_recipes_load_with_their_settings() -> None:
     assert sac.algo == "sac" and sac.num_envs == 4 and sac.hyper["gamma"] == 0.99
     assert sac.hyper["batch_size"] == 256 and sac.hyper["learning_starts"] == 2000 and sac.hyper["ent_coef"] == "auto"
     assert sac.hyper["policy_kwargs"] == {"net_arch": [128, 128]} and sac.config["control_period"] == 0.1
-    assert ppo.num_envs == 16 and ppo.hyper["n_steps"] == 256 and ppo.hyper["gae_lambda"] == 0.95
+    assert ppo.num_envs == 64 and ppo.hyper["n_steps"] == 128 and ppo.hyper["gae_lambda"] == 0.95
+    assert ppo.hyper["learning_rate"] == "lin_0.0003"
     assert sac.config["include_body_goal"] and ppo.config["include_body_goal"] and ppo.config["control_period"] == 0.1
     assert her.env == "WMR/PoseRegulationGoal-v0" and her.hyper["policy"] == "MultiInputPolicy"
     assert her.hyper["gamma"] == 0.95 and her.hyper["learning_rate"] == 1e-3 and her.hyper["policy_kwargs"] == {"net_arch": [256, 256, 256]}

@@ -56,7 +56,7 @@ def _stats(path: Path) -> VecNormalize:
 def test_the_ppo_recipe_normalises_observations_and_rewards() -> None:
     r = recipes.load("ppo")
     assert r.normalize == {"norm_obs": True, "norm_reward": True}
-    assert r.num_envs == 16 and r.hyper["n_steps"] == 256 and r.hyper["policy_kwargs"]["log_std_init"] == -1.0
+    assert r.num_envs == 64 and r.hyper["n_steps"] == 128 and r.hyper["policy_kwargs"]["log_std_init"] == -1.0
 
 
 def test_every_saved_model_has_its_statistics_and_record_key(run: Path) -> None:

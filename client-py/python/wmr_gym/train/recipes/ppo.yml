@@ -1,16 +1,18 @@
 # PPO on the flat task, from RL Zoo's tuned continuous-control PPO (its PyBullet/MuJoCo
-# settings): normalised observations and rewards, many envs and long rollouts (16 x 256 steps,
-# nearly a 300-step episode per env per rollout), 10 epochs of minibatches of 256, GAE 0.95,
-# separate 256x256 actor and critic without orthogonal init, and a small initial action
-# std (log_std_init -1: std 0.37 of the limits), so early episodes are not pure noise.
+# settings): normalised observations and rewards, 10 epochs, GAE 0.95, separate 256x256 actor
+# and critic without orthogonal init, a small initial action std (log_std_init -1: std 0.37
+# of the limits), so early episodes are not pure noise, and RL Zoo's linear learning-rate
+# decay, without which the evaluations kept swinging to the end. 64 envs x 128 steps: each
+# policy forward pass serves 64 env steps, so the run collects several times the steps of 16.
 # Two task settings make it learn in minutes: the goal in the robot's frame in the
 # observation (include_body_goal), and a 100 ms period, which halves the steps an episode's
 # credit must travel.
-description: PPO + VecNormalize, 256x256, 16 envs x 256-step rollouts at 100 ms, body-frame goal, 20 min
+description: PPO + VecNormalize, 256x256, 64 envs x 128-step rollouts, linear lr decay, at 100 ms, body-frame goal, 20 min
 algo: ppo
 env: WMR/PoseRegulation-v0
-num_envs: 16
-n_timesteps: 20000000
+# the learning rate decays to 0 at n_timesteps, unless the time budget stops the run first
+num_envs: 64
+n_timesteps: 4000000
 time_budget_min: 20
 config:
   control_period: 0.1
@@ -23,12 +25,12 @@ normalize:
   norm_reward: true
 hyper:
   policy: MlpPolicy
-  n_steps: 256
-  batch_size: 256
+  n_steps: 128
+  batch_size: 512
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.0003
+  learning_rate: lin_0.0003
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
