@@ -87,8 +87,9 @@ def test_hyper_overrides_any_key_verbose_and_device_included(backend: str) -> No
 def test_every_recipe_builds_its_model(name: str, backend: str) -> None:
     from wmr_gym.train.envs import make_vec_env
 
-    r = recipes.load(name)
-    env = make_vec_env(r.env, 2, {"tau": 2.0, "control_period": 0.1}, seed=0, backend=backend, server_name=None)
+    r = recipes.load(name)  # on its own number of envs: PPO's minibatch must fit its rollout
+    task = {"tau": 2.0, "control_period": 0.1}
+    env = make_vec_env(r.env, r.num_envs, task, seed=0, backend=backend, server_name=None)
     try:  # the task config is the server's to check (residual-stc needs the residual mode)
         model = make_model(r.algo, env, seed=0, hyper={**r.hyper, **({"buffer_size": 100} if "buffer_size" in r.hyper else {})})
     finally:
