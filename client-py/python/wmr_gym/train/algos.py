@@ -7,8 +7,9 @@ themselves live in the recipes (``recipes/*.yml``); this module only turns them 
 RL Zoo does: ``policy`` is the first argument (default ``MlpPolicy``),
 ``replay_buffer_class`` is given by name (``HerReplayBuffer``), ``noise_type``/``noise_std``
 build the action noise of TD3, and ``lin_<v>`` (``learning_rate``, ``clip_range``) is RL Zoo's
-linear schedule from ``v`` down to 0 over the run's timesteps. Our own defaults (``seed``, ``device="cpu"``, ``verbose=0``)
-sit under the recipe and ``--hyper``, so any of them can be overridden.
+linear schedule from ``v`` down to 0 over the run's timesteps. Our own defaults (``seed``,
+``device="cpu"``, ``verbose=0``) sit under the recipe and ``--hyper``, so any of them can be
+overridden.
 """
 
 from __future__ import annotations
