@@ -13,17 +13,43 @@ static SERVER_UNAVAILABLE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SERVER_DIED: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static SERVER_TIMEOUT: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
-/// Which wmr-gym exception to raise.
+/// Which wmr-gym exception a failure raises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
     /// A rejected request (bad action, option, config); the session stays usable.
     Request,
     /// No server answers on the name.
     Unavailable,
-    /// The server stopped answering.
+    /// The server stopped answering; the session is closed.
     Died,
-    /// The server is alive but did not answer within the request timeout.
+    /// The server is alive but did not answer within the request timeout; the session is
+    /// closed.
     Timeout,
+    /// A Python signal handler raised while waiting (the backend keeps its exception).
+    Interrupted,
+}
+
+/// A failed call: what it raises, and the message naming the problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Error {
+    pub kind: Kind,
+    pub message: String,
+}
+
+impl Error {
+    pub fn new(kind: Kind, message: impl Into<String>) -> Self {
+        Self { kind, message: message.into() }
+    }
+
+    /// A rejected request.
+    pub fn request(message: impl Into<String>) -> Self {
+        Self::new(Kind::Request, message)
+    }
+
+    /// The Python exception.
+    pub fn into_py(self) -> PyErr {
+        err(self.kind, self.message)
+    }
 }
 
 fn make(py: Python<'_>, name: &str, bases: &[Bound<'_, PyAny>], doc: &str) -> PyResult<Py<PyType>> {
@@ -81,6 +107,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A Python error of `kind` with `msg`.
 pub fn err(kind: Kind, msg: impl Into<String>) -> PyErr {
     let cell = match kind {
+        Kind::Interrupted => return pyo3::exceptions::PyKeyboardInterrupt::new_err(msg.into()),
         Kind::Request => &REQUEST_ERROR,
         Kind::Unavailable => &SERVER_UNAVAILABLE,
         Kind::Died => &SERVER_DIED,

@@ -1,6 +1,6 @@
 //! Python objects to and from the JSON data model, without JSON text (pydantic-core's
 //! `validate_python` / `to_python` are the model): the native methods take the config and the
-//! reset options as dicts and return the spec, reset info and metrics as dicts and lists.
+//! reset options as dicts and return the spec and reset info as dicts and lists.
 //!
 //! Into Rust: `None`, bool, int, float (finite), str, dict with str keys, list and tuple, and
 //! NumPy arrays and scalars (through their `tolist()`); anything else, a non-finite float or an
@@ -20,14 +20,14 @@ pub fn to_python<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
     build(py, v, &mut OwnedKeys::new())
 }
 
-/// A value's Python object through the same [`Builder`] as the server's JSON (a `Value` is a
+/// A value's Python object through the same [`Builder`] as JSON text (a `Value` is a
 /// serde deserializer too).
 fn build<'py>(py: Python<'py>, v: &Value, keys: &mut OwnedKeys<'py>) -> PyResult<Bound<'py, PyAny>> {
     use serde::de::DeserializeSeed;
     Builder { py, keys }.deserialize(v).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
 }
 
-/// A JSON array (per-env records: metrics, reset info) as a Python list, parsed straight into
+/// A JSON array (per-env records: reset info) as a Python list, parsed straight into
 /// Python objects (no value tree in between), each distinct object key made once: thousands of
 /// records repeat the same dozen keys, and a fresh string per key and record cost more than
 /// the rest of the conversion (its allocation, and Python hashing it again on every insert; a

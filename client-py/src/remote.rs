@@ -12,11 +12,12 @@
 //! (SIGSTOP) as `ServerTimeout` after the request timeout, naming its pid, and in the connect
 //! as `ServerUnavailable` within `timeout_s`.
 
-use crate::backend::{Backend, Error, Records, StepIn, StepOut};
+use crate::backend::{Backend, Error, Kind, StepIn, StepOut};
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use wmr_server::client::{Client, ClientError, ConnectOptions, SessionInfo, WaitHook};
+use wmr_server::task::{EpisodeInfo, ResetOptions, SpaceSpec, TaskConfig};
 use wmr_server::wire::Status;
 
 pub use wmr_server::wire::PROTOCOL_VERSION;
@@ -25,35 +26,36 @@ pub use wmr_server::wire::PROTOCOL_VERSION;
 pub struct Remote {
     client: Client,
     session: Option<SessionInfo>,
-    spec: serde_json::Value,
+    spec: SpaceSpec,
     /// The exception a signal handler raised during the last wait.
     signal: Arc<Mutex<Option<PyErr>>>,
     /// Set once the server is known to be gone: `close` then skips the (pointless) request.
     dead: bool,
 }
 
-/// Maps a client error onto the Python exception kinds: a rejected request keeps the session
-/// usable; a server that vanished, timed out or broke the protocol ends it.
+/// A client error as the Python exception it raises: the one place errors are mapped. A
+/// rejected request keeps the session usable; a server that vanished, timed out or broke the
+/// protocol ends it.
 fn map(e: ClientError) -> Error {
-    match e {
-        ClientError::Server { status: Status::VersionMismatch, .. } => Error::Unavailable(e.to_string()),
-        ClientError::Server { .. } => Error::Request(e.to_string()),
-        ClientError::NoServer { .. } | ClientError::ForeignServer { .. } => Error::Unavailable(e.to_string()),
-        ClientError::Interrupted(_) => Error::Interrupted,
-        ClientError::Timeout { .. } => Error::Timeout(e.to_string()),
-        ClientError::ServerGone(_) | ClientError::Transport(_) | ClientError::Protocol(_) => Error::Died(e.to_string()),
-    }
+    let kind = match e {
+        ClientError::Server { status: Status::VersionMismatch, .. } => Kind::Unavailable,
+        ClientError::Server { .. } => Kind::Request,
+        ClientError::NoServer { .. } | ClientError::ForeignServer { .. } => Kind::Unavailable,
+        ClientError::Interrupted(_) => Kind::Interrupted,
+        ClientError::Timeout { .. } => Kind::Timeout,
+        ClientError::ServerGone(_) | ClientError::Transport(_) | ClientError::Protocol(_) => Kind::Died,
+    };
+    Error::new(kind, e.to_string())
 }
 
 /// Opens a session of `num_envs` envs on server `name`, waiting up to `timeout_s` for the
 /// server to appear and answer the hello; later requests wait up to `request_timeout_s`.
-/// `config` holds `TaskConfig` fields (unknown keys are refused by name by the server). A
-/// failure comes with the exception a signal handler raised while it waited, if any.
+/// A failure comes with the exception a signal handler raised while it waited, if any.
 pub fn open(
     name: &str,
     num_envs: usize,
-    config: serde_json::Value,
-    reset_options: serde_json::Value,
+    config: &TaskConfig,
+    reset_options: &ResetOptions,
     timeout_s: f64,
     request_timeout_s: f64,
 ) -> Result<Box<dyn Backend>, (Error, Option<PyErr>)> {
@@ -71,7 +73,8 @@ pub fn open(
         })
     });
     let take = |e: Error| {
-        let sig = if e == Error::Interrupted { signal.lock().unwrap_or_else(|p| p.into_inner()).take() } else { None };
+        let interrupted = e.kind == Kind::Interrupted;
+        let sig = if interrupted { signal.lock().unwrap_or_else(|p| p.into_inner()).take() } else { None };
         (e, sig)
     };
     let opts = ConnectOptions {
@@ -86,7 +89,7 @@ pub fn open(
             | ClientError::Protocol(_)
             | ClientError::ServerGone(_)
             | ClientError::Timeout { .. } => {
-                Error::Unavailable(format!("cannot connect to the wmr-gym server '{name}': {e}"))
+                Error::new(Kind::Unavailable, format!("cannot connect to the wmr-gym server '{name}': {e}"))
             }
             e => map(e),
         })
@@ -98,7 +101,7 @@ pub fn open(
 
 impl Remote {
     fn s(&self) -> Result<SessionInfo, Error> {
-        self.session.ok_or_else(|| Error::Request("the session is closed".into()))
+        self.session.ok_or_else(|| Error::request("the session is closed"))
     }
 
     /// Maps an error and remembers a dead server, or a session the server closed.
@@ -107,7 +110,7 @@ impl Remote {
             self.session = None;
         }
         let e = map(e);
-        if matches!(e, Error::Died(_) | Error::Timeout(_)) {
+        if matches!(e.kind, Kind::Died | Kind::Timeout) {
             self.dead = true;
         }
         e
@@ -121,44 +124,34 @@ impl Backend for Remote {
     fn obs_dim(&self) -> usize {
         self.session.map_or(0, |s| s.obs_dim)
     }
-    fn spec(&self) -> &serde_json::Value {
+    fn spec(&self) -> &SpaceSpec {
         &self.spec
     }
     fn reset(
         &mut self,
         indices: &[u32],
         seeds: &[u64],
-        options: &[serde_json::Value],
+        options: &[ResetOptions],
         with_info: bool,
         obs: &mut [f32],
-    ) -> Result<Records, Error> {
+    ) -> Result<Vec<EpisodeInfo>, Error> {
         let s = self.s()?;
-        let opts = if options.iter().all(serde_json::Value::is_null) { &[][..] } else { options };
+        let opts = if options.iter().all(|o| *o == ResetOptions::default()) { &[][..] } else { options };
         let all = indices.len() == s.n_envs && indices.iter().enumerate().all(|(j, &i)| i as usize == j);
         let envs = if all { None } else { Some(indices) };
-        match self.client.reset_json(&s, envs, seeds, opts, with_info, obs) {
-            Ok(info) if with_info => Ok(Records(info)),
-            Ok(_) => Ok(Records(b"[]".to_vec())),
-            Err(e) => Err(self.fail(e)),
-        }
+        self.client.reset_with(&s, envs, seeds, opts, with_info, obs).map_err(|e| self.fail(e))
     }
     fn step(&mut self, input: StepIn<'_>, out: StepOut<'_>) -> Result<(), Error> {
         let s = self.s()?;
         self.client.step_in(&s, input, out).map_err(|e| self.fail(e))
     }
-    fn info(&mut self, indices: &[u32]) -> Result<Records, Error> {
+    fn info(&mut self, indices: &[u32]) -> Result<Vec<Option<EpisodeInfo>>, Error> {
         let s = self.s()?;
-        match self.client.info_json(&s, Some(indices)) {
-            Ok(i) => Ok(Records(i)),
-            Err(e) => Err(self.fail(e)),
-        }
+        self.client.info(&s, Some(indices)).map_err(|e| self.fail(e))
     }
-    fn metrics(&mut self, indices: &[u32]) -> Result<Records, Error> {
+    fn metrics(&mut self, indices: &[u32]) -> Result<Vec<f64>, Error> {
         let s = self.s()?;
-        match self.client.metrics_json(&s, Some(indices)) {
-            Ok(m) => Ok(Records(m)),
-            Err(e) => Err(self.fail(e)),
-        }
+        self.client.metrics(&s, Some(indices)).map_err(|e| self.fail(e))
     }
     fn state(&mut self, out: &mut [f64]) -> Result<(), Error> {
         let s = self.s()?;

@@ -2,8 +2,8 @@
 //! NumPy arrays. Calls release the GIL while they wait (the one-env step once its answer is
 //! slow to come, `gil.rs`) and check for Python signals (Ctrl-C) between bounded waiting slices.
 
-use crate::backend::{Autoreset, Backend, Error, Records, StepIn, StepOut, STATE_COLUMNS};
-use crate::errors::{err, request, Kind};
+use crate::backend::{Autoreset, Backend, Error, Kind, StepIn, StepOut, STATE_COLUMNS};
+use crate::errors::request;
 use crate::pyvalue::{from_python, to_python};
 use numpy::ndarray::{Array2, Dimension, Ix1, Ix2};
 use numpy::{
@@ -14,17 +14,8 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use std::sync::Mutex;
+use wmr_server::task::{ResetOptions, TaskConfig};
 use wmr_server::wire::N_METRIC_COLUMNS;
-
-fn to_py(e: Error) -> PyErr {
-    match e {
-        Error::Request(m) => err(Kind::Request, m),
-        Error::Unavailable(m) => err(Kind::Unavailable, m),
-        Error::Died(m) => err(Kind::Died, m),
-        Error::Timeout(m) => err(Kind::Timeout, m),
-        Error::Interrupted => pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"),
-    }
-}
 
 /// What a backend call's failure leaves: an interrupted wait gives the signal handler's
 /// exception back, a server that died or timed out closes the session (the next call says
@@ -32,8 +23,8 @@ fn to_py(e: Error) -> PyErr {
 fn settle<T>(slot: &mut Option<Box<dyn Backend>>, r: Result<T, Error>) -> Result<T, (Error, Option<PyErr>)> {
     match r {
         Ok(v) => Ok(v),
-        Err(Error::Interrupted) => Err((Error::Interrupted, slot.as_mut().and_then(|b| b.take_signal()))),
-        Err(e @ (Error::Died(_) | Error::Timeout(_))) => {
+        Err(e) if e.kind == Kind::Interrupted => Err((e, slot.as_mut().and_then(|b| b.take_signal()))),
+        Err(e) if matches!(e.kind, Kind::Died | Kind::Timeout) => {
             if let Some(mut b) = slot.take() {
                 b.close();
             }
@@ -48,13 +39,13 @@ fn raise<T>(r: Result<T, (Error, Option<PyErr>)>) -> PyResult<T> {
     match r {
         Ok(v) => Ok(v),
         Err((_, Some(sig))) => Err(sig),
-        Err((e, None)) => Err(to_py(e)),
+        Err((e, None)) => Err(e.into_py()),
     }
 }
 
 /// The error of a call on a session that was closed (by the user, or by a dead server).
 fn closed() -> Error {
-    Error::Request("the session is closed".into())
+    Error::request("the session is closed")
 }
 
 /// Runs `f` on the backend with the GIL released. A waiting backend re-takes the GIL between
@@ -115,28 +106,46 @@ impl Session {
         Ok(Self {
             num_envs: b.num_envs(),
             obs_dim: b.obs_dim(),
-            spec: to_python(py, b.spec())?.unbind(),
+            spec: to_python(py, &json("spec", b.spec())?)?.unbind(),
             backend: Mutex::new(Some(b)),
             backend_name,
         })
     }
 }
 
-/// Per-env records as a Python list: a server's JSON reply parsed straight into Python
-/// objects (a reply that does not parse means the server broke the protocol: `ServerDied`).
-fn py_list<'py>(py: Python<'py>, records: &Records, what: &str) -> PyResult<Bound<'py, PyList>> {
-    crate::pyvalue::json_to_python(py, &records.0)
-        .map_err(|e| err(Kind::Died, format!("bad {what} reply from the server: {e}")))
+/// `v` in the JSON data model, refusing non-finite numbers (they would become `null`).
+fn json<T: serde::Serialize>(what: &str, v: &T) -> PyResult<serde_json::Value> {
+    wmr_server::finite::check(v).map_err(|e| request(format!("cannot convert the {what}: {e}")))?;
+    serde_json::to_value(v).map_err(|e| request(format!("cannot convert the {what}: {e}")))
 }
 
-/// `config` (a dict of `TaskConfig` fields, or None) in the JSON data model.
-fn config_value(config: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value> {
-    config.map_or(Ok(serde_json::Value::Null), |c| from_python(c, "config"))
+/// Per-env records (reset info) as a Python list of dicts (`None` for a missing one), through
+/// their JSON text: parsed straight into Python objects, each distinct key made once
+/// (`pyvalue::json_to_python`), which costs less for thousands of envs than a value tree.
+fn py_list<'py, T: serde::Serialize>(py: Python<'py>, records: &[T], what: &str) -> PyResult<Bound<'py, PyList>> {
+    let text = wmr_server::finite::to_vec(records).map_err(|e| request(format!("cannot convert the {what}: {e}")))?;
+    crate::pyvalue::json_to_python(py, &text).map_err(|e| request(format!("cannot convert the {what}: {e}")))
 }
 
-/// `options` (a dict of `ResetOptions` fields, or None) in the JSON data model.
-fn options_value(options: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value> {
-    options.map_or(Ok(serde_json::Value::Null), |o| from_python(o, "reset_options"))
+/// A typed value from a Python dict (None: its default); unknown keys and wrong types are a
+/// `RequestError` naming them, raised before anything is sent.
+fn typed_from<T: serde::de::DeserializeOwned + Default>(
+    obj: Option<&Bound<'_, PyAny>>,
+    path: &str,
+    what: &str,
+) -> PyResult<T> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else { return Ok(T::default()) };
+    T::deserialize(from_python(obj, path)?).map_err(|e| request(format!("invalid {what}: {e}")))
+}
+
+/// `config` (a dict of `TaskConfig` fields, or None).
+fn task_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<TaskConfig> {
+    typed_from(config, "config", "task config")
+}
+
+/// `options` (a dict of `ResetOptions` fields, or None): those of the episodes autoresets start.
+fn autoreset_options(options: Option<&Bound<'_, PyAny>>) -> PyResult<ResetOptions> {
+    typed_from(options, "reset_options", "reset options")
 }
 
 /// `arg` as a NumPy array of element `T` and dimension `D`, else a TypeError naming what was
@@ -284,11 +293,11 @@ impl Session {
         if !(request_timeout_s.is_finite() && request_timeout_s > 0.0 && request_timeout_s <= 1e6) {
             return Err(request(format!("request_timeout_s must be in (0, 1e6] seconds, got {request_timeout_s}")));
         }
-        let config = config_value(config)?;
-        let options = options_value(reset_options)?;
+        let config = task_config(config)?;
+        let options = autoreset_options(reset_options)?;
         let b = py
-            .detach(|| crate::remote::open(name, num_envs, config, options, timeout_s, request_timeout_s))
-            .map_err(|(e, sig)| sig.unwrap_or_else(|| to_py(e)))?;
+            .detach(|| crate::remote::open(name, num_envs, &config, &options, timeout_s, request_timeout_s))
+            .map_err(|(e, sig)| sig.unwrap_or_else(|| e.into_py()))?;
         Self::from_backend(py, b, "server")
     }
 
@@ -310,8 +319,8 @@ impl Session {
         if num_envs == 0 {
             return Err(request("num_envs must be >= 1"));
         }
-        let b = crate::local::Local::new(num_envs, &config_value(config)?, &options_value(reset_options)?)
-            .map_err(to_py)?;
+        let b = crate::local::Local::new(num_envs, task_config(config)?, autoreset_options(reset_options)?)
+            .map_err(Error::into_py)?;
         Self::from_backend(py, Box::new(b), "local")
     }
 
@@ -349,9 +358,10 @@ impl Session {
         }
         let options = options
             .iter()
+            .zip(&idx)
             .enumerate()
-            .map(|(j, o)| from_python(o, &format!("options[{j}]")))
-            .collect::<PyResult<Vec<_>>>()?;
+            .map(|(j, (o, i))| typed_from(Some(o), &format!("options[{j}]"), &format!("reset options for env {i}")))
+            .collect::<PyResult<Vec<ResetOptions>>>()?;
         let d = self.obs_dim;
         let mut obs = vec![0f32; m * d];
         let infos = without_gil(py, &self.backend, |b| b.reset(&idx, &sd, &options, with_info, &mut obs))?;
@@ -485,24 +495,15 @@ impl Session {
         Ok((obs, f64::from(rew[0]), term[0], trunc[0], app, succ[0], ended))
     }
 
-    /// Metrics (a dict) of env `index`'s last finished episode, or None while it runs.
-    fn metrics<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyAny>> {
-        if index >= self.num_envs {
-            return Err(request(format!("env index {index} out of range (num_envs {})", self.num_envs)));
-        }
-        let records = without_gil(py, &self.backend, |b| b.metrics(&[index as u32]))?;
-        let one = py_list(py, &records, "metrics")?;
-        Ok(if one.len() == 1 { one.get_item(0)? } else { py.None().into_bound(py) })
-    }
-
-    /// Metrics of the last finished episodes of envs `indices` (u32, M) in one round trip, as
-    /// a list of M dicts (None for an env whose episode runs).
-    fn metrics_many<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<Bound<'py, PyList>> {
+    /// Metrics rows (M, len(METRIC_COLUMNS)) float64 of the last finished episodes of envs
+    /// `indices` (u32, M), in one round trip; all NaN for an env whose episode runs.
+    fn metrics<'py>(&self, py: Python<'py>, indices: PyReadonlyArray1<'_, u32>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let idx = indices.as_slice()?.to_vec();
         if let Some(&bad) = idx.iter().find(|&&i| i as usize >= self.num_envs) {
             return Err(request(format!("env index {bad} out of range (num_envs {})", self.num_envs)));
         }
-        py_list(py, &without_gil(py, &self.backend, |b| b.metrics(&idx))?, "metrics")
+        let rows = without_gil(py, &self.backend, |b| b.metrics(&idx))?;
+        Ok(Array2::from_shape_vec((idx.len(), N_METRIC_COLUMNS), rows).expect("shape").into_pyarray(py))
     }
 
     /// What the last resets of envs `indices` (u32, M) drew and planned, in one round trip, as

@@ -16,7 +16,7 @@ pub struct Sinusoid {
 /// How the disturbance d = (d1 on v, d2 on w) of (1) evolves. Resolved per episode into a
 /// [`Disturbance`] with [`DisturbanceModel::realise`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(remote = "Self", tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DisturbanceModel {
     /// Constant d, as in the paper (Sec. V: d = (0.1, -0.1)).
     Constant { d: [f64; 2] },
@@ -29,6 +29,18 @@ pub enum DisturbanceModel {
     /// frequency uniform in [frequency_hz[0], frequency_hz[1]] and a phase uniform in [0, 2 pi).
     RandomSinusoids { low: [f64; 2], high: [f64; 2], terms: usize, amplitude: [f64; 2], frequency_hz: [f64; 2] },
 }
+
+/// [`DisturbanceModel`] in binary formats: externally tagged, as they need.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "DisturbanceModel")]
+enum PlainModel {
+    Constant { d: [f64; 2] },
+    Sinusoids { offset: [f64; 2], terms: Vec<Sinusoid> },
+    RandomConstant { low: [f64; 2], high: [f64; 2] },
+    RandomSinusoids { low: [f64; 2], high: [f64; 2], terms: usize, amplitude: [f64; 2], frequency_hz: [f64; 2] },
+}
+
+crate::serde_forms::human_or_plain!(DisturbanceModel, PlainModel);
 
 /// Most sinusoid terms a disturbance model may have (the per-step cost grows with them).
 pub use crate::limits::MAX_SINUSOID_TERMS;

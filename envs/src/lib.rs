@@ -17,5 +17,6 @@ pub mod plant;
 pub mod reference;
 pub mod robot;
 pub mod scenario;
+mod serde_forms;
 pub mod sim;
 pub mod task;

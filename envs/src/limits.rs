@@ -23,7 +23,7 @@
 //! | reward weights | abs <= [`MAX_REWARD_WEIGHT`] | 1 |
 //! | success.position_m | [0, [`MAX_POSITION`]] | m |
 //!
-//! The server adds a size limit per request (`wmr_server::host::MAX_JSON_REQUEST_BYTES`).
+//! The server adds a size limit per request (`wmr_server::wire::codec::MAX_MESSAGE_BYTES`).
 
 /// Longest horizon tau, s.
 pub const MAX_TAU: f64 = 3600.0;

@@ -24,11 +24,11 @@
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Liveness, RpcClient, RpcService, ServiceNames};
 use crate::session::{Autoreset, StepIn, StepOut};
-use crate::task::{EpisodeInfo, EpisodeMetrics, SpaceSpec};
+use crate::task::{EpisodeInfo, ResetOptions, SpaceSpec, TaskConfig, N_METRIC_COLUMNS};
 use crate::wire::{
-    f32_payload, f64_payload, HelloReply, HelloRequest, InfoRequest, LayoutError, MetricsRequest, OpenReply,
-    OpenRequest, RequestHeader, RequestKind, ResetRequest, ResponseHeader, Status, StepFlags, StepLayout,
-    StepRequestMut, StepResponseView, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    pod, EnvsRequest, HelloReply, HelloRequest, InfoReply, Message, OpenReply, OpenRequest, RequestHeader, RequestKind,
+    ResetRequest, ResponseHeader, Status, StepFlags, StepLayout, StepRequestMut, StepResponseView, WireError,
+    LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
 };
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -133,7 +133,7 @@ fn transport<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> ClientError + 
 }
 
 /// Copies a raw answer region into the caller's buffer of the same length.
-fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]) -> ClientResult<()> {
+fn copy_exact<T: Copy>(what: &str, got: Result<&[T], WireError>, out: &mut [T]) -> ClientResult<()> {
     let got = got.map_err(|e| ClientError::Protocol(e.0))?;
     if got.len() != out.len() {
         return Err(ClientError::Protocol(format!(
@@ -146,9 +146,9 @@ fn copy_exact<T: Copy>(what: &str, got: Result<&[T], LayoutError>, out: &mut [T]
     Ok(())
 }
 
-/// A JSON reply decoded, or a protocol error naming the request kind.
-fn decode<T: serde::de::DeserializeOwned>(kind: RequestKind, bytes: &[u8]) -> ClientResult<T> {
-    serde_json::from_slice(bytes).map_err(|e| ClientError::Protocol(format!("bad {kind:?} reply: {e}")))
+/// A payload that does not read as its kind says: the server broke the protocol.
+fn protocol(e: WireError) -> ClientError {
+    ClientError::Protocol(e.0)
 }
 
 /// Default [`ConnectOptions::request_timeout`]: far above any request's duration (the largest,
@@ -284,13 +284,13 @@ impl Client {
                 pid: ipc::node_pid(server_node),
             },
         };
-        let req = serde_json::to_vec(&HelloRequest { listener_id: client.done.id().value().to_string() })
-            .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        let hello = HelloRequest { listener_id: client.done.id().value(), schema: crate::wire::schema_fingerprint() };
+        let req = hello.encode().map_err(protocol)?;
         // the hello gets what is left of the connect timeout, and at least one fair try: a
         // client stopped (SIGSTOP, a debugger) past its deadline must not blame a live server
         let left = client.opts.connect_timeout.saturating_sub(start.elapsed()).max(MIN_HELLO_WAIT);
         client.opts.request_timeout = Some(request_timeout.map_or(left, |t| t.min(left)));
-        client.hello = client.json_call(RequestKind::Hello, 0, 0, &req)?;
+        client.hello = client.message_call(RequestKind::Hello, 0, &req)?;
         client.opts.request_timeout = request_timeout;
         Ok(client)
     }
@@ -322,69 +322,61 @@ impl Client {
         self.slow = hook;
     }
 
-    /// Opens a session of `n_envs` envs with a `TaskConfig` given as JSON (`null` = defaults).
-    pub fn open(&mut self, n_envs: usize, config: serde_json::Value) -> ClientResult<SessionInfo> {
-        Ok(self.open_with(n_envs, config, serde_json::Value::Null)?.0)
+    /// Opens a session of `n_envs` envs of the task `config`.
+    pub fn open(&mut self, n_envs: usize, config: &TaskConfig) -> ClientResult<SessionInfo> {
+        Ok(self.open_with(n_envs, config, &ResetOptions::default())?.0)
     }
 
-    /// [`Self::open`], the episodes the session's autoresets start having `reset_options`
-    /// (`ResetOptions` as JSON, `null` = none); also returns the session's spec (as JSON, from
-    /// the same reply).
+    /// [`Self::open`], the episodes the session's autoresets start having `reset_options`;
+    /// also returns the session's spec, from the same reply.
     pub fn open_with(
         &mut self,
         n_envs: usize,
-        config: serde_json::Value,
-        reset_options: serde_json::Value,
-    ) -> ClientResult<(SessionInfo, serde_json::Value)> {
-        let req = serde_json::to_vec(&OpenRequest { n_envs, config, reset_options })
-            .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        let r: OpenReply = self.json_call(RequestKind::Open, 0, 0, &req)?;
+        config: &TaskConfig,
+        reset_options: &ResetOptions,
+    ) -> ClientResult<(SessionInfo, SpaceSpec)> {
+        let open = OpenRequest { n_envs, config: config.clone(), reset_options: reset_options.clone() };
+        let r: OpenReply = self.message_call(RequestKind::Open, 0, &open.encode().map_err(protocol)?)?;
         Ok((SessionInfo { id: r.session, n_envs: r.n_envs, obs_dim: r.obs_dim }, r.spec))
     }
 
     /// The observation and action spaces of a session.
     pub fn spec(&mut self, s: &SessionInfo) -> ClientResult<SpaceSpec> {
-        decode(RequestKind::Spec, &self.spec_json(s)?)
-    }
-
-    /// [`Self::spec`] as the server wrote it (JSON).
-    pub fn spec_json(&mut self, s: &SessionInfo) -> ClientResult<Vec<u8>> {
-        self.call(RequestKind::Spec, s.id, 0, 0, |_| {}, |_, p| Ok(p.to_vec()))
+        self.message_call(RequestKind::Spec, s.id, &[])
     }
 
     /// Resets envs (`envs = None`: all, in order) with one seed each and either no options or
-    /// one `ResetOptions` JSON object per env; copies their observations into `obs`
-    /// (`len(envs) * obs_dim`).
+    /// one per env; copies their observations into `obs` (`len(envs) * obs_dim`).
     pub fn reset(
         &mut self,
         s: &SessionInfo,
         envs: Option<&[u32]>,
         seeds: &[u64],
-        options: &[serde_json::Value],
+        options: &[ResetOptions],
         obs: &mut [f32],
     ) -> ClientResult<()> {
-        self.reset_json(s, envs, seeds, options, false, obs).map(|_| ())
+        self.reset_with(s, envs, seeds, options, false, obs).map(drop)
     }
 
     /// [`Self::reset`] that, with `with_info`, also returns the reset info of the envs from the
-    /// same answer, as the server wrote it: a JSON array of `EpisodeInfo` (empty bytes without
-    /// `with_info`). One round trip either way.
-    pub fn reset_json(
+    /// same answer (empty without). One round trip either way.
+    pub fn reset_with(
         &mut self,
         s: &SessionInfo,
         envs: Option<&[u32]>,
         seeds: &[u64],
-        options: &[serde_json::Value],
+        options: &[ResetOptions],
         with_info: bool,
         obs: &mut [f32],
-    ) -> ClientResult<Vec<u8>> {
-        let req = serde_json::to_vec(&ResetRequest {
+    ) -> ClientResult<Vec<EpisodeInfo>> {
+        let req = ResetRequest {
             envs: envs.map(<[u32]>::to_vec),
             seeds: seeds.to_vec(),
             options: options.to_vec(),
             with_info,
-        })
-        .map_err(|e| ClientError::Protocol(e.to_string()))?;
+        };
+        let req = req.encode().map_err(protocol)?;
+        let d = s.obs_dim;
         self.call(
             RequestKind::Reset,
             s.id,
@@ -392,18 +384,14 @@ impl Client {
             req.len(),
             |p| p.copy_from_slice(&req),
             |h, payload| {
-                let n = 4 * h.n_envs as usize * h.obs_dim as usize;
-                if n > payload.len() || h.obs_dim as usize != s.obs_dim {
+                if h.obs_dim as usize != d {
                     return Err(ClientError::Protocol(format!(
-                        "reset answer of {} bytes does not hold {} observations of {}",
-                        payload.len(),
-                        h.n_envs,
-                        s.obs_dim
+                        "reset answer has observations of {}, not {d}",
+                        h.obs_dim
                     )));
                 }
-                let (got, info) = payload.split_at(n);
-                copy_exact("reset observation", f32_payload(got), obs)?;
-                Ok(info.to_vec())
+                let info = crate::wire::reset::decode_reply(payload, h.n_envs as usize, d, with_info, obs);
+                Ok(info.map_err(protocol)?.map_or_else(Vec::new, |i| i.0))
             },
         )
     }
@@ -483,35 +471,27 @@ impl Client {
         )
     }
 
-    /// Metrics of the envs' finished episodes (`None` for an env whose episode has not ended).
-    pub fn metrics(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeMetrics>>> {
-        decode(RequestKind::Metrics, &self.metrics_json(s, envs)?)
-    }
-
-    /// [`Self::metrics`] as the server wrote it: a JSON array with `null` for an env whose
-    /// episode has not ended.
-    pub fn metrics_json(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<u8>> {
-        let req = serde_json::to_vec(&MetricsRequest { envs: envs.map(<[u32]>::to_vec) })
-            .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        self.call(RequestKind::Metrics, s.id, 0, req.len(), |p| p.copy_from_slice(&req), |_, p| Ok(p.to_vec()))
+    /// Metrics rows ([`crate::wire::METRIC_COLUMNS`]) of the envs' finished episodes, one
+    /// per asked env (all of them for `None`), all NaN for an env whose episode runs.
+    pub fn metrics(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<f64>> {
+        let req = EnvsRequest { envs: envs.map(<[u32]>::to_vec) }.encode().map_err(protocol)?;
+        let rows = envs.map_or(s.n_envs, <[u32]>::len);
+        let mut out = vec![0f64; rows * N_METRIC_COLUMNS];
+        let fill = |p: &mut [u8]| p.copy_from_slice(&req);
+        self.call(RequestKind::Metrics, s.id, 0, req.len(), fill, |_, p| copy_exact("metrics", pod(p), &mut out))?;
+        Ok(out)
     }
 
     /// True state of every env of the session, copied into `out` (`n_envs *
     /// STATE_COLUMNS.len()` f64, env-major, NaN rows for envs never reset).
     pub fn state(&mut self, s: &SessionInfo, out: &mut [f64]) -> ClientResult<()> {
-        self.call(RequestKind::State, s.id, 0, 0, |_| {}, |_, payload| copy_exact("state", f64_payload(payload), out))
+        self.call(RequestKind::State, s.id, 0, 0, |_| {}, |_, payload| copy_exact("state", pod(payload), out))
     }
 
     /// What the last reset of each env drew and planned (`None` for an env never reset).
     pub fn info(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<Option<EpisodeInfo>>> {
-        decode(RequestKind::Info, &self.info_json(s, envs)?)
-    }
-
-    /// [`Self::info`] as the server wrote it: a JSON array with `null` for an env never reset.
-    pub fn info_json(&mut self, s: &SessionInfo, envs: Option<&[u32]>) -> ClientResult<Vec<u8>> {
-        let req = serde_json::to_vec(&InfoRequest { envs: envs.map(<[u32]>::to_vec) })
-            .map_err(|e| ClientError::Protocol(e.to_string()))?;
-        self.call(RequestKind::Info, s.id, 0, req.len(), |p| p.copy_from_slice(&req), |_, p| Ok(p.to_vec()))
+        let req = EnvsRequest { envs: envs.map(<[u32]>::to_vec) }.encode().map_err(protocol)?;
+        self.message_call::<InfoReply>(RequestKind::Info, s.id, &req).map(|r| r.0)
     }
 
     /// Closes a session and frees its env slots.
@@ -532,14 +512,9 @@ impl Client {
         self.exchange(kind, session, (n_envs, 0), payload.len(), fill, |h, p| Ok((*h, p.to_vec())))
     }
 
-    fn json_call<T: serde::de::DeserializeOwned>(
-        &mut self,
-        kind: RequestKind,
-        session: u64,
-        n_envs: u32,
-        req: &[u8],
-    ) -> ClientResult<T> {
-        self.call(kind, session, n_envs, req.len(), |p| p.copy_from_slice(req), |_, p| decode(kind, p))
+    /// A request of payload `req` whose reply is the message `T`.
+    fn message_call<T: Message>(&mut self, kind: RequestKind, session: u64, req: &[u8]) -> ClientResult<T> {
+        self.call(kind, session, 0, req.len(), |p| p.copy_from_slice(req), |_, p| T::decode(p).map_err(protocol))
     }
 
     /// One request/response; maps error statuses to [`ClientError::Server`].

@@ -1,9 +1,10 @@
 //! JSON encoding that refuses non-finite numbers.
 //!
-//! serde_json writes NaN and infinities as `null`, which a client cannot tell from a missing
-//! value and then fails to read as a number (it took a live server for dead). Every JSON reply
-//! of the server goes through [`to_vec`] / [`to_writer`]: a non-finite float anywhere in the
-//! value is an error naming its path (e.g. `[0].tracking_mse_m2`), never a `null`.
+//! serde_json writes NaN and infinities as `null`, which a reader cannot tell from a missing
+//! value and then fails to read as a number. The spec a session opens with ([`check`]) and the
+//! dicts the Python module builds from the engine's values (spec, reset info) go through here:
+//! a non-finite float anywhere in the value is an error naming its path (e.g.
+//! `[0].disturbance_at_start[1]`), never a `null`.
 
 use serde::ser::{self, Serialize};
 use std::fmt::{self, Display};
@@ -331,5 +332,15 @@ mod tests {
         assert!(e.0.contains("inf at a"), "{e}");
         let e = to_vec(&serde_json::json!({"x": [1.0]})).map(|_| ());
         assert!(e.is_ok());
+    }
+
+    #[test]
+    fn floats_read_back_bit_exact() {
+        // reset info reaches Python as this JSON; serde_json's default float parser is off by
+        // one ulp for these (seen on the paper suite), its float_roundtrip feature is exact
+        for x in [0.10014397440675117_f64, 0.10000008379682615, 1.3552527156068805e-20, f64::MIN_POSITIVE] {
+            let back: f64 = serde_json::from_slice(&to_vec(&x).unwrap()).unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{x:e}");
+        }
     }
 }

@@ -29,10 +29,10 @@ use crate::ipc::round::{RoundIo, Rounds};
 use crate::ipc::spin::AdaptiveSpin;
 use crate::ipc::{self, Limits, RpcServer, ServiceNames};
 use crate::session::{Autoreset, Failure, Handled, Reset, ResetBatch, Sessions, StepBuffers, StepIn, Taken};
-use crate::task::{ResetOptions, TaskConfig};
 use crate::wire::{
-    HelloReply, HelloRequest, InfoRequest, MetricsRequest, OpenReply, OpenRequest, RequestHeader, RequestKind,
-    ResetRequest, ResponseHeader, Status, StepFlags, StepLayout, LAYOUT_FINGERPRINT, PROTOCOL_VERSION,
+    EnvsRequest, HelloReply, HelloRequest, InfoReply, Message, OpenReply, OpenRequest, RequestHeader, RequestKind,
+    ResetInfo, ResetRequest, ResponseHeader, Status, StepFlags, StepLayout, WireError, LAYOUT_FINGERPRINT,
+    PROTOCOL_VERSION,
 };
 use anyhow::{anyhow, bail};
 use iceoryx2::active_request::ActiveRequest;
@@ -166,17 +166,17 @@ struct Host {
 /// costs count; below it a step costs little more than handing it over (~10-20 us).
 pub const BACKGROUND_MIN_STEP: Duration = Duration::from_micros(200);
 
-/// A reset request at least this large (JSON bytes: ~200 envs' seeds, or fewer envs with
+/// A reset request at least this large (bincode bytes: ~450 envs' seeds, or fewer envs with
 /// options), or one of a session of at least [`crate::session::PARALLEL_MIN_ENVS`] envs, runs
-/// on the worker pool while other sessions are open, like a costly step: a reset of 4,096 envs
-/// with per-env options (5.5 MB) took 3.2 s, during which every other client waited.
+/// on the worker pool while other sessions are open, like a costly step: a reset of thousands
+/// of envs with options each would otherwise hold every other client up.
 pub const BACKGROUND_MIN_RESET_BYTES: usize = 4096;
 
 /// What a job on the worker pool produced.
 enum JobOutput {
     /// A step's outputs.
     Step(StepBuffers),
-    /// A reset's reply bytes (observations, then the info's JSON) and their shape.
+    /// A reset's reply bytes (observations, then the info) and their shape.
     Reset { bytes: Vec<u8>, n: u32, d: u32 },
 }
 
@@ -707,19 +707,20 @@ impl Host {
 
     /// Hello: remembers the client's wake-up listener, answers with the server's figures.
     fn hello(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
-        let payload = req.payload();
-        if payload.len() > 4096 {
-            return Err(Failure::new(Status::BadRequest, "hello request larger than 4096 bytes"));
+        let hello = HelloRequest::decode(req.payload()).map_err(bad_request)?;
+        let schema = crate::wire::schema_fingerprint();
+        if hello.schema != schema {
+            return Err(Failure::new(
+                Status::VersionMismatch,
+                format!(
+                    "the client's config and option fields (schema {:#018x}) differ from the server's ({schema:#018x}): they were built from different sources; rebuild the client against this server",
+                    hello.schema
+                ),
+            ));
         }
-        let hello: HelloRequest = serde_json::from_slice(payload)
-            .map_err(|e| Failure::new(Status::BadRequest, format!("invalid hello request: {e}")))?;
-        let id: u128 = hello
-            .listener_id
-            .parse()
-            .map_err(|_| Failure::new(Status::BadRequest, "hello: listener_id is not a u128"))?;
         let mut key = None;
         self.done.for_each_listener(|m, d| {
-            if d.listener_id.value() == id {
+            if d.listener_id.value() == hello.listener_id {
                 key = Some(m.listener_key());
                 CallbackProgression::Stop
             } else {
@@ -740,28 +741,22 @@ impl Host {
             free_envs: self.sessions.free_envs(),
             pid: std::process::id(),
         };
-        json_reply(&mut self.scratch, req, h, &reply, 0, 0)
+        reply_with(&mut self.scratch, req, h, &reply, 0, 0)
     }
 
     /// Open: a session of the request's config, its autoresets starting episodes with the
     /// request's reset options.
     fn open(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
-        let open: OpenRequest = parse("open", req.payload(), MAX_OPEN_REQUEST_BYTES)?;
-        let config: TaskConfig = typed_or_default(open.config, "task config")?;
-        let options: ResetOptions = typed_or_default(open.reset_options, "reset options")?;
-        let o = self.sessions.open_with(origin, open.n_envs, config, options)?;
-        let spec = serde_json::to_value(self.sessions.spec(origin, o.session)?)
-            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
+        let open = OpenRequest::decode(req.payload()).map_err(bad_request)?;
+        let o = self.sessions.open_with(origin, open.n_envs, open.config, open.reset_options)?;
+        let spec = self.sessions.spec(origin, o.session)?.clone();
         let reply = OpenReply { session: o.session, n_envs: o.n_envs, obs_dim: o.obs_dim, spec };
-        json_reply(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
+        reply_with(&mut self.scratch, req, h, &reply, o.n_envs as u32, o.obs_dim as u32)
     }
 
     fn spec(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
-        self.scratch.clear();
         let spec = self.sessions.spec(origin, h.session)?;
-        crate::finite::to_writer(&mut self.scratch, spec)
-            .map_err(|e| Failure::new(Status::Internal, format!("cannot encode the spec: {e}")))?;
-        send_bytes(req, h, &self.scratch, 0, 0)
+        reply_with(&mut self.scratch, req, h, spec, 0, 0)
     }
 
     fn reset(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
@@ -805,14 +800,10 @@ impl Host {
     }
 
     fn metrics(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
-        let payload = req.payload();
-        let m: MetricsRequest = if payload.is_empty() {
-            MetricsRequest { envs: None }
-        } else {
-            parse("metrics", payload, MAX_JSON_REQUEST_BYTES)?
-        };
+        let m = envs_request(req.payload())?;
         let metrics = self.sessions.metrics(origin, h.session, m.envs.as_deref())?;
-        json_reply(&mut self.scratch, req, h, &metrics, 0, 0)
+        let rows = crate::wire::query::metrics_rows(&metrics);
+        send_bytes(req, h, bytemuck::cast_slice(&rows), metrics.len() as u32, 0)
     }
 
     fn state(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
@@ -823,31 +814,29 @@ impl Host {
     }
 
     fn info(&mut self, origin: u128, h: &RequestHeader, req: &Request) -> Result<(), Failure> {
-        let payload = req.payload();
-        let i: InfoRequest = if payload.is_empty() {
-            InfoRequest { envs: None }
-        } else {
-            parse("info", payload, MAX_JSON_REQUEST_BYTES)?
-        };
-        let info = self.sessions.info(origin, h.session, i.envs.as_deref())?;
-        json_reply(&mut self.scratch, req, h, &info, 0, 0)
+        let i = envs_request(req.payload())?;
+        let info = InfoReply(self.sessions.info(origin, h.session, i.envs.as_deref())?);
+        reply_with(&mut self.scratch, req, h, &info, 0, 0)
     }
 }
 
-/// A typed value from the JSON data model (`null`: its default), refused as a bad option
-/// naming `what`.
-fn typed_or_default<T: serde::de::DeserializeOwned + Default>(v: serde_json::Value, what: &str) -> Result<T, Failure> {
-    if v.is_null() {
-        return Ok(T::default());
+/// A metrics or info request; an empty payload asks for every env.
+fn envs_request(payload: &[u8]) -> Result<EnvsRequest, Failure> {
+    if payload.is_empty() {
+        return Ok(EnvsRequest { envs: None });
     }
-    serde_json::from_value(v).map_err(|e| Failure::new(Status::BadOption, format!("invalid {what}: {e}")))
+    EnvsRequest::decode(payload).map_err(bad_request)
+}
+
+/// A payload that does not decode: a malformed request.
+fn bad_request(e: WireError) -> Failure {
+    Failure::new(Status::BadRequest, e.0)
 }
 
 /// What a reset request resets: a session in the table, or one taken out of it to run on the
 /// worker pool.
 trait ResetTarget {
     fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset>;
-    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()>;
 }
 
 /// Session `id` of `owner` in the table.
@@ -861,49 +850,32 @@ impl ResetTarget for InTable<'_> {
     fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset> {
         self.sessions.reset(self.owner, self.id, batch)
     }
-    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()> {
-        self.sessions.refuse_reset(self.owner, self.id, envs)
-    }
 }
 
 impl ResetTarget for Taken {
     fn reset(&mut self, batch: ResetBatch<'_>) -> Handled<Reset> {
         Taken::reset(self, batch)
     }
-    fn refuse_reset(&mut self, envs: Option<&[u32]>) -> Handled<()> {
-        Taken::refuse_reset(self, envs)
-    }
 }
 
 /// Runs the reset request `payload` on `target` and writes its reply into `out` (the first
-/// observations, then, with `with_info`, the reset info's JSON); returns the reply's number of
+/// observations, then, with `with_info`, the reset info); returns the reply's number of
 /// observations and their length.
 fn run_reset(payload: &[u8], target: &mut impl ResetTarget, out: &mut Vec<u8>) -> Result<(u32, u32), Failure> {
-    let r: ResetRequest = parse("reset", payload, MAX_JSON_REQUEST_BYTES)?;
-    let options = match reset_options(&r) {
-        Ok(o) => o,
-        Err(f) => {
-            // the client asked to replace these episodes: none of them goes on
-            target.refuse_reset(r.envs.as_deref())?;
-            return Err(f);
-        }
-    };
-    let batch = ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &options, with_info: r.with_info };
+    let r = ResetRequest::decode(payload).map_err(bad_request)?;
+    let batch = ResetBatch { envs: r.envs.as_deref(), seeds: &r.seeds, options: &r.options, with_info: r.with_info };
     let reset = target.reset(batch)?;
     let d = reset.obs_dim;
-    out.clear();
-    out.extend_from_slice(bytemuck::cast_slice(&reset.obs));
-    if r.with_info {
-        crate::finite::to_writer(&mut *out, &reset.info)
-            .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reset info: {e}")))?;
-    }
+    let info = r.with_info.then_some(ResetInfo(reset.info));
+    crate::wire::reset::encode_reply(&reset.obs, info.as_ref(), out)
+        .map_err(|e| Failure::new(Status::Internal, e.0))?;
     Ok(((reset.obs.len() / d.max(1)) as u32, d as u32))
 }
 
-/// Sends `value` as a JSON reply (refusing non-finite numbers, see `finite.rs`), encoded into
-/// `scratch`, the host's reused buffer, passed apart from the session table so that a reply can
-/// borrow from the table (metrics are serialised where they lie, not cloned first).
-fn json_reply<T: serde::Serialize>(
+/// Sends `value` as a reply, encoded into `scratch`, the host's reused buffer, passed apart
+/// from the session table so that a reply can borrow from the table (the spec is encoded where
+/// it lies, not cloned first).
+fn reply_with<T: Message>(
     scratch: &mut Vec<u8>,
     req: &Request,
     h: &RequestHeader,
@@ -912,45 +884,8 @@ fn json_reply<T: serde::Serialize>(
     d: u32,
 ) -> Result<(), Failure> {
     scratch.clear();
-    crate::finite::to_writer(scratch, value)
-        .map_err(|e| Failure::new(Status::Task, format!("cannot encode the reply: {e}")))?;
+    value.encode_into(scratch).map_err(|e| Failure::new(Status::Internal, e.0))?;
     send_bytes(req, h, scratch, n, d)
-}
-
-/// Largest JSON request (reset, metrics, info: they grow with the number of envs), bytes.
-pub const MAX_JSON_REQUEST_BYTES: usize = 16 << 20;
-
-/// Largest open request (one task config), bytes.
-pub const MAX_OPEN_REQUEST_BYTES: usize = 1 << 20;
-
-/// Parses a JSON request of at most `limit` bytes.
-fn parse<T: serde::de::DeserializeOwned>(what: &str, payload: &[u8], limit: usize) -> Result<T, Failure> {
-    if payload.len() > limit {
-        return Err(Failure::new(
-            Status::BadRequest,
-            format!("{what} request of {} bytes is larger than the limit of {limit} bytes", payload.len()),
-        ));
-    }
-    serde_json::from_slice(payload)
-        .map_err(|e| Failure::new(Status::BadRequest, format!("invalid {what} request: {e}")))
-}
-
-/// The typed reset options of a reset request (`null` = none), or the first that does not
-/// decode, naming its env.
-fn reset_options(r: &ResetRequest) -> Result<Vec<ResetOptions>, Failure> {
-    r.options
-        .iter()
-        .enumerate()
-        .map(|(j, v)| {
-            if v.is_null() {
-                return Ok(ResetOptions::default());
-            }
-            serde_json::from_value(v.clone()).map_err(|e| {
-                let env = r.envs.as_ref().map_or(j, |e| e.get(j).map_or(j, |&i| i as usize));
-                Failure::new(Status::BadOption, format!("invalid reset options for env {env}: {e}"))
-            })
-        })
-        .collect()
 }
 
 fn ok_header(h: &RequestHeader, n: u32, d: u32) -> ResponseHeader {

@@ -1,11 +1,12 @@
 //! `wmr-server`: the command line (`cli`, one module per command in `commands`) over the pure
 //! model of `wmr-envs`, and the iceoryx2 server and client of wmr-gym:
 //!
-//! * [`wire`]: the protocol, defined once (headers, step layout, cold-path messages).
+//! * [`wire`]: the protocol, defined once (headers, step layout, control messages in bincode).
 //! * [`ipc`]: iceoryx2 services and the adaptive wait strategy shared by both sides.
 //! * [`session`]: the typed batch engine, without I/O or encoding (validation, stepping,
 //!   reset, metrics), behind the server, the Python module's local backend and the bench.
-//! * [`finite`]: JSON replies that refuse non-finite numbers instead of writing `null`.
+//! * [`finite`]: JSON (the Python module's dicts) that refuses non-finite numbers instead of
+//!   writing `null`.
 //! * [`host`]: `wmr-server serve`'s event loop; it alone decodes requests and encodes replies.
 //! * [`client`]: the Rust client used by the end-to-end tests and the Python module.
 

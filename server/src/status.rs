@@ -10,7 +10,8 @@ pub enum Status {
     Ok = 0,
     /// Protocol version or layout fingerprint differ between client and server.
     VersionMismatch = 1,
-    /// Malformed request: unknown kind, bad JSON, wrong payload size, bad baseline mode.
+    /// Malformed request: unknown kind, a payload that does not decode, wrong payload size,
+    /// bad baseline mode.
     BadRequest = 2,
     /// The session id is not open (or belongs to another client).
     UnknownSession = 3,

@@ -4,9 +4,40 @@ use std::time::Duration;
 use wmr_e2e::{test_name, ServerProcess};
 use wmr_server::client::{Client, SessionInfo};
 use wmr_server::session::{StepBuffers, StepOut};
-use wmr_server::wire::{Status, PROTOCOL_VERSION};
+use wmr_server::task::{ResetOptions, TaskConfig};
+use wmr_server::wire::{Status, METRIC_COLUMNS, METRIC_LABELS, N_METRIC_COLUMNS, PROTOCOL_VERSION};
 
 const T: Duration = Duration::from_secs(10);
+
+/// A task config from its human (JSON) form, as a user writes it.
+fn cfg(v: serde_json::Value) -> TaskConfig {
+    serde_json::from_value(v).expect("a task config")
+}
+
+/// Reset options from their human (JSON) form.
+fn opt(v: serde_json::Value) -> ResetOptions {
+    serde_json::from_value(v).expect("reset options")
+}
+
+/// The defaults.
+fn defaults() -> TaskConfig {
+    TaskConfig::default()
+}
+
+/// A metrics row in the JSON form `baseline --json` prints: numbers, labels, `null` for NaN.
+fn row_json(row: &[f64]) -> serde_json::Value {
+    assert_eq!(row.len(), N_METRIC_COLUMNS);
+    let value = |(name, v): (&&str, &f64)| {
+        let label = METRIC_LABELS.iter().find(|(n, _)| **n == **name).map(|(_, labels)| labels);
+        let v = match (v.is_nan(), label) {
+            (true, _) => serde_json::Value::Null,
+            (false, Some(labels)) => labels[*v as usize].into(),
+            (false, None) => (*v).into(),
+        };
+        (name.to_string(), v)
+    };
+    serde_json::Value::Object(METRIC_COLUMNS.iter().zip(row).map(value).collect())
+}
 
 struct Out(StepBuffers);
 
@@ -33,7 +64,7 @@ fn ready_line_reset_step_round_trip_and_clean_shutdown() {
     assert_eq!(srv.ready_line, format!("ready {name} {PROTOCOL_VERSION}"));
     let mut c = Client::connect(&name, T).unwrap();
     assert_eq!(c.server_info().protocol, PROTOCOL_VERSION);
-    let s = c.open(3, serde_json::Value::Null).unwrap();
+    let s = c.open(3, &defaults()).unwrap();
     assert_eq!(s.n_envs, 3);
     let spec = c.spec(&s).unwrap();
     assert_eq!(spec.observation.len(), s.obs_dim);
@@ -74,7 +105,7 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
     let name = test_name("bad");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(2, serde_json::Value::Null).unwrap();
+    let s = c.open(2, &defaults()).unwrap();
     let mut out = Out::new(&s);
     // step before reset
     let e = c.step(&s, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
@@ -105,20 +136,27 @@ fn bad_requests_get_named_errors_and_the_session_keeps_working() {
     let e = c.step(&SessionInfo { id: 999, ..s }, &[0.0; 4], &[0, 0], out.bufs()).unwrap_err();
     assert_eq!(e.status(), Some(Status::UnknownSession), "{e}");
     // unknown reset option, unknown scenario, unknown config field
-    let e =
-        c.reset(&s, Some(&[0]), &[1], &[serde_json::json!({"bogus_option": 1})], &mut obs[..s.obs_dim]).unwrap_err();
-    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    let e = serde_json::from_value::<ResetOptions>(serde_json::json!({"bogus_option": 1})).unwrap_err();
     assert!(e.to_string().contains("bogus_option"), "{e}");
+    let e = c.reset(&s, Some(&[0]), &[1], &[opt(serde_json::json!({"tau": -1.0}))], &mut obs[..s.obs_dim]).unwrap_err();
+    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    assert!(e.to_string().contains("tau"), "{e}");
     let e = c
-        .reset(&s, Some(&[1]), &[1], &[serde_json::json!({"scenario": "no-such-case"})], &mut obs[..s.obs_dim])
+        .reset(&s, Some(&[1]), &[1], &[opt(serde_json::json!({"scenario": "no-such-case"}))], &mut obs[..s.obs_dim])
         .unwrap_err();
     assert_eq!(e.status(), Some(Status::BadOption), "{e}");
     assert!(e.to_string().contains("no-such-case"), "{e}");
-    let e = c.open(1, serde_json::json!({"no_such_field": 2})).unwrap_err();
-    assert_eq!(e.status(), Some(Status::BadOption), "{e}");
+    // an unknown config field or reset option is the client's to refuse, by name, before it
+    // sends anything (the messages are typed)
+    let e = serde_json::from_value::<TaskConfig>(serde_json::json!({"no_such_field": 2})).unwrap_err();
     assert!(e.to_string().contains("no_such_field"), "{e}");
-    // garbage JSON
-    let (h, _) = c.raw_call(4, s.id, 0, b"{not json").unwrap();
+    // a hello from a client built from other sources (other config fields) is refused
+    let other = wmr_server::wire::HelloRequest { listener_id: 1, schema: 0 };
+    let (h, p) = c.raw_call(1, 0, 0, &wmr_server::wire::Message::encode(&other).unwrap()).unwrap();
+    assert_eq!(Status::from_u32(h.status), Status::VersionMismatch);
+    assert!(String::from_utf8_lossy(&p).contains("rebuild the client"), "{}", String::from_utf8_lossy(&p));
+    // a payload that is not a reset request
+    let (h, _) = c.raw_call(4, s.id, 0, b"{not bincode").unwrap();
     assert_eq!(Status::from_u32(h.status), Status::BadRequest);
     // both envs had a reset refused: a step says so, and a good reset makes them step again
     let e = c.step(&s, &[0.1, 0.1, 0.1, 0.1], &[0, 0], out.bufs()).unwrap_err();
@@ -161,8 +199,8 @@ fn same_seed_same_episode_different_seed_different_episode() {
     let name = test_name("seeds");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s1 = c.open(1, serde_json::Value::Null).unwrap();
-    let s2 = c.open(1, serde_json::Value::Null).unwrap();
+    let s1 = c.open(1, &defaults()).unwrap();
+    let s2 = c.open(1, &defaults()).unwrap();
     let a = episode(&mut c, &s1, 42, 50);
     let b = episode(&mut c, &s2, 42, 50);
     let d = episode(&mut c, &s1, 43, 50);
@@ -183,7 +221,7 @@ fn sixty_four_concurrent_clients_are_all_served() {
             let name = name.clone();
             std::thread::spawn(move || {
                 let mut c = Client::connect(&name, T).unwrap();
-                let s = c.open(2, serde_json::Value::Null).unwrap();
+                let s = c.open(2, &defaults()).unwrap();
                 let mut obs = vec![0.0; 2 * s.obs_dim];
                 c.reset(&s, None, &[i, i + 1000], &[], &mut obs).unwrap();
                 let mut out = Out::new(&s);
@@ -224,7 +262,7 @@ fn clients_stepping_flat_out_are_all_served() {
             let (name, start, stop) = (name.clone(), start.clone(), stop.clone());
             std::thread::spawn(move || {
                 let mut c = Client::connect(&name, T).unwrap();
-                let s = c.open(1, serde_json::Value::Null).unwrap();
+                let s = c.open(1, &defaults()).unwrap();
                 let mut obs = vec![0.0; s.obs_dim];
                 let mut out = Out::new(&s);
                 start.wait();
@@ -280,12 +318,12 @@ fn kill_9_of_a_client_frees_its_slots() {
     std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
     assert!(line.starts_with("opened"), "{line:?}");
     let mut c = Client::connect(&name, T).unwrap();
-    let e = c.open(1, serde_json::Value::Null).unwrap_err();
+    let e = c.open(1, &defaults()).unwrap_err();
     assert_eq!(e.status(), Some(Status::Capacity), "{e}");
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(
-        eventually(Duration::from_secs(20), || c.open(8, serde_json::Value::Null).is_ok()),
+        eventually(Duration::from_secs(20), || c.open(8, &defaults()).is_ok()),
         "the killed client's 8 env slots were never reclaimed"
     );
 }
@@ -295,7 +333,7 @@ fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
     let name = test_name("killserver");
     let srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     let mut obs = vec![0.0; s.obs_dim];
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
     srv.kill9();
@@ -306,13 +344,13 @@ fn kill_9_of_the_server_is_reported_and_a_restart_serves_again() {
     let srv2 = ServerProcess::start(&name, &[]).unwrap();
     drop(c);
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
     drop(c);
     srv2.kill9();
     let _srv3 = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
 }
 
@@ -342,7 +380,7 @@ fn an_answer_that_comes_while_the_client_is_blocked_is_not_a_dead_server() {
     let term = serde_json::json!({"amplitude": [0.01, 0.01], "frequency_hz": 0.5, "phase": 0.0});
     let config =
         serde_json::json!({"disturbance": {"kind": "sinusoids", "offset": [0.0, 0.0], "terms": vec![term; 16]}});
-    let s = c.open(256, config).unwrap();
+    let s = c.open(256, &cfg(config)).unwrap();
     let mut obs = vec![0.0; 256 * s.obs_dim];
     for round in 0..3 {
         let seeds: Vec<u64> = (0..256).map(|i| 1000 * round + i).collect();
@@ -377,9 +415,9 @@ fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
         .keys()
         .map(|(s, k)| (s.clone(), if k == "pi" { "pi" } else { "stc" }, if k == "pi" { 1 } else { 2 }))
         .collect();
-    let s = c.open(cases.len(), serde_json::Value::Null).unwrap();
+    let s = c.open(cases.len(), &defaults()).unwrap();
     let opts: Vec<_> =
-        cases.iter().map(|(sc, _, _)| serde_json::json!({"scenario": sc, "reference": "paper"})).collect();
+        cases.iter().map(|(sc, _, _)| opt(serde_json::json!({"scenario": sc, "reference": "paper"}))).collect();
     let mut obs = vec![0.0; s.n_envs * s.obs_dim];
     c.reset(&s, None, &vec![0; s.n_envs], &opts, &mut obs).unwrap();
     let modes: Vec<u8> = cases.iter().map(|c| c.2).collect();
@@ -398,8 +436,8 @@ fn paper_scenarios_with_server_side_baselines_match_wmr_server_baseline_json() {
     let metrics = c.metrics(&s, None).unwrap();
     let fields: Vec<&str> =
         wmr_envs::metrics::HorizonMetrics::NAMES.into_iter().chain(["direction", "trajectory"]).collect();
-    for ((sc, k, _), m) in cases.iter().zip(metrics) {
-        let m = serde_json::to_value(m.expect("metrics after the episode")).unwrap();
+    for ((sc, k, _), row) in cases.iter().zip(metrics.chunks_exact(N_METRIC_COLUMNS)) {
+        let m = row_json(row);
         let off = &offline[&(sc.clone(), k.to_string())];
         for &f in &fields {
             assert_eq!(m[f], off[f], "{sc} {k}: field {f}");
@@ -413,7 +451,8 @@ fn state_info_and_the_resolved_config_are_served() {
     let name = test_name("state");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(2, serde_json::json!({"tau": 2.0, "control_period": 0.1, "reward": {"heading": 3.0}})).unwrap();
+    let s =
+        c.open(2, &cfg(serde_json::json!({"tau": 2.0, "control_period": 0.1, "reward": {"heading": 3.0}}))).unwrap();
     // the spec carries the resolved config: given fields and the defaults of the rest
     let spec = c.spec(&s).unwrap();
     assert_eq!((spec.config.tau, spec.config.control_period), (2.0, 0.1));
@@ -427,17 +466,16 @@ fn state_info_and_the_resolved_config_are_served() {
     assert_eq!(c.info(&s, None).unwrap(), vec![None, None]);
     let mut obs = vec![0.0; 2 * s.obs_dim];
     let opts = [
-        serde_json::json!({"start": [1.0, -2.0, 30.0], "goal": [0.5, 0.5, 90.0], "disturbance": [0.1, -0.2]}),
-        serde_json::Value::Null,
+        opt(serde_json::json!({"start": [1.0, -2.0, 30.0], "goal": [0.5, 0.5, 90.0], "disturbance": [0.1, -0.2]})),
+        ResetOptions::default(),
     ];
     // the reset answers with the reset info in the same reply, equal to what info serves
-    let in_reply = c.reset_json(&s, None, &[3, 4], &opts, true, &mut obs).unwrap();
-    let in_reply: Vec<wmr_server::task::EpisodeInfo> = serde_json::from_slice(&in_reply).unwrap();
+    let in_reply = c.reset_with(&s, None, &[3, 4], &opts, true, &mut obs).unwrap();
     let info = c.info(&s, None).unwrap();
     assert_eq!(in_reply.len(), 2);
     assert_eq!(info, in_reply.into_iter().map(Some).collect::<Vec<_>>());
     let mut again = vec![0.0; s.obs_dim];
-    assert!(c.reset_json(&s, Some(&[1]), &[4], &[], false, &mut again).unwrap().is_empty());
+    assert!(c.reset_with(&s, Some(&[1]), &[4], &[], false, &mut again).unwrap().is_empty());
     assert_eq!(again, obs[s.obs_dim..], "same seed, same first observation");
     let i0 = info[0].as_ref().expect("info after reset");
     assert_eq!(i0.start, [1.0, -2.0, 30f64.to_radians()]);
@@ -470,7 +508,7 @@ fn extreme_values_are_refused_and_the_server_serves_on() {
     let name = test_name("extreme");
     let srv = ServerProcess::start(&name, &[]).unwrap();
     let mut other = Client::connect(&name, T).unwrap();
-    let so = other.open(4, serde_json::Value::Null).unwrap();
+    let so = other.open(4, &defaults()).unwrap();
     let mut oo = vec![0.0; 4 * so.obs_dim];
     other.reset(&so, None, &[1, 2, 3, 4], &[], &mut oo).unwrap();
     let mut oout = Out::new(&so);
@@ -487,12 +525,12 @@ fn extreme_values_are_refused_and_the_server_serves_on() {
         (serde_json::json!({"disturbance": sinus(1e308, 1.0)}), "amplitude"),
         (serde_json::json!({"disturbance": sinus(0.1, 1e308)}), "frequency_hz"),
     ] {
-        let e = c.open(2, cfg.clone()).unwrap_err();
+        let e = c.open(2, &self::cfg(cfg.clone())).unwrap_err();
         assert_eq!(e.status(), Some(Status::BadOption), "{cfg}: {e}");
         assert!(e.to_string().contains(field), "{cfg}: {e}");
         step_other();
     }
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     let mut obs = vec![0.0; s.obs_dim];
     for (opt, field) in [
         (serde_json::json!({"start": [1e308, 0, 0]}), "start x"),
@@ -500,18 +538,18 @@ fn extreme_values_are_refused_and_the_server_serves_on() {
         (serde_json::json!({"disturbance": sinus(1e308, 1.0)}), "amplitude"),
         (serde_json::json!({"disturbance": sinus(0.1, 1e308)}), "frequency_hz"),
     ] {
-        let e = c.reset(&s, None, &[0], std::slice::from_ref(&opt), &mut obs).unwrap_err();
+        let e = c.reset(&s, None, &[0], &[self::opt(opt.clone())], &mut obs).unwrap_err();
         assert_eq!(e.status(), Some(Status::BadOption), "{opt}: {e}");
         assert!(e.to_string().contains(field), "{opt}: {e}");
         step_other();
     }
-    // 100k sinusoid terms (5 MB of JSON): refused by size as a config, by count as an option
+    // 100k sinusoid terms (3 MB of bincode): refused by size as a config, by count as an option
     let term = serde_json::json!({"amplitude": [0.01, 0.0], "frequency_hz": 0.5, "phase": 0.0});
     let many = serde_json::json!({"kind": "sinusoids", "offset": [0, 0], "terms": vec![term; 100_000]});
-    let e = c.open(2, serde_json::json!({"disturbance": many})).unwrap_err();
+    let e = c.open(2, &cfg(serde_json::json!({"disturbance": many.clone()}))).unwrap_err();
     assert_eq!(e.status(), Some(Status::BadRequest), "{e}");
     assert!(e.to_string().contains("limit"), "{e}");
-    let e = c.reset(&s, None, &[0], &[serde_json::json!({"disturbance": many})], &mut obs).unwrap_err();
+    let e = c.reset(&s, None, &[0], &[opt(serde_json::json!({"disturbance": many}))], &mut obs).unwrap_err();
     assert_eq!(e.status(), Some(Status::BadOption), "{e}");
     assert!(e.to_string().contains("100000 sinusoid terms"), "{e}");
     // the session is usable after a good reset, and the other client never noticed
@@ -530,7 +568,7 @@ fn sigstop_sigcont_and_sigtstp_do_not_stop_the_server() {
     let name = test_name("stopcont");
     let srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     let mut obs = vec![0.0; s.obs_dim];
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
     let mut out = Out::new(&s);
@@ -553,7 +591,7 @@ fn idle_exit_comes_after_the_last_client_and_its_grace_period() {
     let name = test_name("idle");
     let mut srv = ServerProcess::start(&name, &["--idle-exit-s", "1"]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     let mut obs = vec![0.0; s.obs_dim];
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
     // a connected client, even an idle one, keeps it running past the grace period
@@ -585,7 +623,7 @@ fn a_stopped_server_times_connect_and_requests_out_naming_its_pid() {
     let pid = srv.child.id();
     let opts = ConnectOptions { request_timeout: Some(Duration::from_secs(1)), ..Default::default() };
     let mut c = Client::connect_with(&name, opts).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     let mut obs = vec![0.0; s.obs_dim];
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
     srv.signal("STOP");
@@ -609,7 +647,7 @@ fn a_stopped_server_times_connect_and_requests_out_naming_its_pid() {
     srv.signal("CONT");
     drop(c);
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(1, serde_json::Value::Null).unwrap();
+    let s = c.open(1, &defaults()).unwrap();
     c.reset(&s, None, &[1], &[], &mut obs).unwrap();
 }
 
@@ -622,7 +660,7 @@ fn a_sigterm_sent_while_stopped_shuts_the_server_down_after_sigcont() {
         let name = test_name(&format!("stopterm{round}"));
         let srv = ServerProcess::start(&name, &[]).unwrap();
         let mut c = Client::connect(&name, T).unwrap();
-        let s = c.open(1, serde_json::Value::Null).unwrap();
+        let s = c.open(1, &defaults()).unwrap();
         srv.signal("STOP");
         std::thread::sleep(Duration::from_millis(200));
         if round == 1 {
@@ -645,10 +683,10 @@ fn a_config_without_a_plan_serves_null_plan_metrics() {
     let name = test_name("noplan");
     let _srv = ServerProcess::start(&name, &[]).unwrap();
     let mut c = Client::connect(&name, T).unwrap();
-    let s = c.open(2, serde_json::json!({"include_reference": false, "tau": 1.0})).unwrap();
+    let s = c.open(2, &cfg(serde_json::json!({"include_reference": false, "tau": 1.0}))).unwrap();
     let mut obs = vec![0.0; 2 * s.obs_dim];
-    let info = c.reset_json(&s, None, &[5, 6], &[], true, &mut obs).unwrap();
-    let info: serde_json::Value = serde_json::from_slice(&info).unwrap();
+    let info = c.reset_with(&s, None, &[5, 6], &[], true, &mut obs).unwrap();
+    let info = serde_json::to_value(info).unwrap();
     for i in 0..2 {
         assert!(info[i]["direction"].is_null() && info[i]["trajectory"].is_null(), "{info}");
         assert!(info[i]["start"].is_array());
@@ -659,16 +697,11 @@ fn a_config_without_a_plan_serves_null_plan_metrics() {
         c.step(&s, &[0.3, 0.1, 0.0, 0.0], &[0, 1], out.bufs()).unwrap();
     }
     assert!(out.terminated[1], "same tau");
-    let typed = c.metrics(&s, None).unwrap();
-    let (agent, pi) = (typed[0].as_ref().unwrap(), typed[1].as_ref().unwrap());
-    assert_eq!(
-        (agent.run.final_point_error_m, agent.run.tracking_mse_m2, agent.direction.as_deref()),
-        (None, None, None)
-    );
-    assert!(agent.run.final_centre_error_m.is_finite() && agent.run.control_effort > 0.0);
-    assert!(pi.run.final_point_error_m.is_some() && pi.run.tracking_mse_m2.is_some() && pi.direction.is_some());
-    let raw: serde_json::Value = serde_json::from_slice(&c.metrics_json(&s, None).unwrap()).unwrap();
-    assert!(raw[0]["final_point_error_m"].is_null() && raw[0]["tracking_mse_m2"].is_null(), "{raw}");
-    assert!(raw[0]["direction"].is_null() && raw[0]["trajectory"].is_null());
-    assert!(raw[1]["final_point_error_m"].is_f64() && raw[1]["direction"].is_string(), "{raw}");
+    let rows = c.metrics(&s, None).unwrap();
+    let (agent, pi) = (row_json(&rows[..N_METRIC_COLUMNS]), row_json(&rows[N_METRIC_COLUMNS..]));
+    assert!(agent["final_point_error_m"].is_null() && agent["tracking_mse_m2"].is_null(), "{agent}");
+    assert!(agent["direction"].is_null() && agent["trajectory"].is_null(), "{agent}");
+    assert!(agent["final_centre_error_m"].is_f64() && agent["control_effort"].as_f64() > Some(0.0), "{agent}");
+    assert!(pi["final_point_error_m"].is_f64() && pi["tracking_mse_m2"].is_f64(), "{pi}");
+    assert!(pi["direction"].is_string() && pi["trajectory"].is_string(), "{pi}");
 }

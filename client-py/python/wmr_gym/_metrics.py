@@ -3,7 +3,7 @@
 A row holds the horizon metrics (``METRIC_NAMES``), then ``steps``, ``left_arena`` and the
 ``reference``, ``direction`` and ``trajectory`` labels as indices into
 ``_core.METRIC_LABELS``; NaN stands for None. :func:`as_dict` makes one episode's metrics dict
-(what the JSON metrics reply holds, value for value); :func:`batched` makes a vector env's,
+(the figures of ``wmr-server baseline --json``, value for value); :func:`batched` makes a vector env's,
 one array per metric masked by ``_name`` as Gymnasium's vector infos are.
 """
 
@@ -36,6 +36,11 @@ def as_dict(row: NDArray[np.float64]) -> dict[str, Any]:
         v = values[j]
         out[name] = None if math.isnan(v) else labels[int(v)]
     return out
+
+
+def as_dict_or_none(row: NDArray[np.float64]) -> dict[str, Any] | None:
+    """:func:`as_dict`, or None for the row of an env whose episode runs (all NaN)."""
+    return None if math.isnan(row[_STEPS]) else as_dict(row)
 
 
 def batched(rows: NDArray[np.float64], ended: NDArray[np.bool_]) -> dict[str, Any]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _core, _launcher
+from . import _core, _launcher, _metrics
 from .errors import RequestError
 
 
@@ -154,12 +154,15 @@ class Session:
 
     def metrics(self, index: int) -> dict[str, Any] | None:
         """Metrics of env `index`'s last finished episode, as ``wmr-server baseline`` reports them
-        (the plan's figures None for an episode that never planned: see ``PoseRegulationEnv``)."""
-        return self._native.metrics(index)
+        (the plan's figures None for an episode that never planned: see ``PoseRegulationEnv``),
+        or None while its episode runs."""
+        if not 0 <= index < self.num_envs:
+            raise RequestError(f"env index {index} out of range (num_envs {self.num_envs})")
+        return self.metrics_many(np.array([index], dtype=np.uint32))[0]
 
     def metrics_many(self, indices: NDArray[np.uint32]) -> list[dict[str, Any] | None]:
         """Metrics of the envs `indices`' last finished episodes, in one round trip."""
-        return self._native.metrics_many(indices)
+        return [_metrics.as_dict_or_none(row) for row in self._native.metrics(indices)]
 
     def state(self) -> NDArray[np.float64]:
         """True state of every env in float64, columns as ``spec["state"]`` names them."""

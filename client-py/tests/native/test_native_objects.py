@@ -86,16 +86,33 @@ def test_bad_options_are_refused_by_name_and_the_env_needs_a_reset(backend: str,
         s.close()
 
 
-def test_a_refused_reset_of_decodable_options_stops_the_old_episode(backend: str) -> None:
+def test_a_reset_the_engine_refuses_stops_the_old_episode(backend: str) -> None:
+    # options of the right fields whose values the engine refuses: the batch may have been
+    # half applied, so none of its envs goes on
     s = _session(backend, SHORT)
     try:
         s.reset(ONE, np.zeros(1, dtype=np.uint64), [None])
-        with pytest.raises(wmr_gym.RequestError, match="bogus_option"):
-            s.reset(ONE, np.zeros(1, dtype=np.uint64), [{"bogus_option": 1}])
+        with pytest.raises(wmr_gym.RequestError, match="tau"):
+            s.reset(ONE, np.zeros(1, dtype=np.uint64), [{"tau": -1.0}])
         with pytest.raises(wmr_gym.RequestError, match="refused"):
             s.step(np.zeros((1, 2), dtype=np.float32))
     finally:
         s.close()
+
+
+def test_a_reset_refused_before_it_is_sent_leaves_the_episode_as_it_was(backend: str) -> None:
+    # an unknown field is refused by the client, before anything reaches the engine
+    s, twin = _session(backend, SHORT), _session(backend, SHORT)
+    try:
+        for x in (s, twin):
+            x.reset(ONE, np.zeros(1, dtype=np.uint64), [None])
+        with pytest.raises(wmr_gym.RequestError, match="bogus_option"):
+            s.reset(ONE, np.zeros(1, dtype=np.uint64), [{"bogus_option": 1}])
+        a = np.full((1, 2), 0.3, dtype=np.float32)
+        np.testing.assert_array_equal(s.step(a)[0], twin.step(a)[0])
+    finally:
+        s.close()
+        twin.close()
 
 
 def test_bad_configs_are_refused_by_name(backend: str) -> None:

@@ -1,5 +1,5 @@
 //! An episode's metrics as a fixed row of `f64`s: how a step reply carries the metrics of the
-//! episodes that ended in it, with no encoding (the same figures as the JSON metrics reply).
+//! episodes that ended in it, and the metrics reply its rows, with no encoding.
 
 use super::EpisodeMetrics;
 use crate::metrics::HorizonMetrics;

@@ -6,11 +6,21 @@ use serde::{Deserialize, Serialize};
 
 /// A disturbance given as a constant `[d1, d2]` or as a full model object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(remote = "Self", untagged)]
 pub enum DisturbanceOption {
     Constant([f64; 2]),
     Model(DisturbanceModel),
 }
+
+/// [`DisturbanceOption`] in binary formats: externally tagged, as they need.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "DisturbanceOption")]
+enum PlainOption {
+    Constant([f64; 2]),
+    Model(DisturbanceModel),
+}
+
+crate::serde_forms::human_or_plain!(DisturbanceOption, PlainOption);
 
 impl DisturbanceOption {
     /// The model this option stands for.

@@ -392,10 +392,10 @@ fn through_server(a: &BenchArgs, spin: Duration, pid: u32) -> anyhow::Result<(La
     };
     rx.recv_timeout(Duration::from_secs(10)).map_err(|_| anyhow!("server did not start"))?;
     let mut c = Client::connect_with(&name, ConnectOptions { spin, ..ConnectOptions::default() })?;
-    let s1 = c.open(1, serde_json::Value::Null)?;
+    let s1 = c.open(1, &crate::task::TaskConfig::default())?;
     let _ = step_rate(&mut c, &s1, a.iters / 10)?;
     let (_, lat1) = step_rate(&mut c, &s1, a.iters)?;
-    let sb = c.open(a.batch, serde_json::Value::Null)?;
+    let sb = c.open(a.batch, &crate::task::TaskConfig::default())?;
     let _ = step_rate(&mut c, &sb, a.batch_iters / 10)?;
     let (ipc_rate, latb) = step_rate(&mut c, &sb, a.batch_iters)?;
     drop(c);

@@ -12,7 +12,7 @@ fn main() -> anyhow::Result<()> {
     anyhow::ensure!(args.len() == 3, "usage: e2e-client NAME K");
     let k: usize = args[2].parse()?;
     let mut c = Client::connect(&args[1], Duration::from_secs(10))?;
-    let s = c.open(k, serde_json::Value::Null)?;
+    let s = c.open(k, &wmr_server::task::TaskConfig::default())?;
     let mut obs = vec![0.0; k * s.obs_dim];
     c.reset(&s, None, &vec![1; k], &[], &mut obs)?;
     println!("opened {}", s.id);
