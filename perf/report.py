@@ -100,6 +100,10 @@ def targets(rows: dict[str, dict], cpu: dict | None) -> list[dict]:
         ratio("wmr_vec_noref_1024", "numpy_noref_1024", 3.0, "N=1024 make_vec vs NumPy, no reference entries"),
         ratio("wmr_vec_noref_4096", "numpy_noref_4096", 3.0, "N=4096 make_vec vs NumPy, no reference entries"),
     ]
+    vec = rows.get("wmr_vec_1024") or {}
+    v = vec["p90_us"] / vec["p50_us"] if vec.get("p90_us") and vec.get("p50_us") else None
+    out.append({"target": "N=1024 make_vec step p90 / p50", "value": v, "goal": "<= 2.0",
+                "met": None if v is None else v <= 2.0})
     raw1, rt = rows.get("wmr_raw_1") or {}, rows.get("floor_round_trip") or {}
     v = raw1["p50_us"] / rt["p50_us"] if raw1.get("p50_us") and rt.get("p50_us") else None
     out.append({"target": "raw one-env step p50 / bare round-trip p50", "value": v, "goal": "<= 1.5",
@@ -121,17 +125,26 @@ def targets_text(ts: list[dict]) -> str:
 
 
 def median_targets(per_run: list[list[dict]]) -> list[dict]:
-    """Each target's median value over runs (runs without a value are left out)."""
+    """Each target's median value over runs (runs without a value are left out), and whether
+    it is met in every run (``met``) and in how many (``runs_met``): a target holds for a
+    user only if no run misses it."""
     import statistics
 
     out = []
     for i, t in enumerate(per_run[0]):
         vals = [run[i]["value"] for run in per_run if run[i]["value"] is not None]
         v = statistics.median(vals) if vals else None
-        goal = t["goal"]
-        met = None if v is None else (v <= float(goal.split()[1]) if goal.startswith("<=") else v >= float(goal.split()[1]))
-        out.append({**t, "value": v, "met": met})
+        runs_met = sum(bool(run[i]["met"]) for run in per_run)
+        met = None if v is None else runs_met == len(per_run)
+        out.append({**t, "value": v, "met": met, "runs_met": runs_met, "runs": len(per_run)})
     return out
+
+
+def _verdict(t: dict, not_met: str = "NOT met") -> str:
+    """``met`` (in every run), ``NOT met (k of n runs)``, or ``not measured``."""
+    if t["met"] is None:
+        return "not measured"
+    return "met" if t["met"] else f"{not_met} ({t['runs_met']} of {t['runs']} runs)"
 
 
 def median_targets_text(per_run: list[list[dict]], med: list[dict]) -> str:
@@ -139,7 +152,7 @@ def median_targets_text(per_run: list[list[dict]], med: list[dict]) -> str:
     lines = []
     for i, t in enumerate(med):
         runs = " ".join(_fmt(run[i]["value"], ".2f") for run in per_run)
-        verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "NOT met")
+        verdict = _verdict(t)
         lines.append(f"  {t['target']:<50} {runs:<18} median {_fmt(t['value'], '.2f'):>6}  goal {t['goal']:<8} {verdict}")
     return "\n".join(lines)
 
@@ -150,12 +163,12 @@ def markdown(meta: dict, rows: dict[str, dict], med: list[dict], per_run: list[l
         f"Measured {meta['date']} on {meta['cpu']} ({meta['cores']} cores), Python {meta['python']}; "
         f"load average at start {meta['load_average_at_start'][0]:.2f}; targets: median of {len(per_run)} run(s); the table is the last run's.",
         "",
-        "| target | per run | median | goal | verdict |",
+        "| target | per run | median | goal | verdict (every run) |",
         "| --- | --- | --- | --- | --- |",
     ]
     for i, t in enumerate(med):
         runs = ", ".join(_fmt(run[i]["value"], ".2f") for run in per_run)
-        verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "**not met**")
+        verdict = _verdict(t, not_met="**not met**")
         out.append(f"| {t['target']} | {runs} | {_fmt(t['value'], '.2f')} | {t['goal']} | {verdict} |")
     out += ["", "| row | N | env-steps/s | p50 us | p99 us | ratio | vs |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows.values():

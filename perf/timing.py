@@ -2,7 +2,7 @@
 
 Why: figures on a shared 2-core VM are noisy. Each measurement calls one step function in a
 tight loop; the throughput of a window is its env-steps over its wall time, and the figure
-reported is the median over windows. Per-call latencies from all windows give p50/p99.
+reported is the median over windows. Per-call latencies from all windows give p50/p90/p99.
 """
 
 from __future__ import annotations
@@ -28,11 +28,12 @@ class Budget:
 
 @dataclass
 class Result:
-    """One measured subject: env-steps/s (median window), per-call latency p50/p99 in us."""
+    """One measured subject: env-steps/s (median window), per-call latency p50/p90/p99 in us."""
 
     steps_per_s: float
     p50_us: float
     p99_us: float
+    p90_us: float
     calls: int
     envs_per_call: int
 
@@ -75,6 +76,7 @@ def measure(step: Callable[[], object], envs_per_call: int, budget: Budget) -> R
         steps_per_s=statistics.median(rates),
         p50_us=_percentile(lat, 0.50),
         p99_us=_percentile(lat, 0.99),
+        p90_us=_percentile(lat, 0.90),
         calls=calls * budget.windows,
         envs_per_call=envs_per_call,
     )
