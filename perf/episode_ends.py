@@ -7,7 +7,10 @@ is the one timed as the end). Prints, per run, the median of the all-end steps a
 other steps, their ratio (target <= 1.5), the mean ratio, and the other steps' p90 / median
 (target <= 2):
 
-    .venv/bin/python perf/episode_ends.py [--num-envs 1024] [--runs 5] [--ends 60]
+    .venv/bin/python perf/episode_ends.py [--num-envs 1024] [--runs 5] [--ends 60] [--backend local]
+
+``--backend local`` steps the same envs in this process, without the server: what is left
+of the ratio there is the engine's work (resets, metrics), not the transport.
 """
 
 from __future__ import annotations
@@ -34,11 +37,11 @@ def cpu() -> str:
     return platform.processor() or "unknown"
 
 
-def run(n: int, episode_steps: int, ends: int, mode: str) -> dict[str, float]:
+def run(n: int, episode_steps: int, ends: int, mode: str, backend: str) -> dict[str, float]:
     """Times `ends` episodes' worth of steps of `n` envs; returns the figures of one run."""
     venv = gym.make_vec(
         "WMR/PoseRegulation-v0", num_envs=n, tau=episode_steps * 0.05, control_period=0.05,
-        autoreset_mode=mode,
+        autoreset_mode=mode, backend=backend,
     )
     try:
         venv.reset(seed=0)
@@ -74,12 +77,13 @@ def main() -> int:
     ap.add_argument("--ends", type=int, default=60, help="all-end steps per run")
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--mode", default="SameStep", choices=["SameStep", "NextStep"])
+    ap.add_argument("--backend", default="server", choices=["server", "local"])
     a = ap.parse_args()
-    print(f"CPU: {cpu()}; N = {a.num_envs}, {a.episode_steps}-step episodes, {a.mode}")
+    print(f"CPU: {cpu()}; N = {a.num_envs}, {a.episode_steps}-step episodes, {a.mode}, {a.backend} backend")
     print(f"{'run':>3} {'all end ms':>10} {'none ms':>8} {'ratio':>6} {'mean ratio':>10} {'p90/median':>10}")
     worst = 0.0
     for r in range(a.runs):
-        f = run(a.num_envs, a.episode_steps, a.ends, a.mode)
+        f = run(a.num_envs, a.episode_steps, a.ends, a.mode, a.backend)
         worst = max(worst, f["ratio"])
         print(f"{r:>3} {f['end_ms']:>10.3f} {f['other_ms']:>8.3f} {f['ratio']:>6.2f} {f['mean_ratio']:>10.2f} {f['p90_over_median']:>10.2f}")
     print(f"worst ratio {worst:.2f} (target <= 1.5)")
