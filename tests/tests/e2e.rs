@@ -501,8 +501,9 @@ fn state_info_and_the_resolved_config_are_served() {
     assert_eq!(c.info(&s, Some(&[0])).unwrap()[0].as_ref().unwrap().start, i0.start);
 }
 
-/// The values of issue 11 (F2, F3, F9) over the wire: each is refused naming its field while
-/// another client steps on undisturbed, and the refusing client's session stays usable.
+/// Extreme values over the wire (huge bounds, amplitudes, frequencies): each is refused naming
+/// its field while another client steps on undisturbed, and the refusing client's session
+/// stays usable.
 #[test]
 fn extreme_values_are_refused_and_the_server_serves_on() {
     let name = test_name("extreme");
