@@ -67,13 +67,17 @@ pub const PROTOCOL_VERSION: u32 = 8;
 /// server built from different sources could read each other's configs wrongly; the hello
 /// compares this. It covers the names and order of the fields of the config, the reset
 /// options and the spec (their human forms, as the defaults hold them).
+/// Computed once per process: every hello of a server compares it.
 pub fn schema_fingerprint() -> u64 {
     use crate::task::{space_spec, ResetOptions, TaskConfig};
-    let cfg = TaskConfig::default();
-    let text = serde_json::to_string(&(&cfg, ResetOptions::default(), space_spec(&cfg)))
-        .expect("the default config, options and spec encode");
-    let words: Vec<u64> = text.bytes().map(u64::from).collect();
-    fnv1a(&words)
+    static SCHEMA: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *SCHEMA.get_or_init(|| {
+        let cfg = TaskConfig::default();
+        let text = serde_json::to_string(&(&cfg, ResetOptions::default(), space_spec(&cfg)))
+            .expect("the default config, options and spec encode");
+        let words: Vec<u64> = text.bytes().map(u64::from).collect();
+        fnv1a(&words)
+    })
 }
 
 /// Columns of a [`RequestKind::State`] answer, per env (the task's own definition).
